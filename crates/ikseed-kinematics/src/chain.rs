@@ -1,0 +1,381 @@
+//! Compiled kinematic chains: the hot path for FK and geometric Jacobians of one tip.
+//!
+//! A [`Chain`] is the path from a base link down to a tip link with every fixed transform folded
+//! into the next moving joint, axes specialised for the coordinate axes, and mimic couplings
+//! applied. It reads the model's full configuration vector, so several chains (both hands over a
+//! shared trunk) can be evaluated on one `q`.
+
+use glam::{DAffine3, DMat3, DVec3};
+
+use crate::error::ModelError;
+use crate::math::{is_identity, rotation_about, sin_cos};
+use crate::model::{Axis, LinkId, Model, Motion, VarId};
+
+/// One moving joint of a chain: `pose = previous * pre * motion(scale * q[var] + offset)`.
+#[derive(Clone, Debug)]
+struct ChainJoint {
+    pre_rot: DMat3,
+    pre_trans: DVec3,
+    pre_rot_identity: bool,
+    motion: Motion,
+    var: u32,
+    scale: f64,
+    offset: f64,
+}
+
+/// Which frame a Jacobian's rows are expressed in. The reference point is always the tip (with
+/// its tool offset): the linear rows are the velocity of that point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum JacobianFrame {
+    /// The chain's base frame (the world frame when the base is the model's root link).
+    Base,
+    /// The tip frame (Pinocchio's `LOCAL`).
+    Tip,
+    /// A frame with this orientation relative to the base, e.g. another link's rotation from
+    /// [`Model::fk_all`] (rows are `R^T v` and `R^T w`).
+    Rotation(DMat3),
+}
+
+/// An ordered subset of a model's variables: the columns of a Jacobian, the unknowns of an IK
+/// problem.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VarSubset {
+    vars: Vec<VarId>,
+    col_of: Vec<u32>,
+}
+
+const NO_COL: u32 = u32::MAX;
+
+impl VarSubset {
+    /// The given variables, in the given order. Errors on a duplicate or an id out of range.
+    pub fn new(model: &Model, vars: &[VarId]) -> Result<VarSubset, ModelError> {
+        let mut col_of = vec![NO_COL; model.num_variables()];
+        for (c, v) in vars.iter().enumerate() {
+            let slot = col_of
+                .get_mut(v.index())
+                .ok_or(ModelError::WrongLength { expected: model.num_variables(), got: v.index() + 1 })?;
+            if *slot != NO_COL {
+                return Err(ModelError::Mechanism(format!("variable '{}' is listed twice", model.variable(*v).name)));
+            }
+            *slot = c as u32;
+        }
+        Ok(VarSubset { vars: vars.to_vec(), col_of })
+    }
+
+    /// The variables with these names (URDF joint names), in the given order.
+    pub fn from_names<S: AsRef<str>>(model: &Model, names: &[S]) -> Result<VarSubset, ModelError> {
+        let ids = names.iter().map(|n| model.variable_id(n.as_ref())).collect::<Result<Vec<_>, _>>()?;
+        Self::new(model, &ids)
+    }
+
+    /// All variables of the model, in configuration order.
+    pub fn all(model: &Model) -> VarSubset {
+        let ids: Vec<VarId> = (0..model.num_variables() as u32).map(VarId).collect();
+        Self::new(model, &ids).expect("distinct ids")
+    }
+
+    /// The number of variables (Jacobian columns).
+    pub fn len(&self) -> usize {
+        self.vars.len()
+    }
+
+    /// True when the subset is empty.
+    pub fn is_empty(&self) -> bool {
+        self.vars.is_empty()
+    }
+
+    /// The variables in column order.
+    pub fn vars(&self) -> &[VarId] {
+        &self.vars
+    }
+
+    /// The column of a variable, if it is in the subset.
+    #[inline]
+    pub fn column(&self, var: VarId) -> Option<usize> {
+        match self.col_of.get(var.index()) {
+            Some(&c) if c != NO_COL => Some(c as usize),
+            _ => None,
+        }
+    }
+
+    /// The number of variables of the model this subset was made for.
+    pub fn model_len(&self) -> usize {
+        self.col_of.len()
+    }
+}
+
+/// A compiled chain from a base link to a tip link, with an optional tool offset.
+///
+/// ```
+/// use ikseed_kinematics::{Chain, JacobianFrame, LoadOptions, Model, VarSubset};
+/// let urdf = r#"<robot name="r">
+///   <link name="base"/><link name="l1"/><link name="l2"/>
+///   <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+///     <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+///   <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+///     <origin xyz="1 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+/// </robot>"#;
+/// let model = Model::from_urdf_str(urdf, &LoadOptions::default())?;
+/// let chain = Chain::new(&model, model.link_id("base")?, model.link_id("l2")?)?
+///     .with_tool(glam::DAffine3::from_translation(glam::DVec3::X));
+/// let q = [std::f64::consts::FRAC_PI_2, 0.0];
+/// let pose = chain.fk(&q);
+/// assert!((pose.translation - glam::DVec3::new(0.0, 2.0, 0.0)).length() < 1e-12);
+/// let cols = VarSubset::all(&model);
+/// let mut jac = vec![[0.0; 6]; cols.len()];
+/// chain.jacobian(&q, &cols, JacobianFrame::Base, &mut jac);
+/// // Turning j1 moves the tool point (0, 2, 0) along -x at 2 m/rad.
+/// assert!((jac[0][0] + 2.0).abs() < 1e-12);
+/// # Ok::<(), ikseed_kinematics::ModelError>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct Chain {
+    base: LinkId,
+    tip: LinkId,
+    joints: Vec<ChainJoint>,
+    tail: DAffine3,
+    tool: DAffine3,
+    variables: Vec<VarId>,
+    num_model_vars: usize,
+}
+
+impl Chain {
+    /// The chain from `base` down to `tip`. Errors when `tip` is not `base` or below it.
+    pub fn new(model: &Model, base: LinkId, tip: LinkId) -> Result<Chain, ModelError> {
+        let base_node = model.link_node[base.index()];
+        let mut path: Vec<u32> = Vec::new();
+        let mut n = model.link_node[tip.index()];
+        while n != base_node {
+            path.push(n);
+            match model.nodes[n as usize].parent {
+                Some(p) => n = p,
+                None => {
+                    return Err(ModelError::NotBelow {
+                        base: model.link(base).name.clone(),
+                        tip: model.link(tip).name.clone(),
+                    });
+                }
+            }
+        }
+        path.reverse();
+        let mut joints = Vec::new();
+        let mut acc = DAffine3::IDENTITY;
+        let mut variables = Vec::new();
+        for &i in &path {
+            let node = &model.nodes[i as usize];
+            acc *= node.origin;
+            if node.motion == Motion::Fixed {
+                continue;
+            }
+            joints.push(ChainJoint {
+                pre_rot: acc.matrix3,
+                pre_trans: acc.translation,
+                pre_rot_identity: is_identity(&acc.matrix3),
+                motion: node.motion,
+                var: node.coord.var,
+                scale: node.coord.scale,
+                offset: node.coord.offset,
+            });
+            variables.push(VarId(node.coord.var));
+            acc = DAffine3::IDENTITY;
+        }
+        variables.sort();
+        variables.dedup();
+        Ok(Chain {
+            base,
+            tip,
+            joints,
+            tail: acc,
+            tool: DAffine3::IDENTITY,
+            variables,
+            num_model_vars: model.num_variables(),
+        })
+    }
+
+    /// The chain from the model's root link to `tip`: poses and Jacobians in the world frame.
+    pub fn from_root(model: &Model, tip: LinkId) -> Result<Chain, ModelError> {
+        Self::new(model, model.root(), tip)
+    }
+
+    /// The chain from and to links given by name.
+    pub fn from_names(model: &Model, base: &str, tip: &str) -> Result<Chain, ModelError> {
+        Self::new(model, model.link_id(base)?, model.link_id(tip)?)
+    }
+
+    /// The same chain with a tool offset: poses and Jacobians refer to `tip * tool`.
+    pub fn with_tool(mut self, tool: DAffine3) -> Chain {
+        self.tail = self.tail * self.tool.inverse() * tool;
+        self.tool = tool;
+        self
+    }
+
+    /// The base link.
+    pub fn base(&self) -> LinkId {
+        self.base
+    }
+
+    /// The tip link.
+    pub fn tip(&self) -> LinkId {
+        self.tip
+    }
+
+    /// The tool offset.
+    pub fn tool(&self) -> DAffine3 {
+        self.tool
+    }
+
+    /// The number of moving joints (mimic joints count separately from their source).
+    pub fn num_joints(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// The variables that move the tip relative to the base, in configuration order.
+    pub fn variables(&self) -> &[VarId] {
+        &self.variables
+    }
+
+    /// The number of variables of the model the chain was made for.
+    pub fn model_len(&self) -> usize {
+        self.num_model_vars
+    }
+
+    #[inline(always)]
+    fn step(j: &ChainJoint, q: &[f64], r: &mut DMat3, p: &mut DVec3) {
+        *p += *r * j.pre_trans;
+        if !j.pre_rot_identity {
+            *r = *r * j.pre_rot;
+        }
+        let x = j.scale * q[j.var as usize] + j.offset;
+        match j.motion {
+            Motion::Rot(axis) => {
+                let (s, c) = sin_cos(x);
+                match axis {
+                    Axis::X => {
+                        let (y, z) = (r.y_axis, r.z_axis);
+                        r.y_axis = y * c + z * s;
+                        r.z_axis = z * c - y * s;
+                    }
+                    Axis::Y => {
+                        let (xa, z) = (r.x_axis, r.z_axis);
+                        r.x_axis = xa * c - z * s;
+                        r.z_axis = xa * s + z * c;
+                    }
+                    Axis::Z => {
+                        let (xa, y) = (r.x_axis, r.y_axis);
+                        r.x_axis = xa * c + y * s;
+                        r.y_axis = y * c - xa * s;
+                    }
+                    Axis::General(a) => {
+                        *r = *r * rotation_about(a, s, c);
+                    }
+                }
+            }
+            Motion::Trans(axis) => {
+                let dir = match axis {
+                    Axis::X => r.x_axis,
+                    Axis::Y => r.y_axis,
+                    Axis::Z => r.z_axis,
+                    Axis::General(a) => *r * a,
+                };
+                *p += dir * x;
+            }
+            Motion::Fixed => {}
+        }
+    }
+
+    /// The world direction of a joint's axis after its motion.
+    #[inline(always)]
+    fn axis_dir(j: &ChainJoint, r: &DMat3) -> DVec3 {
+        let axis = match j.motion {
+            Motion::Rot(a) | Motion::Trans(a) => a,
+            Motion::Fixed => return DVec3::ZERO,
+        };
+        match axis {
+            Axis::X => r.x_axis,
+            Axis::Y => r.y_axis,
+            Axis::Z => r.z_axis,
+            Axis::General(a) => *r * a,
+        }
+    }
+
+    /// The pose of the tip (with tool) in the base frame. Allocates nothing.
+    ///
+    /// # Panics
+    /// If `q` is shorter than the model's configuration vector.
+    #[inline]
+    pub fn fk(&self, q: &[f64]) -> DAffine3 {
+        assert!(q.len() >= self.num_model_vars, "configuration length");
+        let mut r = DMat3::IDENTITY;
+        let mut p = DVec3::ZERO;
+        for j in &self.joints {
+            Self::step(j, q, &mut r, &mut p);
+        }
+        DAffine3::from_mat3_translation(r * self.tail.matrix3, p + r * self.tail.translation)
+    }
+
+    /// The geometric Jacobian of the tip (with tool) over the variables of `cols`, written into
+    /// `out` (one `[vx, vy, vz, wx, wy, wz]` column per variable of `cols`), and the tip pose.
+    ///
+    /// A variable that moves several joints of the chain (through mimics) gets the sum of their
+    /// contributions, each scaled by its multiplier; variables that do not move the chain get
+    /// zero columns. Allocates nothing.
+    ///
+    /// # Panics
+    /// If `out.len() != cols.len()`, or `q` or `cols` belong to another model.
+    pub fn jacobian(&self, q: &[f64], cols: &VarSubset, frame: JacobianFrame, out: &mut [[f64; 6]]) -> DAffine3 {
+        assert!(q.len() >= self.num_model_vars, "configuration length");
+        assert_eq!(out.len(), cols.len(), "one Jacobian column per variable");
+        assert_eq!(cols.model_len(), self.num_model_vars, "VarSubset made for another model");
+        for c in out.iter_mut() {
+            *c = [0.0; 6];
+        }
+        let mut r = DMat3::IDENTITY;
+        let mut p = DVec3::ZERO;
+        // Pass 1: angular parts and the moments -s (z x p_j); the lever to the tip is added once
+        // the tip is known (linear = (sum s z) x p_tip - sum s (z x p_j)).
+        for j in &self.joints {
+            Self::step(j, q, &mut r, &mut p);
+            let c = cols.col_of[j.var as usize];
+            if c == NO_COL {
+                continue;
+            }
+            let z = Self::axis_dir(j, &r) * j.scale;
+            let col = &mut out[c as usize];
+            match j.motion {
+                Motion::Rot(_) => {
+                    let m = z.cross(p);
+                    col[0] -= m.x;
+                    col[1] -= m.y;
+                    col[2] -= m.z;
+                    col[3] += z.x;
+                    col[4] += z.y;
+                    col[5] += z.z;
+                }
+                Motion::Trans(_) => {
+                    col[0] += z.x;
+                    col[1] += z.y;
+                    col[2] += z.z;
+                }
+                Motion::Fixed => {}
+            }
+        }
+        let tip = DAffine3::from_mat3_translation(r * self.tail.matrix3, p + r * self.tail.translation);
+        let pt = tip.translation;
+        let rot = match frame {
+            JacobianFrame::Base => None,
+            JacobianFrame::Tip => Some(tip.matrix3.transpose()),
+            JacobianFrame::Rotation(m) => Some(m.transpose()),
+        };
+        for col in out.iter_mut() {
+            let w = DVec3::new(col[3], col[4], col[5]);
+            let mut v = DVec3::new(col[0], col[1], col[2]) + w.cross(pt);
+            let mut w = w;
+            if let Some(rt) = rot {
+                v = rt * v;
+                w = rt * w;
+            }
+            *col = [v.x, v.y, v.z, w.x, w.y, w.z];
+        }
+        tip
+    }
+}

@@ -1,0 +1,154 @@
+//! The errors of model loading and of the kinematic queries, each naming the file, joint or link.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong when loading a robot model or asking it a question.
+///
+/// Loading errors name the joint or link at fault; when the model came from a file,
+/// [`ModelError::InFile`] wraps the error with the file's path.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ModelError {
+    /// The error happened while loading the named file.
+    #[error("{}: {source}", path.display())]
+    InFile {
+        /// The URDF file.
+        path: PathBuf,
+        /// What went wrong in it.
+        #[source]
+        source: Box<ModelError>,
+    },
+    /// The file could not be read.
+    #[error("cannot read the file: {0}")]
+    Io(#[from] std::io::Error),
+    /// The XML is not a URDF `urdf-rs` can read (malformed XML, a missing required attribute,
+    /// a number that does not parse).
+    #[error("malformed URDF: {0}")]
+    Parse(String),
+    /// The URDF has no `<link>`.
+    #[error("the robot has no links")]
+    NoLinks,
+    /// Two links share a name.
+    #[error("duplicate link name '{0}'")]
+    DuplicateLink(String),
+    /// Two joints share a name.
+    #[error("duplicate joint name '{0}'")]
+    DuplicateJoint(String),
+    /// A joint names a parent or child link that does not exist.
+    #[error("joint '{joint}' names {role} link '{link}', which does not exist")]
+    MissingLink {
+        /// The joint.
+        joint: String,
+        /// "parent" or "child".
+        role: &'static str,
+        /// The missing link.
+        link: String,
+    },
+    /// A link is the child of two joints.
+    #[error("link '{link}' is the child of two joints, '{first}' and '{second}'")]
+    MultipleParents {
+        /// The link.
+        link: String,
+        /// The first joint.
+        first: String,
+        /// The second joint.
+        second: String,
+    },
+    /// More than one link has no parent joint.
+    #[error("the robot has several root links ({0}); a URDF must be a single tree")]
+    MultipleRoots(String),
+    /// Every link has a parent: the joints form a cycle.
+    #[error("the joints form a cycle through link '{0}'")]
+    Cycle(String),
+    /// A joint's `<mimic>` names a joint that does not exist.
+    #[error("joint '{joint}' mimics joint '{source_joint}', which does not exist")]
+    MimicUnknownJoint {
+        /// The mimic joint.
+        joint: String,
+        /// The joint it names.
+        source_joint: String,
+    },
+    /// Mimic joints mimic each other in a cycle.
+    #[error("mimic joints form a cycle through joint '{0}'")]
+    MimicCycle(String),
+    /// A mimic names a joint that is fixed, planar or floating.
+    #[error("joint '{joint}' mimics '{source_joint}', which is not a revolute, continuous or prismatic joint")]
+    MimicSourceNotSingleDof {
+        /// The mimic joint.
+        joint: String,
+        /// The joint it names.
+        source_joint: String,
+    },
+    /// A mimic joint is itself planar, floating or fixed.
+    #[error("joint '{0}' has a <mimic> but is not a revolute, continuous or prismatic joint")]
+    MimicNotSingleDof(String),
+    /// A joint limit is NaN or its lower bound exceeds its upper bound (after intersecting with
+    /// the limits a mimic joint implies).
+    #[error("joint '{joint}' has invalid limits [{lower}, {upper}]")]
+    InvalidLimits {
+        /// The joint.
+        joint: String,
+        /// The lower limit.
+        lower: f64,
+        /// The upper limit.
+        upper: f64,
+    },
+    /// A moving joint's axis is zero or not finite.
+    #[error("joint '{0}' has a zero or non-finite axis")]
+    ZeroAxis(String),
+    /// A number in a joint is not finite.
+    #[error("joint '{joint}' has a non-finite {field}")]
+    NonFinite {
+        /// The joint.
+        joint: String,
+        /// Which field: "origin", "mimic multiplier", ...
+        field: &'static str,
+    },
+    /// A load option asks for a virtual base that clashes with the URDF.
+    #[error("cannot add the virtual base: {0}")]
+    VirtualBase(String),
+    /// A link name that the model does not have.
+    #[error("unknown link '{0}'")]
+    UnknownLink(String),
+    /// A joint name that the model does not have.
+    #[error("unknown joint '{0}'")]
+    UnknownJoint(String),
+    /// A name that is not one of the model's variables (actuated, non-mimic joints and virtual
+    /// base degrees of freedom).
+    #[error("'{0}' is not a variable of the model (fixed and mimic joints are not variables)")]
+    UnknownVariable(String),
+    /// A chain's tip is not below its base link.
+    #[error("link '{tip}' is not below link '{base}'")]
+    NotBelow {
+        /// The base link.
+        base: String,
+        /// The tip link.
+        tip: String,
+    },
+    /// A vector has the wrong number of entries.
+    #[error("expected {expected} values, got {got}")]
+    WrongLength {
+        /// What was expected.
+        expected: usize,
+        /// What was given.
+        got: usize,
+    },
+    /// A sub-solver does not fit the mechanism it was asked to solve.
+    #[error("{0}")]
+    Mechanism(String),
+}
+
+impl ModelError {
+    /// Wraps this error with the path of the file it came from.
+    pub fn in_file(self, path: impl Into<PathBuf>) -> Self {
+        ModelError::InFile { path: path.into(), source: Box::new(self) }
+    }
+
+    /// The error without its file context.
+    pub fn root(&self) -> &ModelError {
+        match self {
+            ModelError::InFile { source, .. } => source.root(),
+            e => e,
+        }
+    }
+}

@@ -1,0 +1,55 @@
+//! Shared test support (feature `proptest`): the bundled robots and proptest strategies for
+//! configurations inside the joint limits. Every layer's property tests use these, so that a
+//! "random configuration" means the same thing everywhere.
+
+use std::path::PathBuf;
+
+use proptest::prelude::*;
+
+use crate::{LoadOptions, Model};
+
+/// The workspace's `data/robots` folder.
+pub fn robots_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/robots")
+}
+
+/// The bundled Seednoid URDF's path.
+pub fn seednoid_path() -> PathBuf {
+    robots_dir().join("seednoid/seednoid.urdf")
+}
+
+/// The bundled Panda URDF's path.
+pub fn panda_path() -> PathBuf {
+    robots_dir().join("panda/panda.urdf")
+}
+
+/// The bundled Seednoid (with its virtual base, written in the URDF).
+pub fn seednoid() -> Model {
+    Model::from_urdf_file(seednoid_path(), &LoadOptions::default()).expect("the bundled Seednoid loads")
+}
+
+/// The bundled Panda.
+pub fn panda() -> Model {
+    Model::from_urdf_file(panda_path(), &LoadOptions::default()).expect("the bundled Panda loads")
+}
+
+/// Uniform configurations inside the limits of `model` (unbounded variables in [-pi, pi] or
+/// [-1, 1] m).
+pub fn configuration(model: &Model) -> impl Strategy<Value = Vec<f64>> + use<> {
+    let ranges: Vec<(f64, f64)> = model.variables().iter().map(|v| model.sampling_range(v)).collect();
+    ranges.into_iter().map(|(lo, hi)| if hi > lo { (lo..=hi).boxed() } else { Just(lo).boxed() }).collect::<Vec<_>>()
+}
+
+/// Configurations strictly inside the limits, at least `margin` (rad or m) from every bound
+/// where the range allows it: for finite differences that must not cross a limit.
+pub fn configuration_with_margin(model: &Model, margin: f64) -> impl Strategy<Value = Vec<f64>> + use<> {
+    let ranges: Vec<(f64, f64)> = model
+        .variables()
+        .iter()
+        .map(|v| {
+            let (lo, hi) = model.sampling_range(v);
+            if hi - lo > 2.0 * margin { (lo + margin, hi - margin) } else { (0.5 * (lo + hi), 0.5 * (lo + hi)) }
+        })
+        .collect();
+    ranges.into_iter().map(|(lo, hi)| if hi > lo { (lo..=hi).boxed() } else { Just(lo).boxed() }).collect::<Vec<_>>()
+}

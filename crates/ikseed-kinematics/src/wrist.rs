@@ -1,0 +1,370 @@
+//! The analytic spherical-wrist solver: three revolute joints whose axes meet in one point.
+//!
+//! Given the orientation of the lower-arm link (the link before the wrist) and the target
+//! orientation of the hand, it returns both branches of the three wrist angles. Other wrist
+//! joints (such as the Seednoid's nearly fixed `wrist_p`) are held at given values and fold into
+//! constant rotations. The solver is general in the axes: Z-X-Z, Z-Y-X or any other triple whose
+//! consecutive axes are not parallel.
+
+use glam::{DAffine3, DMat3, DVec3};
+
+use crate::error::ModelError;
+use crate::math::{rotation_about, sin_cos};
+use crate::model::{JointId, JointKind, LinkId, Model, VarId};
+
+/// Up to two wrist solutions (the two branches), angles in (-pi, pi].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WristSolutions {
+    sols: [[f64; 3]; 2],
+    len: u8,
+    /// True when the first and third axes line up (the wrist singularity): the angles of joints
+    /// 1 and 3 are then only determined in sum, and joint 1 was set to the hint.
+    pub singular: bool,
+}
+
+impl WristSolutions {
+    /// The solutions, as `[joint1, joint2, joint3]` each.
+    pub fn as_slice(&self) -> &[[f64; 3]] {
+        &self.sols[..self.len as usize]
+    }
+
+    /// The number of solutions (0, 1 or 2).
+    pub fn len(&self) -> usize {
+        self.len as usize
+    }
+
+    /// True when there is no solution.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
+/// A spherical wrist of a model: `R_lower * A0 * Rot(a1, t1) * A1 * Rot(a2, t2) * A2 * Rot(a3, t3) * A3 = R_hand`.
+#[derive(Clone, Debug)]
+pub struct SphericalWrist {
+    lower_arm: LinkId,
+    hand: LinkId,
+    joints: [JointId; 3],
+    vars: [VarId; 3],
+    a0: DMat3,
+    a3: DMat3,
+    /// a1 in the frame after A0.
+    u: DVec3,
+    /// Axis 2 in the frame after A0 (A1 a2).
+    b2: DVec3,
+    /// Axis 3 in the frame after A0 (A1 A2 a3).
+    b3: DVec3,
+    /// A1 A2: the rotation between the first and last wrist joint frames at zero angles.
+    a12: DMat3,
+    center_in_lower: DVec3,
+    center_in_hand: DVec3,
+    lower_to_hand_zero: DAffine3,
+}
+
+/// Tolerance for the axes meeting in a point (m).
+const INTERSECTION_TOL: f64 = 1e-9;
+
+impl SphericalWrist {
+    /// Builds the solver for the joints between `lower_arm` and `hand`: `wrist` are the three
+    /// moving wrist joints in chain order; `held` gives a value for every other moving joint on
+    /// that path. Errors when the path has other moving joints, a wrist joint is not a revolute
+    /// joint, two consecutive axes are parallel, or the axes do not meet in one point.
+    pub fn new(
+        model: &Model,
+        lower_arm: LinkId,
+        hand: LinkId,
+        wrist: [JointId; 3],
+        held: &[(JointId, f64)],
+    ) -> Result<SphericalWrist, ModelError> {
+        let path = model.joints_between(lower_arm, hand)?;
+        let mut acc = DAffine3::IDENTITY;
+        let mut consts: Vec<DAffine3> = Vec::new();
+        let mut axes: Vec<DVec3> = Vec::new();
+        let mut found = Vec::new();
+        for jid in path {
+            let j = model.joint(jid);
+            if let Some(k) = wrist.iter().position(|&w| w == jid) {
+                if !matches!(j.kind, JointKind::Revolute | JointKind::Continuous) || j.mimic.is_some() {
+                    return Err(ModelError::Mechanism(format!(
+                        "wrist joint '{}' must be a revolute or continuous joint that is not a mimic",
+                        j.name
+                    )));
+                }
+                if found.len() != k {
+                    return Err(ModelError::Mechanism(format!("wrist joint '{}' is out of chain order", j.name)));
+                }
+                found.push(jid);
+                consts.push(acc * j.origin);
+                axes.push(j.axis);
+                acc = DAffine3::IDENTITY;
+                continue;
+            }
+            match j.kind {
+                JointKind::Fixed => acc *= j.origin,
+                JointKind::Revolute | JointKind::Continuous | JointKind::Prismatic => {
+                    let value = match held.iter().find(|(h, _)| *h == jid) {
+                        Some(&(_, v)) => v,
+                        None => match j.mimic {
+                            Some(m) => {
+                                let src = held.iter().find(|(h, _)| *h == m.source).map(|&(_, v)| v).ok_or_else(|| {
+                                    ModelError::Mechanism(format!(
+                                        "joint '{}' between the lower arm and the hand is neither a wrist joint nor held",
+                                        j.name
+                                    ))
+                                })?;
+                                m.multiplier * src + m.offset
+                            }
+                            None => {
+                                return Err(ModelError::Mechanism(format!(
+                                    "joint '{}' between the lower arm and the hand is neither a wrist joint nor held",
+                                    j.name
+                                )));
+                            }
+                        },
+                    };
+                    let motion = if j.kind == JointKind::Prismatic {
+                        DAffine3::from_translation(j.axis * value)
+                    } else {
+                        let (s, c) = sin_cos(value);
+                        DAffine3::from_mat3(rotation_about(j.axis, s, c))
+                    };
+                    acc = acc * j.origin * motion;
+                }
+                _ => {
+                    return Err(ModelError::Mechanism(format!(
+                        "joint '{}' between the lower arm and the hand is a multi-DOF joint",
+                        j.name
+                    )));
+                }
+            }
+        }
+        if found.len() != 3 {
+            let names: Vec<&str> = wrist.iter().map(|&w| model.joint(w).name.as_str()).collect();
+            return Err(ModelError::Mechanism(format!(
+                "the wrist joints {names:?} are not all on the path from '{}' to '{}'",
+                model.link(lower_arm).name,
+                model.link(hand).name
+            )));
+        }
+        consts.push(acc);
+        // Axis lines at zero wrist angles, in the lower-arm frame.
+        let mut frame = DAffine3::IDENTITY;
+        let mut lines = Vec::new();
+        for k in 0..3 {
+            frame *= consts[k];
+            lines.push((frame.translation, (frame.matrix3 * axes[k]).normalize()));
+        }
+        let lower_to_hand_zero = frame * consts[3];
+        for k in 0..3 {
+            let d1 = lines[k].1;
+            let d2 = lines[(k + 1) % 3].1;
+            if k < 2 && d1.cross(d2).length() < 1e-6 {
+                return Err(ModelError::Mechanism(format!(
+                    "the axes of wrist joints '{}' and '{}' are parallel",
+                    model.joint(wrist[k]).name,
+                    model.joint(wrist[k + 1]).name
+                )));
+            }
+        }
+        // Least-squares meeting point: sum (I - d d^T) c = sum (I - d d^T) p.
+        let mut m = DMat3::ZERO;
+        let mut rhs = DVec3::ZERO;
+        for (p, d) in &lines {
+            let proj = DMat3::IDENTITY - DMat3::from_cols(*d * d.x, *d * d.y, *d * d.z);
+            m += proj;
+            rhs += proj * *p;
+        }
+        let center = m.inverse() * rhs;
+        for (k, (p, d)) in lines.iter().enumerate() {
+            let off = (center - *p) - *d * d.dot(center - *p);
+            if off.length() > INTERSECTION_TOL {
+                return Err(ModelError::Mechanism(format!(
+                    "the axis of wrist joint '{}' misses the wrist centre by {:.3e} m: not a spherical wrist",
+                    model.joint(wrist[k]).name,
+                    off.length()
+                )));
+            }
+        }
+        let a0 = consts[0].matrix3;
+        let a1 = consts[1].matrix3;
+        let a2 = consts[2].matrix3;
+        let a3 = consts[3].matrix3;
+        let vars = [
+            model.joint(wrist[0]).variables[0],
+            model.joint(wrist[1]).variables[0],
+            model.joint(wrist[2]).variables[0],
+        ];
+        Ok(SphericalWrist {
+            lower_arm,
+            hand,
+            joints: wrist,
+            vars,
+            a0,
+            a3,
+            u: axes[0],
+            b2: a1 * axes[1],
+            b3: a1 * a2 * axes[2],
+            a12: a1 * a2,
+            center_in_lower: center,
+            center_in_hand: lower_to_hand_zero.inverse().transform_point3(center),
+            lower_to_hand_zero,
+        })
+    }
+
+    /// Builds the solver from joint and link names.
+    pub fn from_names(
+        model: &Model,
+        lower_arm: &str,
+        hand: &str,
+        wrist: [&str; 3],
+        held: &[(&str, f64)],
+    ) -> Result<SphericalWrist, ModelError> {
+        let w = [model.joint_id(wrist[0])?, model.joint_id(wrist[1])?, model.joint_id(wrist[2])?];
+        let h = held.iter().map(|(n, v)| Ok((model.joint_id(n)?, *v))).collect::<Result<Vec<_>, ModelError>>()?;
+        Self::new(model, model.link_id(lower_arm)?, model.link_id(hand)?, w, &h)
+    }
+
+    /// The lower-arm link.
+    pub fn lower_arm(&self) -> LinkId {
+        self.lower_arm
+    }
+
+    /// The hand link.
+    pub fn hand(&self) -> LinkId {
+        self.hand
+    }
+
+    /// The three wrist joints.
+    pub fn joints(&self) -> [JointId; 3] {
+        self.joints
+    }
+
+    /// The variables of the three wrist joints.
+    pub fn variables(&self) -> [VarId; 3] {
+        self.vars
+    }
+
+    /// The wrist centre in the lower-arm link frame.
+    pub fn center_in_lower_arm(&self) -> DVec3 {
+        self.center_in_lower
+    }
+
+    /// The wrist centre in the hand link frame: `hand_pose * center_in_hand` is the wrist centre
+    /// a hand pose demands.
+    pub fn center_in_hand(&self) -> DVec3 {
+        self.center_in_hand
+    }
+
+    /// The pose of the hand relative to the lower-arm link at wrist angles `t` (held joints at
+    /// their values).
+    pub fn forward(&self, t: [f64; 3]) -> DMat3 {
+        let r = |a: DVec3, x: f64| {
+            let (s, c) = sin_cos(x);
+            rotation_about(a, s, c)
+        };
+        // A0 R(u) A1 R(a2) A2 R(a3) A3 = A0 R(u) R(b2) R(b3) A1 A2 A3.
+        self.a0 * r(self.u, t[0]) * r(self.b2, t[1]) * r(self.b3, t[2]) * self.a12 * self.a3
+    }
+
+    /// The pose of the hand relative to the lower-arm link at zero wrist angles.
+    pub fn zero_offset(&self) -> DAffine3 {
+        self.lower_to_hand_zero
+    }
+
+    /// Both branches of the wrist angles that turn the lower-arm orientation `lower` into the
+    /// hand orientation `hand` (both in the same frame). At the singularity joint 1 takes
+    /// `hint1`. An orientation the wrist cannot reach exactly (possible only when consecutive
+    /// axes are not orthogonal) gives no solution.
+    pub fn solve(&self, lower: &DMat3, hand: &DMat3, hint1: f64) -> WristSolutions {
+        // R(u,t1) R(b2,t2) R(b3,t3) = A0^T L^T H A3^T (A1 A2)^T =: G.
+        let g = self.a0.transpose() * lower.transpose() * *hand * self.a3.transpose() * self.a12.transpose();
+        let (u, v, p) = (self.u, self.b2, self.b3);
+        let q = g * p;
+        let k = u.dot(v);
+        let den = 1.0 - k * k;
+        let (uq, vp) = (u.dot(q), v.dot(p));
+        let alpha = (uq - k * vp) / den;
+        let beta = (vp - k * uq) / den;
+        let uxv = u.cross(v);
+        // gamma^2 three ways; near the singularity gamma is tiny and the direct formula cancels
+        // badly, so take the one that subtracts the smallest term. With |c x u| = |q x u| and
+        // |c x v| = |p x v|: gamma^2 = |q x u|^2 / (1 - k^2) - beta^2 = |p x v|^2 / (1 - k^2) - alpha^2.
+        let s2 = uxv.length_squared();
+        let gamma2 = if beta * beta <= alpha * alpha {
+            q.cross(u).length_squared() / s2 - beta * beta
+        } else {
+            p.cross(v).length_squared() / s2 - alpha * alpha
+        };
+        let gamma2 = if gamma2.is_finite() {
+            gamma2
+        } else {
+            (p.length_squared() - alpha * alpha - beta * beta - 2.0 * alpha * beta * k) / s2
+        };
+        let mut out = WristSolutions { sols: [[0.0; 3]; 2], len: 0, singular: false };
+        if gamma2 < -1e-9 {
+            return out;
+        }
+        let gamma = gamma2.max(0.0).sqrt();
+        let branches: &[f64] = if gamma == 0.0 { &[1.0] } else { &[1.0, -1.0] };
+        for &sign in branches {
+            let c = u * alpha + v * beta + uxv * (gamma * sign);
+            let t2 = subproblem1(v, p, c);
+            // Rotate c to q about u.
+            let cp = c - u * u.dot(c);
+            let qp = q - u * u.dot(q);
+            let singular = cp.length() < 1e-9 || qp.length() < 1e-9;
+            let t1 = if singular { hint1 } else { u.dot(cp.cross(qp)).atan2(cp.dot(qp)) };
+            out.singular |= singular;
+            // The rest of the rotation is about b3.
+            let r1 = rot(u, t1);
+            let r2 = rot(v, t2);
+            let m = r2.transpose() * r1.transpose() * g;
+            let w = p.any_orthonormal_vector();
+            let t3 = p.dot(w.cross(m * w)).atan2(w.dot(m * w));
+            out.sols[out.len as usize] = [wrap(t1), wrap(t2), wrap(t3)];
+            out.len += 1;
+        }
+        out
+    }
+}
+
+fn rot(a: DVec3, t: f64) -> DMat3 {
+    let (s, c) = sin_cos(t);
+    rotation_about(a, s, c)
+}
+
+/// The angle about unit axis `a` that turns `p` into `c` (their components normal to `a`).
+fn subproblem1(a: DVec3, p: DVec3, c: DVec3) -> f64 {
+    let pp = p - a * a.dot(p);
+    let cp = c - a * a.dot(c);
+    a.dot(pp.cross(cp)).atan2(pp.dot(cp))
+}
+
+/// Wraps an angle into (-pi, pi].
+pub fn wrap(t: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let mut x = t % TAU;
+    if x > PI {
+        x -= TAU;
+    } else if x <= -PI {
+        x += TAU;
+    }
+    x
+}
+
+/// The representative of angle `t` (modulo 2 pi) inside `[lower, upper]`, the one closest to
+/// `t` itself, if any.
+pub fn angle_within(t: f64, lower: f64, upper: f64) -> Option<f64> {
+    use std::f64::consts::TAU;
+    if t >= lower && t <= upper {
+        return Some(t);
+    }
+    let mut best: Option<f64> = None;
+    for k in [-2.0, -1.0, 1.0, 2.0] {
+        let x = t + k * TAU;
+        if x >= lower && x <= upper && best.is_none_or(|b| (x - t).abs() < (b - t).abs()) {
+            best = Some(x);
+        }
+    }
+    best
+}

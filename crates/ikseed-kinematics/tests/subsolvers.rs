@@ -1,0 +1,196 @@
+//! Round trips of the analytic sub-solvers: the spherical wrist (random wrist angles -> hand
+//! rotation -> both solutions -> the same rotation, near and at the singularity) and the
+//! parallelogram lifter.
+
+use ikseed_kinematics::glam::{DMat3, DVec3};
+use ikseed_kinematics::math::log3;
+use ikseed_kinematics::testing::{panda, seednoid};
+use ikseed_kinematics::wrist::{angle_within, wrap};
+use ikseed_kinematics::{Chain, Lifter, LoadOptions, Model, ModelError, SphericalWrist};
+use proptest::prelude::*;
+
+fn right_wrist(m: &Model) -> SphericalWrist {
+    SphericalWrist::from_names(
+        m,
+        "r_elbow_link",
+        "r_hand_link",
+        ["r_wrist_y_joint", "r_wrist_r_joint", "r_hand_y_joint"],
+        &[("r_wrist_p_joint", 0.0)],
+    )
+    .unwrap()
+}
+
+/// The hand rotation relative to the lower arm for wrist angles `t`, by the model's own FK.
+fn hand_rotation(m: &Model, t: [f64; 3], names: [&str; 3], lower: &str, hand: &str) -> DMat3 {
+    let named = names.iter().copied().zip(t);
+    let q = m.configuration_from_named(&m.zero_configuration(), named).unwrap();
+    Chain::from_names(m, lower, hand).unwrap().fk(&q).matrix3
+}
+
+fn rot_err(a: &DMat3, b: &DMat3) -> f64 {
+    log3(&(a.transpose() * *b)).length()
+}
+
+fn same_angle(a: f64, b: f64) -> bool {
+    wrap(a - b).abs() < 1e-7
+}
+
+const NAMES: [&str; 3] = ["r_wrist_y_joint", "r_wrist_r_joint", "r_hand_y_joint"];
+
+fn round_trip(t: [f64; 3], expect_original: bool) -> Result<(), TestCaseError> {
+    let m = seednoid();
+    let w = right_wrist(&m);
+    let target = hand_rotation(&m, t, NAMES, "r_elbow_link", "r_hand_link");
+    // The solver's own forward map agrees with the model's FK.
+    prop_assert!(rot_err(&w.forward(t), &target) < 1e-12);
+    // Express both in an arbitrary common frame: the lower arm somewhere in the world.
+    let lower = DMat3::from_euler(glam::EulerRot::ZYX, 0.7, -0.3, 2.1);
+    let sols = w.solve(&lower, &(lower * target), 0.25);
+    prop_assert!(!sols.is_empty());
+    let mut found = false;
+    for s in sols.as_slice() {
+        let r = w.forward(*s);
+        prop_assert!(rot_err(&r, &target) < 1e-9, "solution {s:?} of {t:?}: error {}", rot_err(&r, &target));
+        found |= same_angle(s[0], t[0]) && same_angle(s[1], t[1]) && same_angle(s[2], t[2]);
+    }
+    if expect_original {
+        prop_assert_eq!(sols.len(), 2);
+        prop_assert!(found, "the original angles {t:?} are among {:?}", sols.as_slice());
+        // The two branches of a Z-X-Z wrist: (t1 + pi, -t2, t3 + pi).
+        let [a, b] = [sols.as_slice()[0], sols.as_slice()[1]];
+        prop_assert!(same_angle(a[0] + std::f64::consts::PI, b[0]) && same_angle(-a[1], b[1]));
+    }
+    Ok(())
+}
+
+use ikseed_kinematics::glam;
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(512))]
+
+    #[test]
+    fn wrist_round_trip(t1 in -3.1f64..3.1, t2 in 0.01f64..3.1, sign in prop::bool::ANY, t3 in -3.1f64..3.1) {
+        let t2 = if sign { t2 } else { -t2 };
+        round_trip([t1, t2, t3], true)?;
+    }
+
+    #[test]
+    fn wrist_round_trip_near_singular(t1 in -3.1f64..3.1, e in -1e-6f64..1e-6, t3 in -3.1f64..3.1) {
+        // Near wrist_r = 0 the first and last axes nearly line up; the rotation must still be
+        // reproduced exactly, whatever split of t1 + t3 the solver picks.
+        round_trip([t1, e, t3], false)?;
+    }
+
+    #[test]
+    fn general_wrist_round_trip(t1 in -3.1f64..3.1, t2 in -3.1f64..3.1, t3 in -3.1f64..3.1) {
+        let m = oblique_wrist();
+        let names = ["w1", "w2", "w3"];
+        let w = SphericalWrist::from_names(&m, "arm", "hand", names, &[]).unwrap();
+        let target = hand_rotation(&m, [t1, t2, t3], names, "arm", "hand");
+        let sols = w.solve(&DMat3::IDENTITY, &target, 0.0);
+        prop_assert!(!sols.is_empty());
+        for s in sols.as_slice() {
+            prop_assert!(rot_err(&w.forward(*s), &target) < 1e-9);
+        }
+    }
+
+    #[test]
+    fn lifter_round_trip(a in 0.0f64..1.5707, k in -1.5707f64..0.0) {
+        let m = seednoid();
+        let lifter = Lifter::from_names(&m, "ankle_joint", "knee_joint", "lifter_base_link", "lifter_top_link").unwrap();
+        let (x, z) = lifter.forward(a, k);
+        // Agrees with the model's FK through the mimic joints.
+        let q = m.configuration_from_named(&m.zero_configuration(), [("ankle_joint", a), ("knee_joint", k)]).unwrap();
+        let top = Chain::from_names(&m, "lifter_base_link", "lifter_top_link").unwrap().fk(&q);
+        prop_assert!((top.translation - DVec3::new(x, 0.0, z)).length() < 1e-12);
+        // KINEMATICS.md's closed form.
+        prop_assert!((x + 0.25 * (a.sin() + k.sin())).abs() < 1e-12);
+        prop_assert!((z - 0.225 - 0.25 * (a.cos() + k.cos())).abs() < 1e-12);
+        let sols = lifter.inverse_within_limits(x, z);
+        prop_assert!(sols.iter().any(|&(a2, k2)| (a2 - a).abs() < 1e-7 && (k2 - k).abs() < 1e-7), "{a} {k} -> {sols:?}");
+        for (a2, k2) in lifter.inverse(x, z) {
+            let (x2, z2) = lifter.forward(a2, k2);
+            prop_assert!((x2 - x).abs() < 1e-12 && (z2 - z).abs() < 1e-12);
+        }
+        // Height only: the knee that keeps x at 0 is -ankle.
+        let kn = lifter.knee_for_x(a, 0.0).unwrap();
+        prop_assert!((kn + a).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn wrist_exactly_singular() {
+    for (t1, t3) in [(0.0, 0.0), (0.3, -1.2), (2.9, 2.9)] {
+        round_trip([t1, 0.0, t3], false).unwrap();
+        let m = seednoid();
+        let w = right_wrist(&m);
+        let target = w.forward([t1, 0.0, t3]);
+        let sols = w.solve(&DMat3::IDENTITY, &target, 0.25);
+        assert!(sols.singular);
+        // Joint 1 takes the hint, joint 3 the rest of the turn.
+        assert!(sols.as_slice().iter().any(|s| same_angle(s[0], 0.25) && same_angle(s[2], t1 + t3 - 0.25)));
+    }
+}
+
+#[test]
+fn wrist_centre_is_where_the_axes_meet() {
+    let m = seednoid();
+    let w = right_wrist(&m);
+    // In the lower-arm frame the centre is the wrist_center link's origin (zero pose):
+    let q = m.zero_configuration();
+    let c = Chain::from_names(&m, "r_elbow_link", "r_wrist_center").unwrap().fk(&q).translation;
+    assert!((w.center_in_lower_arm() - c).length() < 1e-12);
+    // and in the hand frame it is 0.04 m up the hand's z axis.
+    assert!((w.center_in_hand() - DVec3::new(0.0, 0.0, 0.04)).length() < 1e-12);
+}
+
+#[test]
+fn panda_last_joints_are_not_a_spherical_wrist() {
+    let m = panda();
+    let err = SphericalWrist::from_names(
+        &m,
+        "panda_link4",
+        "panda_link7",
+        ["panda_joint5", "panda_joint6", "panda_joint7"],
+        &[],
+    )
+    .unwrap_err();
+    assert!(matches!(err, ModelError::Mechanism(ref s) if s.contains("not a spherical wrist")), "{err}");
+    // A joint on the path that is neither a wrist joint nor held is named.
+    let m = seednoid();
+    let err = SphericalWrist::from_names(&m, "r_elbow_link", "r_hand_link", NAMES, &[]).unwrap_err();
+    assert!(err.to_string().contains("r_wrist_p_joint"), "{err}");
+}
+
+#[test]
+fn lifter_rejects_other_mechanisms() {
+    let m = seednoid();
+    let err = Lifter::from_names(&m, "waist_y_joint", "waist_p_joint", "waist_link", "hip_center").unwrap_err();
+    assert!(err.to_string().contains("parallelogram"), "{err}");
+}
+
+#[test]
+fn angle_helpers() {
+    use std::f64::consts::PI;
+    assert!((wrap(3.0 * PI) - PI).abs() < 1e-12);
+    assert!((wrap(-PI) - PI).abs() < 1e-12);
+    assert_eq!(angle_within(0.5, 0.0, 1.0), Some(0.5));
+    assert!((angle_within(0.5 - 2.0 * PI, 0.0, 1.0).unwrap() - 0.5).abs() < 1e-12);
+    assert_eq!(angle_within(2.0, -1.0, 1.0), None);
+}
+
+/// A wrist with oblique, non-orthogonal axes meeting at (0.1, 0, 0.3) of `arm`.
+fn oblique_wrist() -> Model {
+    let urdf = r#"<robot name="oblique">
+  <link name="arm"/><link name="w1l"/><link name="w2l"/><link name="w3l"/><link name="hand"/>
+  <joint name="w1" type="continuous"><parent link="arm"/><child link="w1l"/>
+    <origin xyz="0.1 0 0.3" rpy="0.2 0.1 0"/><axis xyz="0 0.2 1"/></joint>
+  <joint name="w2" type="continuous"><parent link="w1l"/><child link="w2l"/>
+    <origin xyz="0 0 0" rpy="0 0 0.7"/><axis xyz="1 0 0"/></joint>
+  <joint name="w3" type="continuous"><parent link="w2l"/><child link="w3l"/>
+    <axis xyz="0 1 0.1"/></joint>
+  <joint name="flange" type="fixed"><parent link="w3l"/><child link="hand"/>
+    <origin xyz="0 0 0.05" rpy="0.3 0 0"/></joint>
+</robot>"#;
+    Model::from_urdf_str(urdf, &LoadOptions::default()).unwrap()
+}
