@@ -9,18 +9,18 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ModelError {
-    /// The error happened while loading the named file.
-    #[error("{}: {source}", path.display())]
+    /// The error happened while loading the named file. (Its message includes the inner
+    /// error's, so it reports no separate `source`.)
+    #[error("{}: {error}", path.display())]
     InFile {
         /// The URDF file.
         path: PathBuf,
         /// What went wrong in it.
-        #[source]
-        source: Box<ModelError>,
+        error: Box<ModelError>,
     },
     /// The file could not be read.
     #[error("cannot read the file: {0}")]
-    Io(#[from] std::io::Error),
+    Io(std::io::Error),
     /// The XML is not a URDF `urdf-rs` can read (malformed XML, a missing required attribute,
     /// a number that does not parse).
     #[error("malformed URDF: {0}")]
@@ -141,13 +141,13 @@ pub enum ModelError {
 impl ModelError {
     /// Wraps this error with the path of the file it came from.
     pub fn in_file(self, path: impl Into<PathBuf>) -> Self {
-        ModelError::InFile { path: path.into(), source: Box::new(self) }
+        ModelError::InFile { path: path.into(), error: Box::new(self) }
     }
 
     /// The error without its file context.
     pub fn root(&self) -> &ModelError {
         match self {
-            ModelError::InFile { source, .. } => source.root(),
+            ModelError::InFile { error, .. } => error.root(),
             e => e,
         }
     }

@@ -1,0 +1,89 @@
+//! `ikseed fk`: poses of links for rows of joint values, at full precision.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use ikseed::kinematics::math::pose_to_xyz_quat;
+use ikseed::kinematics::{Chain, Model};
+
+use crate::io::{Table, VirtualBaseArg, load_robot, num, write_atomic};
+
+/// Forward kinematics of links for rows of joint values.
+///
+/// The joints CSV has a header naming variables (URDF joint names) and one row per
+/// configuration; variables it does not name are 0. For each row the output has
+/// `x,y,z,qx,qy,qz,qw` of every link, in the order given, in the root frame of the model
+/// (`world` for the bundled Seednoid), printed so that every number reads back to the same bits.
+#[derive(Debug, Args)]
+pub struct FkArgs {
+    /// The robot's URDF.
+    #[arg(long, value_name = "URDF")]
+    pub robot: PathBuf,
+    /// Links whose poses to print, comma-separated.
+    #[arg(long, value_name = "L1,L2,...", value_delimiter = ',', required = true)]
+    pub links: Vec<String>,
+    /// CSV of joint values: a header of variable names, one configuration per row.
+    #[arg(long, value_name = "CSV")]
+    pub joints: PathBuf,
+    /// Add a virtual mobile base in front of the URDF's root link.
+    #[arg(long, value_enum, default_value_t = VirtualBaseArg::None)]
+    pub virtual_base: VirtualBaseArg,
+    /// Write the CSV to this file (atomically) instead of standard output.
+    #[arg(long, value_name = "CSV")]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs `ikseed fk`.
+pub fn run(args: FkArgs) -> Result<()> {
+    let model = load_robot(&args.robot, args.virtual_base)?;
+    let table = Table::read(&args.joints)?;
+    let text = fk_csv(&model, &args.links, &table)?;
+    match &args.out {
+        Some(p) => write_atomic(p, text.as_bytes()),
+        None => {
+            print!("{text}");
+            Ok(())
+        }
+    }
+}
+
+/// The output CSV of `ikseed fk` for a table of joint values.
+pub fn fk_csv(model: &Model, links: &[String], table: &Table) -> Result<String> {
+    let chains = links
+        .iter()
+        .map(|l| {
+            let id =
+                model.link_id(l).with_context(|| format!("--links: the robot '{}' has no link '{l}'", model.name()))?;
+            Ok(Chain::from_root(model, id)?)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let vars = table
+        .header
+        .iter()
+        .map(|h| {
+            model.variable_id(h).map_err(anyhow::Error::from).with_context(|| {
+                format!(
+                    "{}: column '{h}' is not a joint variable of the robot '{}'",
+                    table.path.display(),
+                    model.name()
+                )
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut out = String::new();
+    let cols: Vec<String> =
+        links.iter().flat_map(|l| ["x", "y", "z", "qx", "qy", "qz", "qw"].map(|c| format!("{l}_{c}"))).collect();
+    out.push_str(&cols.join(","));
+    out.push('\n');
+    let mut q = model.zero_configuration();
+    for row in &table.rows {
+        for (v, &x) in vars.iter().zip(row) {
+            q[v.index()] = x;
+        }
+        let cells: Vec<String> = chains.iter().flat_map(|c| pose_to_xyz_quat(&c.fk(&q)).into_iter().map(num)).collect();
+        writeln!(out, "{}", cells.join(",")).expect("writing to a String");
+    }
+    Ok(out)
+}

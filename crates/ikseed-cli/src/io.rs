@@ -1,0 +1,177 @@
+//! File helpers of the command line: numeric CSV tables with precise errors, robot loading, and
+//! atomic writes (a temporary file in the target's directory, then a rename).
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use ikseed::kinematics::{LoadOptions, Model, VirtualBase};
+
+/// A CSV file of numbers with a header row.
+#[derive(Debug, Clone)]
+pub struct Table {
+    /// The file it came from (for error messages).
+    pub path: PathBuf,
+    /// The column names.
+    pub header: Vec<String>,
+    /// The rows, each as long as the header.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Table {
+    /// Reads a CSV file whose first line names the columns and whose other lines are numbers.
+    /// Blank lines and lines starting with `#` are skipped.
+    pub fn read(path: &Path) -> Result<Table> {
+        let text = fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses CSV text (see [`Table::read`]); `path` names the source in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Table> {
+        let mut lines =
+            text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+        let Some((_, head)) = lines.next() else {
+            bail!("{}: the file is empty (expected a header line)", path.display());
+        };
+        let header: Vec<String> = head.split(',').map(|s| s.trim().to_string()).collect();
+        for (i, h) in header.iter().enumerate() {
+            if h.is_empty() {
+                bail!("{}: line 1: column {} has an empty name", path.display(), i + 1);
+            }
+            if header[..i].contains(h) {
+                bail!("{}: line 1: column '{h}' appears twice", path.display());
+            }
+        }
+        let mut rows = Vec::new();
+        for (n, line) in lines {
+            let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+            if cells.len() != header.len() {
+                bail!(
+                    "{}: line {}: {} values, but the header has {} columns",
+                    path.display(),
+                    n + 1,
+                    cells.len(),
+                    header.len()
+                );
+            }
+            let row = cells
+                .iter()
+                .zip(&header)
+                .map(|(c, h)| {
+                    c.parse::<f64>().with_context(|| {
+                        format!("{}: line {}: column '{h}': '{c}' is not a number", path.display(), n + 1)
+                    })
+                })
+                .collect::<Result<Vec<f64>>>()?;
+            rows.push(row);
+        }
+        Ok(Table { path: path.to_path_buf(), header, rows })
+    }
+
+    /// The index of a column, or an error naming the file and the column.
+    pub fn column(&self, name: &str) -> Result<usize> {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .with_context(|| format!("{}: no column '{name}'", self.path.display()))
+    }
+}
+
+/// Writes `bytes` to `path` atomically: into a temporary file beside it, then renamed over it, so
+/// that a reader never sees a half-written file and a failure leaves any old file intact.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let name = path.file_name().with_context(|| format!("{} is not a file name", path.display()))?;
+    let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
+    let write = || -> std::io::Result<()> {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        fs::rename(&tmp, path)
+    };
+    write().map_err(|e| {
+        let _ = fs::remove_file(&tmp);
+        anyhow::Error::new(e).context(format!("cannot write {}", path.display()))
+    })
+}
+
+/// The `--virtual-base` choices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum VirtualBaseArg {
+    /// No virtual base (use the URDF as it is).
+    None,
+    /// x, y and theta in front of the root link.
+    Planar,
+    /// x, y, z and theta in front of the root link.
+    XyzTheta,
+}
+
+/// Loads a URDF with the given virtual-base option.
+pub fn load_robot(path: &Path, vb: VirtualBaseArg) -> Result<Model> {
+    let virtual_base = match vb {
+        VirtualBaseArg::None => None,
+        VirtualBaseArg::Planar => Some(VirtualBase::planar()),
+        VirtualBaseArg::XyzTheta => Some(VirtualBase::xyz_theta()),
+    };
+    Ok(Model::from_urdf_file(path, &LoadOptions { virtual_base })?)
+}
+
+/// Formats an `f64` so that it reads back to the same bits (Rust's shortest round-trip form).
+pub fn num(x: f64) -> String {
+    format!("{x:?}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Result<Table> {
+        Table::parse(s, Path::new("t.csv"))
+    }
+
+    #[test]
+    fn tables_parse_and_errors_name_line_and_column() {
+        let t = parse("# comment\na, b\n1, 2.5\n\n-3,4e-3\n").unwrap();
+        assert_eq!(t.header, ["a", "b"]);
+        assert_eq!(t.rows, vec![vec![1.0, 2.5], vec![-3.0, 4e-3]]);
+        assert_eq!(t.column("b").unwrap(), 1);
+        let e = t.column("c").unwrap_err().to_string();
+        assert!(e.contains("t.csv") && e.contains("'c'"), "{e}");
+        for (text, want) in [
+            ("", "empty"),
+            ("a,a\n1,2\n", "twice"),
+            ("a,b\n1\n", "line 2: 1 values"),
+            ("a,b\n1,x\n", "line 2: column 'b': 'x'"),
+            ("a,,b\n", "empty name"),
+        ] {
+            let e = format!("{:#}", parse(text).unwrap_err());
+            assert!(e.contains(want), "{text:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn atomic_write_replaces_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("sub/out.txt");
+        write_atomic(&p, b"one").unwrap();
+        write_atomic(&p, b"two").unwrap();
+        assert_eq!(fs::read_to_string(&p).unwrap(), "two");
+        let names: Vec<_> = fs::read_dir(p.parent().unwrap()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names.len(), 1, "{names:?}");
+        // A directory in the way is an error that names the path.
+        let e = write_atomic(dir.path(), b"x").unwrap_err();
+        assert!(format!("{e:#}").contains(&dir.path().display().to_string()));
+    }
+
+    #[test]
+    fn numbers_round_trip() {
+        for x in [0.1, 1.0 / 3.0, -2.5e-300, 123456789.123456789] {
+            assert_eq!(num(x).parse::<f64>().unwrap().to_bits(), x.to_bits());
+        }
+    }
+}

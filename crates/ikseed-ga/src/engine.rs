@@ -1,0 +1,280 @@
+//! The generation loop: initial population, selection, crossover, mutation, elitism, parallel
+//! fitness evaluation, stop criteria and the per-generation callback.
+
+use std::ops::ControlFlow;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::GaError;
+use crate::config::{GaConfig, MutationGenes};
+use crate::operators::{crossover, is_better, mutate, select, sort_best_first, uniform};
+
+/// A validated genetic-algorithm configuration, ready to run any number of times.
+///
+/// The algorithm maximises the fitness; a NaN fitness counts as worse than any other value.
+#[derive(Debug, Clone)]
+pub struct Ga {
+    config: GaConfig,
+    /// The fixed number of genes mutated per child, if the mutation is not per-gene random.
+    mutation_count: Option<usize>,
+    /// The per-gene mutation probability, used when `mutation_count` is `None`.
+    mutation_probability: f64,
+}
+
+/// What the per-generation callback learns after each generation.
+#[derive(Debug, Clone, Copy)]
+#[non_exhaustive]
+pub struct GenerationReport<'a> {
+    /// The generation just evaluated: 0 for the initial population, then 1 to
+    /// [`GaConfig::generations`].
+    pub generation: usize,
+    /// The best fitness found so far, in this generation or an earlier one.
+    pub best_fitness: f64,
+    /// The genes of the best individual found so far.
+    pub best_genes: &'a [f64],
+    /// The generation in which the best individual so far was first found.
+    pub best_generation: usize,
+    /// The best fitness in this generation's population (equal to `best_fitness` with elitism).
+    pub generation_best_fitness: f64,
+    /// The number of fitness evaluations so far.
+    pub evaluations: usize,
+}
+
+/// Why a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum StopReason {
+    /// All configured generations ran.
+    Completed,
+    /// [`GaConfig::stall_generations`] generations in a row did not improve the best fitness.
+    Stalled,
+    /// The per-generation callback returned [`ControlFlow::Break`].
+    Callback,
+}
+
+/// The outcome of a run.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct GaResult {
+    /// The genes of the best individual found.
+    pub best_genes: Vec<f64>,
+    /// Its fitness.
+    pub best_fitness: f64,
+    /// The generation in which it was first found (0 is the initial population).
+    pub best_generation: usize,
+    /// The best fitness of every generation's population, the initial population first (so it
+    /// holds `generations + 1` values, like PyGAD's `best_solutions_fitness`).
+    pub history: Vec<f64>,
+    /// The number of fitness evaluations.
+    pub evaluations: usize,
+    /// The number of generations run after the initial population.
+    pub generations: usize,
+    /// Why the run ended.
+    pub stop: StopReason,
+}
+
+impl Ga {
+    /// Validates `config` and returns a runnable genetic algorithm.
+    ///
+    /// # Errors
+    ///
+    /// Returns the [`GaError`] of the first invalid setting (see [`GaConfig::validate`]).
+    pub fn new(config: GaConfig) -> Result<Self, GaError> {
+        config.validate()?;
+        let mutation_count = config.mutation_genes.count(config.genes());
+        let mutation_probability = match config.mutation_genes {
+            MutationGenes::Probability(p) => p,
+            _ => 0.0,
+        };
+        Ok(Self { config, mutation_count, mutation_probability })
+    }
+
+    /// Returns the configuration.
+    #[must_use]
+    pub fn config(&self) -> &GaConfig {
+        &self.config
+    }
+
+    /// Runs the algorithm, maximising `fitness`, evaluated in parallel on the current rayon pool.
+    pub fn run<F>(&self, fitness: F) -> GaResult
+    where
+        F: Fn(&[f64]) -> f64 + Sync,
+    {
+        self.run_with_callback(|| (), |(): &mut (), genes| fitness(genes), |_| ControlFlow::Continue(()))
+    }
+
+    /// Runs the algorithm with a fitness function that keeps scratch space made by `init`.
+    ///
+    /// The scratch values are created lazily, at most a few per rayon thread for the whole run
+    /// (four times the pool's thread count at most), and reused across generations; each is used
+    /// by one thread at a time. The fitness must not depend on what earlier calls left in the
+    /// scratch, or the determinism guarantee is lost.
+    pub fn run_with_scratch<S, I, F>(&self, init: I, fitness: F) -> GaResult
+    where
+        S: Send,
+        I: Fn() -> S + Sync,
+        F: Fn(&mut S, &[f64]) -> f64 + Sync,
+    {
+        self.run_with_callback(init, fitness, |_| ControlFlow::Continue(()))
+    }
+
+    /// Runs the algorithm like [`Ga::run_with_scratch`], and calls `callback` on the calling
+    /// thread after the evaluation of each generation, the initial population (generation 0)
+    /// included; the run stops early when `callback` returns [`ControlFlow::Break`].
+    pub fn run_with_callback<S, I, F, C>(&self, init: I, fitness: F, mut callback: C) -> GaResult
+    where
+        S: Send,
+        I: Fn() -> S + Sync,
+        F: Fn(&mut S, &[f64]) -> f64 + Sync,
+        C: FnMut(&GenerationReport<'_>) -> ControlFlow<()>,
+    {
+        let c = &self.config;
+        let n = c.genes();
+        let population = c.population;
+        let elitism = c.elitism;
+        let offspring = population - elitism;
+        let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
+
+        // The initial population: the given individuals first, then uniform within the bounds,
+        // individual after individual, gene after gene.
+        let mut genes = vec![0.0; population * n];
+        for (i, individual) in genes.chunks_exact_mut(n).enumerate() {
+            if let Some(given) = c.initial.get(i) {
+                individual.copy_from_slice(given);
+            } else {
+                for (x, &(lo, hi)) in individual.iter_mut().zip(&c.bounds) {
+                    *x = uniform(&mut rng, lo, hi);
+                }
+            }
+        }
+        let mut fitness_of = vec![f64::NAN; population];
+        let slot_count = (4 * rayon::current_num_threads()).clamp(1, population);
+        let mut slots: Vec<Option<S>> = (0..slot_count).map(|_| None).collect();
+        evaluate(&mut slots, &init, &fitness, n, &genes, &mut fitness_of);
+        let mut evaluations = population;
+
+        // Every buffer of the loop, allocated once.
+        let mut next_genes = vec![0.0; population * n];
+        let mut next_fitness = vec![f64::NAN; population];
+        let mut order: Vec<usize> = (0..population).collect();
+        let mut rank = vec![0; population];
+        let mut parents = vec![0; c.parents];
+        let mut gene_scratch = vec![0; n];
+        // Capped so that a huge generation count with an early stop cannot exhaust memory.
+        let mut history = Vec::with_capacity(c.generations.min(1 << 16) + 1);
+
+        sort_best_first(&mut order, &fitness_of);
+        let mut best_fitness = fitness_of[order[0]];
+        let mut best_genes = individual(&genes, n, order[0]).to_vec();
+        let mut best_generation = 0;
+        history.push(best_fitness);
+        let report = GenerationReport {
+            generation: 0,
+            best_fitness,
+            best_genes: &best_genes,
+            best_generation,
+            generation_best_fitness: best_fitness,
+            evaluations,
+        };
+        let mut stop = StopReason::Completed;
+        let mut completed = 0;
+        if callback(&report).is_break() {
+            stop = StopReason::Callback;
+        }
+
+        let mut stall = 0;
+        let mut generation = 0;
+        while stop == StopReason::Completed && generation < c.generations {
+            generation += 1;
+            for (position, &i) in order.iter().enumerate() {
+                rank[i] = position;
+            }
+            select(c.selection, &order, &rank, &mut rng, &mut parents);
+
+            // The elites, best first, keep their genes and their fitness.
+            for (e, &i) in order[..elitism].iter().enumerate() {
+                next_genes[e * n..(e + 1) * n].copy_from_slice(individual(&genes, n, i));
+                next_fitness[e] = fitness_of[i];
+            }
+            for k in 0..offspring {
+                let p1 = individual(&genes, n, parents[k % parents.len()]);
+                let p2 = individual(&genes, n, parents[(k + 1) % parents.len()]);
+                let child = &mut next_genes[(elitism + k) * n..(elitism + k + 1) * n];
+                crossover(c.crossover, p1, p2, &c.bounds, &mut rng, child);
+                mutate(
+                    c.mutation,
+                    self.mutation_count,
+                    self.mutation_probability,
+                    &c.bounds,
+                    &mut rng,
+                    &mut gene_scratch,
+                    child,
+                );
+            }
+            evaluate(&mut slots, &init, &fitness, n, &next_genes[elitism * n..], &mut next_fitness[elitism..]);
+            evaluations += offspring;
+            std::mem::swap(&mut genes, &mut next_genes);
+            std::mem::swap(&mut fitness_of, &mut next_fitness);
+
+            sort_best_first(&mut order, &fitness_of);
+            let generation_best = fitness_of[order[0]];
+            history.push(generation_best);
+            if is_better(generation_best, best_fitness) {
+                best_fitness = generation_best;
+                best_genes.copy_from_slice(individual(&genes, n, order[0]));
+                best_generation = generation;
+                stall = 0;
+            } else {
+                stall += 1;
+            }
+            completed = generation;
+            let report = GenerationReport {
+                generation,
+                best_fitness,
+                best_genes: &best_genes,
+                best_generation,
+                generation_best_fitness: generation_best,
+                evaluations,
+            };
+            if callback(&report).is_break() {
+                stop = StopReason::Callback;
+            } else if c.stall_generations.is_some_and(|k| stall >= k) {
+                stop = StopReason::Stalled;
+            }
+        }
+
+        GaResult { best_genes, best_fitness, best_generation, history, evaluations, generations: completed, stop }
+    }
+}
+
+/// Returns the genes of individual `i` of a flat population of `n` genes per individual.
+fn individual(genes: &[f64], n: usize, i: usize) -> &[f64] {
+    &genes[i * n..(i + 1) * n]
+}
+
+/// Evaluates the flat population `genes` (of `n` genes per individual) into `out`, in parallel.
+///
+/// The individuals are cut into at most `slots.len()` contiguous chunks, each evaluated by one
+/// task with its own scratch slot (created on first use); every fitness lands at its
+/// individual's index, so the result does not depend on the number of threads.
+fn evaluate<S, I, F>(slots: &mut [Option<S>], init: &I, fitness: &F, n: usize, genes: &[f64], out: &mut [f64])
+where
+    S: Send,
+    I: Fn() -> S + Sync,
+    F: Fn(&mut S, &[f64]) -> f64 + Sync,
+{
+    if out.is_empty() {
+        return;
+    }
+    let per_chunk = out.len().div_ceil(slots.len());
+    out.par_chunks_mut(per_chunk).zip(genes.par_chunks(per_chunk * n)).zip(slots.par_iter_mut()).for_each(
+        |((out, genes), slot)| {
+            let scratch = slot.get_or_insert_with(init);
+            for (o, g) in out.iter_mut().zip(genes.chunks_exact(n)) {
+                *o = fitness(scratch, g);
+            }
+        },
+    );
+}
