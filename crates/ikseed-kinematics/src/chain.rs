@@ -8,19 +8,53 @@
 use glam::{DAffine3, DMat3, DVec3};
 
 use crate::error::ModelError;
-use crate::math::{is_identity, rotation_about, sin_cos};
+use crate::math::{rotation_about, sin_cos_batch};
 use crate::model::{Axis, LinkId, Model, Motion, VarId};
 
-/// One moving joint of a chain: `pose = previous * pre * motion(scale * q[var] + offset)`.
+/// One moving joint of a chain, in the chain's *folded* frames.
+///
+/// A URDF chain is `R_i = R_{i-1} P_i Rot(a_i, x_i)`, `p_i = p_{i-1} + R_{i-1} t_i`, with
+/// constant origin rotations `P_i`. With `D_i = P_1 ... P_i` and `R_i = V_i D_i` this becomes
+/// `V_i = V_{i-1} Rot(D_i a_i, x_i)` and `p_i = p_{i-1} + V_{i-1} (D_{i-1} t_i)`: no constant
+/// rotation is left in the loop, and where `D_i` is a signed permutation (origins that are quarter
+/// turns, as in most URDFs) every axis `D_i a_i` is a coordinate axis. The last `D` folds into the
+/// tail.
 #[derive(Clone, Debug)]
 struct ChainJoint {
-    pre_rot: DMat3,
+    /// `D_{i-1} t_i`.
     pre_trans: DVec3,
-    pre_rot_identity: bool,
+    /// Which components of `pre_trans` are non-zero (bits 0, 1, 2).
+    trans_mask: u8,
     motion: Motion,
     var: u32,
     scale: f64,
     offset: f64,
+}
+
+/// Snaps components within 1e-12 of 0 or +-1 to those values: the rotation of rpy = (pi/2, 0, 0)
+/// has "zeros" of 6e-17, which would otherwise turn coordinate axes into general ones. The change
+/// is below the rounding of the matrix's other entries.
+fn snap_vec(v: DVec3) -> DVec3 {
+    let f = |x: f64| {
+        if x.abs() < 1e-12 {
+            0.0
+        } else if (x.abs() - 1.0).abs() < 1e-12 {
+            x.signum()
+        } else {
+            x
+        }
+    };
+    DVec3::new(f(v.x), f(v.y), f(v.z))
+}
+
+/// A rotation snapped to an exact signed permutation when it is within 1e-12 of one; otherwise
+/// unchanged.
+fn snap_rotation(m: DMat3) -> DMat3 {
+    let s = DMat3::from_cols(snap_vec(m.x_axis), snap_vec(m.y_axis), snap_vec(m.z_axis));
+    let is_perm = [s.x_axis, s.y_axis, s.z_axis]
+        .iter()
+        .all(|c| c.to_array().iter().filter(|x| **x != 0.0).count() == 1 && c.abs().max_element() == 1.0);
+    if is_perm && s.determinant() == 1.0 { s } else { m }
 }
 
 /// Which frame a Jacobian's rows are expressed in. The reference point is always the tip (with
@@ -161,24 +195,37 @@ impl Chain {
         let mut joints = Vec::new();
         let mut acc = DAffine3::IDENTITY;
         let mut variables = Vec::new();
+        // The cumulative constant rotation D (see `ChainJoint`).
+        let mut d = DMat3::IDENTITY;
         for &i in &path {
             let node = &model.nodes[i as usize];
             acc *= node.origin;
             if node.motion == Motion::Fixed {
                 continue;
             }
+            let t = snap_vec(d * acc.translation);
+            d = snap_rotation(d * acc.matrix3);
+            let axis = match node.motion {
+                Motion::Rot(a) | Motion::Trans(a) => a.vector(),
+                Motion::Fixed => continue,
+            };
+            let (b, sign) = Axis::classify(snap_vec(d * axis));
+            let motion = match node.motion {
+                Motion::Rot(_) => Motion::Rot(b),
+                _ => Motion::Trans(b),
+            };
             joints.push(ChainJoint {
-                pre_rot: acc.matrix3,
-                pre_trans: acc.translation,
-                pre_rot_identity: is_identity(&acc.matrix3),
-                motion: node.motion,
+                pre_trans: t,
+                trans_mask: (t.x != 0.0) as u8 | ((t.y != 0.0) as u8) << 1 | ((t.z != 0.0) as u8) << 2,
+                motion,
                 var: node.coord.var,
-                scale: node.coord.scale,
-                offset: node.coord.offset,
+                scale: node.coord.scale * sign,
+                offset: node.coord.offset * sign,
             });
             variables.push(VarId(node.coord.var));
             acc = DAffine3::IDENTITY;
         }
+        let acc = DAffine3::from_mat3_translation(d * acc.matrix3, d * acc.translation);
         variables.sort();
         variables.dedup();
         Ok(Chain {
@@ -239,16 +286,43 @@ impl Chain {
         self.num_model_vars
     }
 
+    /// Walks the chain: for each joint, computes its value, sine and cosine (a block of joints at
+    /// a time, so that the trigonometry runs four lanes wide), applies the step and calls
+    /// `visit(joint, r, p)` with the frame after the joint's motion.
     #[inline(always)]
-    fn step(j: &ChainJoint, q: &[f64], r: &mut DMat3, p: &mut DVec3) {
-        *p += *r * j.pre_trans;
-        if !j.pre_rot_identity {
-            *r = *r * j.pre_rot;
+    fn walk(&self, q: &[f64], r: &mut DMat3, p: &mut DVec3, mut visit: impl FnMut(&ChainJoint, &DMat3, &DVec3)) {
+        const BLOCK: usize = 16;
+        let mut xs = [0.0f64; BLOCK];
+        let mut ss = [0.0f64; BLOCK];
+        let mut cs = [0.0f64; BLOCK];
+        for block in self.joints.chunks(BLOCK) {
+            let n = block.len();
+            for (x, j) in xs.iter_mut().zip(block) {
+                *x = j.scale * q[j.var as usize] + j.offset;
+            }
+            sin_cos_batch(&xs[..n], &mut ss[..n], &mut cs[..n]);
+            for (k, j) in block.iter().enumerate() {
+                Self::step(j, xs[k], ss[k], cs[k], r, p);
+                visit(j, r, p);
+            }
         }
-        let x = j.scale * q[j.var as usize] + j.offset;
+    }
+
+    #[inline(always)]
+    fn step(j: &ChainJoint, x: f64, s: f64, c: f64, r: &mut DMat3, p: &mut DVec3) {
+        // p += r * t, skipping zero components (most URDF origins have one or two).
+        let t = j.pre_trans;
+        if j.trans_mask & 1 != 0 {
+            *p += r.x_axis * t.x;
+        }
+        if j.trans_mask & 2 != 0 {
+            *p += r.y_axis * t.y;
+        }
+        if j.trans_mask & 4 != 0 {
+            *p += r.z_axis * t.z;
+        }
         match j.motion {
             Motion::Rot(axis) => {
-                let (s, c) = sin_cos(x);
                 match axis {
                     Axis::X => {
                         let (y, z) = (r.y_axis, r.z_axis);
@@ -307,9 +381,7 @@ impl Chain {
         assert!(q.len() >= self.num_model_vars, "configuration length");
         let mut r = DMat3::IDENTITY;
         let mut p = DVec3::ZERO;
-        for j in &self.joints {
-            Self::step(j, q, &mut r, &mut p);
-        }
+        self.walk(q, &mut r, &mut p, |_, _, _| {});
         DAffine3::from_mat3_translation(r * self.tail.matrix3, p + r * self.tail.translation)
     }
 
@@ -333,17 +405,16 @@ impl Chain {
         let mut p = DVec3::ZERO;
         // Pass 1: angular parts and the moments -s (z x p_j); the lever to the tip is added once
         // the tip is known (linear = (sum s z) x p_tip - sum s (z x p_j)).
-        for j in &self.joints {
-            Self::step(j, q, &mut r, &mut p);
+        self.walk(q, &mut r, &mut p, |j, r, p| {
             let c = cols.col_of[j.var as usize];
             if c == NO_COL {
-                continue;
+                return;
             }
-            let z = Self::axis_dir(j, &r) * j.scale;
+            let z = Self::axis_dir(j, r) * j.scale;
             let col = &mut out[c as usize];
             match j.motion {
                 Motion::Rot(_) => {
-                    let m = z.cross(p);
+                    let m = z.cross(*p);
                     col[0] -= m.x;
                     col[1] -= m.y;
                     col[2] -= m.z;
@@ -358,7 +429,7 @@ impl Chain {
                 }
                 Motion::Fixed => {}
             }
-        }
+        });
         let tip = DAffine3::from_mat3_translation(r * self.tail.matrix3, p + r * self.tail.translation);
         let pt = tip.translation;
         let rot = match frame {

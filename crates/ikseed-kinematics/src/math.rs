@@ -39,18 +39,13 @@ fn kernel_sin(x: f64) -> f64 {
 
 #[inline(always)]
 fn kernel_cos(x: f64) -> f64 {
+    // FreeBSD msun's k_cos.c: branch-free, w + ((1 - w) - hz) recovers the rounding of 1 - z/2.
     let z = x * x;
-    let r = z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
-    let ax = x.abs();
-    if ax < 0.3 {
-        1.0 - (0.5 * z - z * r)
-    } else {
-        // Split 1 - z/2 so that the subtraction stays exact (fdlibm's `qx` trick).
-        let qx = if ax > 0.781_25 { 0.281_25 } else { 0.25 * z };
-        let hz = 0.5 * z - qx;
-        let a = 1.0 - qx;
-        a - (hz - z * r)
-    }
+    let w = z * z;
+    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    w + (((1.0 - w) - hz) + z * r)
 }
 
 /// Sine and cosine of `x` at once, within about one ulp of `f64::sin`/`f64::cos`.
@@ -72,11 +67,130 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let r = ((x - kf * PIO2_1) - kf * PIO2_2) - kf * PIO2_3;
     let s = kernel_sin(r);
     let c = kernel_cos(r);
-    match (kf as i64) & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
+    // Quadrant without branches (random joint angles make a `match` mispredict): swap on odd
+    // quadrants, then flip the signs with the quadrant's bits.
+    let k = kf as i64 as u64;
+    let odd = k & 1 != 0;
+    let (s1, c1) = if odd { (c, s) } else { (s, c) };
+    let sin = f64::from_bits(s1.to_bits() ^ ((k & 2) << 62));
+    let cos = f64::from_bits(c1.to_bits() ^ ((k.wrapping_add(1) & 2) << 62));
+    (sin, cos)
+}
+
+/// Sine and cosine of every element of `x`, written into `sin` and `cos` (same accuracy as
+/// [`sin_cos`]). On x86-64 processors with AVX2 and FMA (detected at run time) four angles are
+/// computed at once; elsewhere this is a loop over [`sin_cos`].
+///
+/// # Panics
+/// If the three slices differ in length.
+#[inline]
+pub fn sin_cos_batch(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
+    assert!(x.len() == sin.len() && x.len() == cos.len(), "sin_cos_batch: slice lengths differ");
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+            unsafe { avx2::sin_cos_batch(x, sin, cos) };
+            return;
+        }
+    }
+    sin_cos_batch_scalar(x, sin, cos);
+}
+
+/// The portable version of [`sin_cos_batch`].
+pub fn sin_cos_batch_scalar(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
+    for ((&x, s), c) in x.iter().zip(sin.iter_mut()).zip(cos.iter_mut()) {
+        (*s, *c) = sin_cos(x);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    use super::*;
+
+    /// Four lanes of [`sin_cos`](super::sin_cos): the same reduction and kernels, with fused
+    /// multiply-adds; lanes outside [-1e5, 1e5] or not finite fall back to the scalar path.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn sin_cos_batch(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
+        let n = x.len().min(sin.len()).min(cos.len());
+        let mut i = 0;
+        while i < n {
+            let m = (n - i).min(4);
+            let mut lane = [0.0f64; 4];
+            for k in 0..m {
+                lane[k] = x[i + k];
+            }
+            let mut s = [0.0f64; 4];
+            let mut c = [0.0f64; 4];
+            // SAFETY: the arrays are 4 f64 long; unaligned loads and stores are used.
+            let all_small = unsafe { kernel4(&lane, &mut s, &mut c) };
+            for k in 0..m {
+                sin[i + k] = s[k];
+                cos[i + k] = c[k];
+            }
+            if !all_small {
+                for k in 0..m {
+                    if !(lane[k].abs() <= 1e5) {
+                        (sin[i + k], cos[i + k]) = lane[k].sin_cos();
+                    }
+                }
+            }
+            i += 4;
+        }
+    }
+
+    /// Returns false when a lane is outside [-1e5, 1e5] or not finite (its results are then
+    /// meaningless and the caller recomputes it).
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn kernel4(x: &[f64; 4], s_out: &mut [f64; 4], c_out: &mut [f64; 4]) -> bool {
+        let set = |v: f64| _mm256_set1_pd(v);
+        // SAFETY: 4 f64 are read from and written to arrays of 4 f64.
+        let xv = unsafe { _mm256_loadu_pd(x.as_ptr()) };
+        let abs = _mm256_andnot_pd(set(-0.0), xv);
+        let small = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(abs, set(1e5))) == 0b1111;
+        let t = _mm256_fmadd_pd(xv, set(FRAC_2_PI), set(ROUND_MAGIC));
+        // The low mantissa bits of `t` hold the rounded quadrant number.
+        let kbits = _mm256_castpd_si256(t);
+        let kf = _mm256_sub_pd(t, set(ROUND_MAGIC));
+        let r = _mm256_fnmadd_pd(kf, set(PIO2_1), xv);
+        let r = _mm256_fnmadd_pd(kf, set(PIO2_2), r);
+        let r = _mm256_fnmadd_pd(kf, set(PIO2_3), r);
+        let z = _mm256_mul_pd(r, r);
+        // sin kernel: r + r z (S1 + z (S2 + z (S3 + z (S4 + z (S5 + z S6))))).
+        let mut ps = _mm256_fmadd_pd(z, set(S6), set(S5));
+        ps = _mm256_fmadd_pd(z, ps, set(S4));
+        ps = _mm256_fmadd_pd(z, ps, set(S3));
+        ps = _mm256_fmadd_pd(z, ps, set(S2));
+        ps = _mm256_fmadd_pd(z, ps, set(S1));
+        let sv = _mm256_fmadd_pd(_mm256_mul_pd(r, z), ps, r);
+        // cos kernel (k_cos.c): w + (((1 - w) - hz) + z * z * P(z)).
+        let mut pc = _mm256_fmadd_pd(z, set(C6), set(C5));
+        pc = _mm256_fmadd_pd(z, pc, set(C4));
+        pc = _mm256_fmadd_pd(z, pc, set(C3));
+        pc = _mm256_fmadd_pd(z, pc, set(C2));
+        pc = _mm256_fmadd_pd(z, pc, set(C1));
+        let zr = _mm256_mul_pd(_mm256_mul_pd(z, z), pc);
+        let hz = _mm256_mul_pd(set(0.5), z);
+        let w = _mm256_sub_pd(set(1.0), hz);
+        let cv = _mm256_add_pd(w, _mm256_add_pd(_mm256_sub_pd(_mm256_sub_pd(set(1.0), w), hz), zr));
+        // Quadrants: swap on odd k, then sign bits from k & 2 (sin) and (k + 1) & 2 (cos).
+        let one = _mm256_set1_epi64x(1);
+        let two = _mm256_set1_epi64x(2);
+        let odd = _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(kbits, one), one));
+        let s1 = _mm256_blendv_pd(sv, cv, odd);
+        let c1 = _mm256_blendv_pd(cv, sv, odd);
+        let ssign = _mm256_slli_epi64(_mm256_and_si256(kbits, two), 62);
+        let csign = _mm256_slli_epi64(_mm256_and_si256(_mm256_add_epi64(kbits, one), two), 62);
+        let s2 = _mm256_xor_pd(s1, _mm256_castsi256_pd(ssign));
+        let c2 = _mm256_xor_pd(c1, _mm256_castsi256_pd(csign));
+        // SAFETY: as above.
+        unsafe {
+            _mm256_storeu_pd(s_out.as_mut_ptr(), s2);
+            _mm256_storeu_pd(c_out.as_mut_ptr(), c2);
+        }
+        small
     }
 }
 
@@ -234,6 +348,13 @@ mod tests {
         assert!(sin_cos(f64::NAN).0.is_nan());
         assert!(sin_cos(f64::INFINITY).1.is_nan());
         assert_eq!(sin_cos(1e6), 1e6f64.sin_cos());
+        // The batch handles the same special inputs lane by lane.
+        let xs = [0.0, f64::NAN, 1e6, -2.0, f64::INFINITY, 3.0];
+        let (mut s, mut c) = ([0.0; 6], [0.0; 6]);
+        sin_cos_batch(&xs, &mut s, &mut c);
+        assert!(s[1].is_nan() && c[4].is_nan());
+        assert_eq!((s[2], c[2]), 1e6f64.sin_cos());
+        assert!((s[3] - (-2.0f64).sin()).abs() < 2.3e-16 && (c[5] - 3.0f64.cos()).abs() < 2.3e-16);
     }
 
     proptest! {
@@ -251,6 +372,18 @@ mod tests {
             let (s, c) = sin_cos(x);
             prop_assert!(ulp_close(s, x.sin()) || (s - x.sin()).abs() < 4e-25, "sin({x})");
             prop_assert!(ulp_close(c, x.cos()) || (c - x.cos()).abs() < 4e-25, "cos({x})");
+        }
+
+        #[test]
+        fn batch_matches_scalar(xs in prop::collection::vec(-1e3f64..1e3, 0..13)) {
+            let mut s = vec![0.0; xs.len()];
+            let mut c = vec![0.0; xs.len()];
+            sin_cos_batch(&xs, &mut s, &mut c);
+            for (k, &x) in xs.iter().enumerate() {
+                // Fused multiply-adds may round differently from the scalar kernel: one ulp.
+                prop_assert!((s[k] - x.sin()).abs() <= 2.3e-16, "sin({x}) = {} vs {}", s[k], x.sin());
+                prop_assert!((c[k] - x.cos()).abs() <= 2.3e-16, "cos({x}) = {} vs {}", c[k], x.cos());
+            }
         }
 
         #[test]

@@ -225,7 +225,7 @@ pub(crate) enum Axis {
 
 impl Axis {
     /// The axis and a sign: `(axis, -1)` for `-x`, etc.
-    fn classify(v: DVec3) -> (Axis, f64) {
+    pub(crate) fn classify(v: DVec3) -> (Axis, f64) {
         let unit = [(DVec3::X, Axis::X), (DVec3::Y, Axis::Y), (DVec3::Z, Axis::Z)];
         for (u, a) in unit {
             if v == u {
