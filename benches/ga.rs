@@ -7,6 +7,7 @@
 //! nanoseconds, so a whole run measures the GA machinery; per generation = time / 300.
 
 use std::hint::black_box;
+use std::ops::ControlFlow;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -29,8 +30,30 @@ fn bench_ga(c: &mut Criterion) {
     group.sample_size(20).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(4));
 
     // The preset as is: the mutation replaces a gene within its range (PyGAD with a gene space).
+    // Called from outside rayon, `run` moves the whole run onto a worker of the global pool.
     let ga = Ga::new(preset()).expect("valid preset");
     group.bench_function("pygad_preset_50x300_sphere6", |b| b.iter(|| black_box(ga.run(sphere6))));
+
+    // With a callback, the run stays on the calling thread (outside rayon), so every generation
+    // hands its evaluations to the global pool and waits for them.
+    group.bench_function("pygad_preset_50x300_sphere6_callback", |b| {
+        b.iter(|| {
+            black_box(ga.run_with_callback(
+                || (),
+                |(): &mut (), x| sphere6(x),
+                |r| {
+                    black_box(r.best_fitness);
+                    ControlFlow::Continue(())
+                },
+            ))
+        })
+    });
+
+    // The same from inside a 2-thread pool: the calling thread takes part in the evaluation.
+    let two_threads = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("a thread pool");
+    group.bench_function("pygad_preset_50x300_sphere6_2threads_install", |b| {
+        b.iter(|| two_threads.install(|| black_box(ga.run(sphere6))))
+    });
 
     // The same on a single rayon thread: the serial overhead, without any thread hand-off.
     let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a thread pool");

@@ -97,12 +97,13 @@ impl Ga {
         &self.config
     }
 
-    /// Runs the algorithm, maximising `fitness`, evaluated in parallel on the current rayon pool.
+    /// Runs the algorithm, maximising `fitness`, evaluated in parallel on the current rayon pool
+    /// (the global one when called from outside rayon; see [`Ga::run_with_scratch`]).
     pub fn run<F>(&self, fitness: F) -> GaResult
     where
         F: Fn(&[f64]) -> f64 + Sync,
     {
-        self.run_with_callback(|| (), |(): &mut (), genes| fitness(genes), |_| ControlFlow::Continue(()))
+        self.run_with_scratch(|| (), |(): &mut (), genes| fitness(genes))
     }
 
     /// Runs the algorithm with a fitness function that keeps scratch space made by `init`.
@@ -111,18 +112,31 @@ impl Ga {
     /// (four times the pool's thread count at most), and reused across generations; each is used
     /// by one thread at a time. The fitness must not depend on what earlier calls left in the
     /// scratch, or the determinism guarantee is lost.
+    ///
+    /// Called from outside rayon, the whole run moves onto one thread of the global pool (the
+    /// caller waits), so that the generations do not each pay a hand-off to the pool.
     pub fn run_with_scratch<S, I, F>(&self, init: I, fitness: F) -> GaResult
     where
         S: Send,
         I: Fn() -> S + Sync,
         F: Fn(&mut S, &[f64]) -> f64 + Sync,
     {
-        self.run_with_callback(init, fitness, |_| ControlFlow::Continue(()))
+        let run = || self.run_with_callback(&init, &fitness, |_| ControlFlow::Continue(()));
+        if rayon::current_thread_index().is_some() {
+            run()
+        } else {
+            // `scope` runs its closure on a worker of the global pool when called from outside.
+            rayon::scope(|_| run())
+        }
     }
 
     /// Runs the algorithm like [`Ga::run_with_scratch`], and calls `callback` on the calling
     /// thread after the evaluation of each generation, the initial population (generation 0)
     /// included; the run stops early when `callback` returns [`ControlFlow::Break`].
+    ///
+    /// The whole run, callback included, stays on the calling thread. Called from outside rayon,
+    /// each generation hands its evaluations to the global pool and waits for them; with a very
+    /// cheap fitness, call it inside `pool.install(...)` to avoid that.
     pub fn run_with_callback<S, I, F, C>(&self, init: I, fitness: F, mut callback: C) -> GaResult
     where
         S: Send,
@@ -140,11 +154,11 @@ impl Ga {
         // The initial population: the given individuals first, then uniform within the bounds,
         // individual after individual, gene after gene.
         let mut genes = vec![0.0; population * n];
-        for (i, individual) in genes.chunks_exact_mut(n).enumerate() {
+        for (i, genes_of) in genes.chunks_exact_mut(n).enumerate() {
             if let Some(given) = c.initial.get(i) {
-                individual.copy_from_slice(given);
+                genes_of.copy_from_slice(given);
             } else {
-                for (x, &(lo, hi)) in individual.iter_mut().zip(&c.bounds) {
+                for (x, &(lo, hi)) in genes_of.iter_mut().zip(&c.bounds) {
                     *x = uniform(&mut rng, lo, hi);
                 }
             }

@@ -45,7 +45,7 @@ fn configs() -> impl Strategy<Value = GaConfig> {
         prop::collection::vec((-1e4..1e4f64, prop_oneof![Just(0.0), 1e-9..1e-3f64, 1e-3..1e4f64]), 3..8),
         2usize..30,
         (0.0..=1.0f64, 0.0..=1.0f64, 0.0..=1.0f64),
-        0usize..15,
+        0usize..40,
         (selections(), crossovers(), mutations(), mutation_genes()),
         any::<u64>(),
     )
