@@ -39,6 +39,26 @@ impl WristSolutions {
     }
 }
 
+/// The hand orientation prepared for many solves against different lower-arm orientations
+/// ([`SphericalWrist::prepare_hand`]): the hand-dependent half of the solve, computed once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreparedHand {
+    /// `H A3^T (A1 A2)^T` (times `C^T` for an Euler-type wrist).
+    q: DMat3,
+}
+
+/// The frame that turns an Euler-type wrist (first and last axes equal at zero angles, the middle
+/// one orthogonal to them: Z-X-Z, Z-Y-Z, X-Y-X, ...) into Z-X-Z: `C u = z`, `C b2 = x`.
+#[derive(Clone, Copy, Debug)]
+struct EulerFrame {
+    /// `A0 C^T`: folds into the lower-arm orientation.
+    a0ct: DMat3,
+    /// `(A1 A2 A3)^T C^T`, the hand side.
+    hand: DMat3,
+    /// `b3 . u` (+1 or -1): the last axis runs with or against the first.
+    s3: f64,
+}
+
 /// A spherical wrist of a model: `R_lower * A0 * Rot(a1, t1) * A1 * Rot(a2, t2) * A2 * Rot(a3, t3) * A3 = R_hand`.
 #[derive(Clone, Debug)]
 pub struct SphericalWrist {
@@ -59,6 +79,7 @@ pub struct SphericalWrist {
     center_in_lower: DVec3,
     center_in_hand: DVec3,
     lower_to_hand_zero: DAffine3,
+    euler: Option<EulerFrame>,
 }
 
 /// Tolerance for the axes meeting in a point (m).
@@ -194,7 +215,14 @@ impl SphericalWrist {
             model.joint(wrist[1]).variables[0],
             model.joint(wrist[2]).variables[0],
         ];
+        let (u, b2, b3) = (axes[0], a1 * axes[1], a1 * a2 * axes[2]);
+        let euler = (u.cross(b3).length() < 1e-12 && u.dot(b2).abs() < 1e-12).then(|| {
+            // Rows of C: b2, u x b2, u.
+            let c = DMat3::from_cols(b2, u.cross(b2), u).transpose();
+            EulerFrame { a0ct: a0 * c.transpose(), hand: (a1 * a2 * a3).transpose() * c.transpose(), s3: b3.dot(u).signum() }
+        });
         Ok(SphericalWrist {
+            euler,
             lower_arm,
             hand,
             joints: wrist,
@@ -276,8 +304,30 @@ impl SphericalWrist {
     /// `hint1`. An orientation the wrist cannot reach exactly (possible only when consecutive
     /// axes are not orthogonal) gives no solution.
     pub fn solve(&self, lower: &DMat3, hand: &DMat3, hint1: f64) -> WristSolutions {
+        self.solve_prepared(lower, &self.prepare_hand(hand), hint1)
+    }
+
+    /// The hand-dependent half of [`solve`](Self::solve), for solving one hand orientation
+    /// against many lower-arm orientations (the arm-initial-guess provider's case).
+    #[inline]
+    pub fn prepare_hand(&self, hand: &DMat3) -> PreparedHand {
+        match &self.euler {
+            Some(e) => PreparedHand { q: *hand * e.hand },
+            None => PreparedHand { q: *hand * self.a3.transpose() * self.a12.transpose() },
+        }
+    }
+
+    /// [`solve`](Self::solve) with a prepared hand orientation. Euler-type wrists (the first and
+    /// last axes equal at zero angles and the middle one orthogonal to them, as the Seednoid's
+    /// Z-X-Z) use a closed form: one matrix product, a square root, three `atan2` and one
+    /// `sin_cos`; other wrists the general two-rotation subproblem.
+    #[inline]
+    pub fn solve_prepared(&self, lower: &DMat3, hand: &PreparedHand, hint1: f64) -> WristSolutions {
+        if let Some(e) = &self.euler {
+            return self.solve_euler(e, lower, hand, hint1);
+        }
         // R(u,t1) R(b2,t2) R(b3,t3) = A0^T L^T H A3^T (A1 A2)^T =: G.
-        let g = self.a0.transpose() * lower.transpose() * *hand * self.a3.transpose() * self.a12.transpose();
+        let g = self.a0.transpose() * lower.transpose() * hand.q;
         let (u, v, p) = (self.u, self.b2, self.b3);
         let q = g * p;
         let k = u.dot(v);
@@ -328,6 +378,43 @@ impl SphericalWrist {
     }
 }
 
+impl SphericalWrist {
+    /// The closed form of an Euler-type wrist: with `M = C G C^T = Rz(t1) Rx(t2) Rz(s3 t3)`,
+    /// `t2 = atan2(+-sqrt(m13^2 + m23^2), m33)`, `t1 = atan2(m13, -m23)` (the hint at the
+    /// singularity), and `t3` from what remains after `t1`: the first row of
+    /// `Rz(-t1) M = Rx(t2) Rz(s3 t3)` is `(cos, -sin, 0)` of `s3 t3`, which absorbs any error of
+    /// `t1` near the singularity. The second branch is `(t1 + pi, -t2, t3 + pi)`.
+    #[inline]
+    fn solve_euler(&self, e: &EulerFrame, lower: &DMat3, hand: &PreparedHand, hint1: f64) -> WristSolutions {
+        // M = (L A0 C^T)^T (H (A1 A2 A3)^T C^T): entry (i, j) is column i of P dotted with column j of Q.
+        let p = *lower * e.a0ct;
+        let q = hand.q;
+        let (p1, p2, p3) = (p.x_axis, p.y_axis, p.z_axis);
+        let m11 = p1.dot(q.x_axis);
+        let m12 = p1.dot(q.y_axis);
+        let m13 = p1.dot(q.z_axis);
+        let m21 = p2.dot(q.x_axis);
+        let m22 = p2.dot(q.y_axis);
+        let m23 = p2.dot(q.z_axis);
+        let m33 = p3.dot(q.z_axis);
+        let sb = (m13 * m13 + m23 * m23).sqrt();
+        let t2 = sb.atan2(m33);
+        let singular = sb < 1e-12;
+        let t1 = if singular { hint1 } else { m13.atan2(-m23) };
+        let (s1, c1) = sin_cos(t1);
+        let n11 = c1 * m11 + s1 * m21;
+        let n12 = c1 * m12 + s1 * m22;
+        let t3 = e.s3 * (-n12).atan2(n11);
+        let pi = std::f64::consts::PI;
+        let mut out = WristSolutions { sols: [[wrap(t1), wrap(t2), wrap(t3)], [0.0; 3]], len: 1, singular };
+        if t2 != 0.0 {
+            out.sols[1] = [wrap(t1 + pi), wrap(-t2), wrap(t3 + pi)];
+            out.len = 2;
+        }
+        out
+    }
+}
+
 fn rot(a: DVec3, t: f64) -> DMat3 {
     let (s, c) = sin_cos(t);
     rotation_about(a, s, c)
@@ -367,4 +454,54 @@ pub fn angle_within(t: f64, lower: f64, upper: f64) -> Option<f64> {
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{LoadOptions, Model};
+
+    fn seednoid_wrist() -> SphericalWrist {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/robots/seednoid/seednoid.urdf");
+        let m = Model::from_urdf_file(path, &LoadOptions::default()).unwrap();
+        SphericalWrist::from_names(
+            &m,
+            "r_elbow_link",
+            "r_hand_link",
+            ["r_wrist_y_joint", "r_wrist_r_joint", "r_hand_y_joint"],
+            &[("r_wrist_p_joint", 0.0)],
+        )
+        .unwrap()
+    }
+
+    /// The Euler closed form and the general subproblem solver give the same solutions.
+    #[test]
+    fn euler_fast_path_matches_the_general_solver() {
+        let w = seednoid_wrist();
+        assert!(w.euler.is_some(), "the Seednoid's Z-X-Z wrist takes the Euler path");
+        let mut general = w.clone();
+        general.euler = None;
+        let mut x = 0.123f64;
+        let mut next = || {
+            x = (x * 997.0 + 0.311).fract();
+            x * 6.2 - 3.1
+        };
+        for i in 0..2000 {
+            let t = [next(), if i % 10 == 0 { next() * 1e-7 } else { next() }, next()];
+            let lower = DMat3::from_euler(glam::EulerRot::ZYX, next(), next() / 2.0, next());
+            let hand = lower * w.forward(t);
+            let a = w.solve(&lower, &hand, 0.1);
+            let b = general.solve(&lower, &hand, 0.1);
+            assert_eq!(a.len(), b.len(), "{t:?}");
+            for s in a.as_slice() {
+                let err = crate::math::log3(&(w.forward(*s).transpose() * w.forward(t))).length();
+                assert!(err < 1e-9, "{t:?} -> {s:?}: {err:e}");
+                assert!(
+                    b.as_slice().iter().any(|g| (0..3).all(|k| wrap(g[k] - s[k]).abs() < 1e-6)),
+                    "{s:?} not among {:?}",
+                    b.as_slice()
+                );
+            }
+        }
+    }
 }
