@@ -20,12 +20,27 @@ struct Cli {
 enum Command {
     /// Forward kinematics: poses of links for rows of joint values.
     Fk(cmd::fk::FkArgs),
+    /// Collision checks of joint-value rows, and the automatic allowed-collision matrix.
+    Collide(cmd::collide::CollideArgs),
+    /// Numerical IK: solve batches of target poses from given or generated seeds.
+    Ik(cmd::ik::IkArgs),
+    /// Generate IK seeds for a scenario (the paper's IK seed generator).
+    Seed(cmd::seed::SeedArgs),
+    /// Reachability maps: build one for an arm, describe a map file, list candidates for a pose.
+    Map(cmd::map::MapArgs),
+    /// Evaluate seeds under perturbed targets: IK success per step, with confidence intervals.
+    Eval(cmd::eval::EvalArgs),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Fk(args) => cmd::fk::run(args),
+        Command::Collide(args) => cmd::collide::run(args),
+        Command::Ik(args) => cmd::ik::run(args),
+        Command::Seed(args) => cmd::seed::run(args),
+        Command::Eval(args) => cmd::eval::run(args),
+        Command::Map(args) => cmd::map::run(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -1,0 +1,43 @@
+//! Seed-generator benchmarks: whole GA runs of the bundled front-grasp and pouring scenarios at
+//! the paper's setting (50 solutions x 300 generations), map loading included (the maps are
+//! opened from the cache inside the measured call), map building excluded (the cache is filled
+//! before measuring).
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use ikseed::{GeneratorOptions, Scenario, SeedGenerator};
+use ikseed_benches::data_dir;
+
+fn options() -> GeneratorOptions {
+    GeneratorOptions {
+        cache_dir: Some(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/bench-maps")),
+        ..GeneratorOptions::default()
+    }
+}
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::load(data_dir().join("scenarios").join(name)).expect("scenario")
+}
+
+fn benches(c: &mut Criterion) {
+    let mut g = c.benchmark_group("seed");
+    g.sample_size(10).warm_up_time(Duration::from_millis(100)).measurement_time(Duration::from_secs(20));
+    for (id, file) in [("front_grasp_50x300", "front-grasp.toml"), ("pouring_50x300", "pouring.toml")] {
+        // Fill the cache (map builds are excluded from the measurement).
+        let warm = SeedGenerator::new(scenario(file), &options(), &|_| {}).expect("generator");
+        let run = warm.run(&mut |_, _| {}).expect("run");
+        eprintln!("{id}: best fitness {:.4e} in generation {} ({} evaluations)", run.best.fitness, run.best_generation, run.evaluations);
+        g.bench_function(id, |b| {
+            b.iter(|| {
+                let gen = SeedGenerator::new(scenario(file), &options(), &|_| {}).expect("generator");
+                gen.run(&mut |_, _| {}).expect("run")
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(seed, benches);
+criterion_main!(seed);

@@ -1,0 +1,292 @@
+//! `ikseed eval`: the paper's evaluation of seeds under perturbed targets.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use ikseed::eval::{EvalReport, Evaluator, IkMode, SeedSet, Tally, baseline, seed_set, spearman};
+use ikseed::plot::{Plot, Series};
+use ikseed::{GeneratorOptions, Scenario};
+use indicatif::ProgressBar;
+
+use crate::cmd::seed::{compile, rayon_pool};
+use crate::io::write_atomic;
+
+/// Evaluate seeds as the paper does: perturb the scenario's targets, solve IK step by step from
+/// each seed, and report the success ratio per time step, in total and for whole trajectories,
+/// with 95% Wilson intervals, seeds side by side (the layout of the paper's Tables I to IV).
+///
+/// The seeds are the generator's best states at the `--generations` snapshots (the GA runs
+/// first, with the scenario's settings) and the `--baselines`. Each trial draws one perturbation
+/// from the scenario's `[perturbation]`; the first step starts from its seed, each later step from
+/// its own seed where it has one and otherwise from the previous solution; after a failed step the
+/// trial stops. Two IK modes: `local` (one local solve with `--local-iters` iterations and no
+/// restarts: this measures the seed) and `full` (the solver with random restarts within
+/// `--full-iters` iterations). Writes `results.md`, `results.json` and `success-vs-fitness.svg` to
+/// `--out`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// The scenario (TOML; see docs/scenarios.md).
+    #[arg(long, value_name = "FILE")]
+    pub scenario: PathBuf,
+    /// Trials per seed.
+    #[arg(long, default_value_t = 1000, value_name = "N")]
+    pub trials: usize,
+    /// The random seed of the perturbations (and of the GA, the random baseline and IK restarts).
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub rng_seed: u64,
+    /// Generator snapshots to evaluate: generation numbers and `best`.
+    #[arg(long, value_delimiter = ',', default_value = "7,25,100,best", value_name = "G1,G2,...")]
+    pub generations: Vec<String>,
+    /// Baseline seeds: `random`, `mid`, `zero` (comma-separated; `none` for none).
+    #[arg(long, value_delimiter = ',', default_value = "random,mid,zero", value_name = "B1,B2,...")]
+    pub baselines: Vec<String>,
+    /// IK modes: `local`, `full` or `both`.
+    #[arg(long, default_value = "both", value_name = "MODE")]
+    pub mode: String,
+    /// The iteration budget of a local solve.
+    #[arg(long, default_value_t = 100, value_name = "N")]
+    pub local_iters: u32,
+    /// The total iteration budget of a full solve (with restarts).
+    #[arg(long, default_value_t = 2000, value_name = "N")]
+    pub full_iters: u32,
+    /// The output folder [default: out/<scenario name>/eval].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Worker threads [default: all cores]. Results do not depend on it.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Where reachability maps are cached (as for `ikseed seed`).
+    #[arg(long, value_name = "DIR")]
+    pub map_cache: Option<PathBuf>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs `ikseed eval`.
+pub fn run(args: EvalArgs) -> Result<()> {
+    let pool = rayon_pool(args.threads)?;
+    pool.install(|| run_in_pool(&args))
+}
+
+fn run_in_pool(args: &EvalArgs) -> Result<()> {
+    anyhow::ensure!(args.trials >= 1, "--trials must be at least 1");
+    let scenario = Scenario::load(&args.scenario)?;
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scenario.name).join("eval"));
+    let mut snaps = Vec::new();
+    let mut want_best = false;
+    for g in &args.generations {
+        match g.trim() {
+            "best" => want_best = true,
+            x => snaps.push(x.parse::<usize>().with_context(|| format!("--generations: '{x}' is not a number or 'best'"))?),
+        }
+    }
+    let modes: Vec<IkMode> = match args.mode.as_str() {
+        "local" => vec![IkMode::Local { max_iterations: args.local_iters }],
+        "full" => vec![IkMode::Full { max_iterations: args.full_iters }],
+        "both" => vec![IkMode::Local { max_iterations: args.local_iters }, IkMode::Full { max_iterations: args.full_iters }],
+        m => bail!("--mode: '{m}' is not local, full or both"),
+    };
+    let options = GeneratorOptions {
+        cache_dir: args.map_cache.clone(),
+        rng_seed: Some(args.rng_seed),
+        generations: None,
+        snapshots: Some(snaps.clone()),
+    };
+    let generator = compile(scenario, &options, args.quiet)?;
+    if !args.quiet {
+        eprintln!("running the seed generator ({} generations)", generator.ga_config().generations);
+    }
+    let t0 = Instant::now();
+    let run = generator.run(&mut |_, _| {})?;
+    let ga_s = t0.elapsed().as_secs_f64();
+    let mut seeds: Vec<SeedSet> = Vec::new();
+    for s in &run.snapshots {
+        seeds.push(seed_set(&generator, &format!("gen {}", s.generation), &s.seeds));
+    }
+    if want_best {
+        seeds.push(seed_set(&generator, &format!("best (gen {})", run.best_generation), &run.best));
+    }
+    for b in args.baselines.iter().map(|b| b.trim()).filter(|b| *b != "none" && !b.is_empty()) {
+        match b {
+            "random" | "mid" | "zero" => match baseline(&generator, b, args.rng_seed) {
+                Some(s) => seeds.push(s),
+                None => eprintln!("baseline '{b}' skipped: 0 is outside a joint's limits or a gene's range"),
+            },
+            other => bail!("--baselines: unknown baseline '{other}' (random, mid, zero, none)"),
+        }
+    }
+    // Seeds the generator could not make feasible are evaluated too (they fail at once).
+    let mut reports = Vec::new();
+    for mode in &modes {
+        let evaluator = Evaluator::new(&generator, *mode, args.rng_seed)?;
+        let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new_spinner() };
+        bar.set_message(format!("{} trials x {} seeds, IK mode {}", args.trials, seeds.len(), mode.name()));
+        bar.enable_steady_tick(std::time::Duration::from_millis(200));
+        let t = Instant::now();
+        let report = evaluator.run(&seeds, args.trials, args.rng_seed, *mode);
+        bar.finish_and_clear();
+        if !args.quiet {
+            eprintln!("IK mode {}: {:.2} s", mode.name(), t.elapsed().as_secs_f64());
+        }
+        reports.push(report);
+    }
+    let md = markdown(&reports, ga_s, args);
+    write_atomic(&out.join("results.md"), md.as_bytes())?;
+    write_atomic(&out.join("results.json"), serde_json::to_string_pretty(&json(&reports))?.as_bytes())?;
+    write_atomic(&out.join("success-vs-fitness.svg"), plot(&reports).to_svg().as_bytes())?;
+    print!("{md}");
+    println!("wrote {}/results.md, results.json, success-vs-fitness.svg", out.display());
+    Ok(())
+}
+
+fn cell(t: &Tally) -> String {
+    if t.attempts == 0 {
+        return "-".into();
+    }
+    let (lo, hi) = t.wilson95();
+    format!("{:.1}% ({}/{}) [{:.1}, {:.1}]", 100.0 * t.rate(), t.successes, t.attempts, 100.0 * lo, 100.0 * hi)
+}
+
+/// The correlation of fitness and whole-trajectory success over the generator's seeds.
+fn correlation(r: &EvalReport) -> Option<(f64, Option<f64>, usize)> {
+    let pts: Vec<(f64, f64)> =
+        r.seeds.iter().filter_map(|s| s.fitness.filter(|f| *f > 0.0).map(|f| (f, s.trajectories.rate()))).collect();
+    if pts.len() < 3 {
+        return None;
+    }
+    let (x, y): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
+    let (rho, p) = spearman(&x, &y);
+    Some((rho, p, x.len()))
+}
+
+fn markdown(reports: &[EvalReport], ga_s: f64, args: &EvalArgs) -> String {
+    let mut s = String::new();
+    let Some(first) = reports.first() else { return s };
+    let _ = writeln!(s, "# Evaluation: {}\n", first.scenario);
+    let _ = writeln!(
+        s,
+        "`ikseed eval --scenario {} --trials {} --rng-seed {}`; GA {:.2} s. Cells: success % (successes/attempts) [95% Wilson interval].\n",
+        args.scenario.display(),
+        first.trials,
+        args.rng_seed,
+        ga_s
+    );
+    for r in reports {
+        let _ = writeln!(s, "## IK mode: {} ({:?})\n", r.mode.name(), r.mode);
+        let _ = write!(s, "| time step |");
+        for seed in &r.seeds {
+            let _ = write!(s, " {} |", seed.name);
+        }
+        let _ = writeln!(s);
+        let _ = writeln!(s, "|---|{}", "---|".repeat(r.seeds.len()));
+        let _ = write!(s, "| fitness |");
+        for seed in &r.seeds {
+            let _ = write!(s, " {} |", seed.fitness.map_or("-".into(), |f| format!("{f:.3e}")));
+        }
+        let _ = writeln!(s);
+        for (k, name) in r.step_names.iter().enumerate() {
+            let _ = write!(s, "| {name} |");
+            for seed in &r.seeds {
+                let _ = write!(s, " {} |", cell(&seed.steps[k]));
+            }
+            let _ = writeln!(s);
+        }
+        let _ = write!(s, "| **IK in total** |");
+        for seed in &r.seeds {
+            let _ = write!(s, " {} |", cell(&seed.total));
+        }
+        let _ = writeln!(s);
+        let _ = write!(s, "| **whole trajectory** |");
+        for seed in &r.seeds {
+            let _ = write!(s, " {} |", cell(&seed.trajectories));
+        }
+        let _ = writeln!(s, "\n");
+        match correlation(r) {
+            Some((rho, p, n)) => {
+                let _ = writeln!(
+                    s,
+                    "Spearman's rank correlation of fitness and whole-trajectory success over the {n} generator seeds: rho = {rho:.3}{}.\n",
+                    match p {
+                        Some(p) => format!(
+                            ", exact one-sided permutation p = {p:.3} ({})",
+                            if p < 0.05 { "the positive sign is significant at 5%" } else { "not significant at 5%" }
+                        ),
+                        None => String::new(),
+                    }
+                );
+            }
+            None => {
+                let _ = writeln!(s, "(Fewer than three feasible generator seeds: no rank correlation.)\n");
+            }
+        }
+    }
+    s
+}
+
+fn tally_json(t: &Tally) -> serde_json::Value {
+    let (lo, hi) = t.wilson95();
+    serde_json::json!({"successes": t.successes, "attempts": t.attempts, "rate": t.rate(), "wilson95": [lo, hi]})
+}
+
+fn json(reports: &[EvalReport]) -> serde_json::Value {
+    serde_json::Value::Array(
+        reports
+            .iter()
+            .map(|r| {
+                serde_json::json!({
+                    "scenario": r.scenario,
+                    "mode": r.mode.name(),
+                    "trials": r.trials,
+                    "steps": r.step_names,
+                    "correlation": correlation(r).map(|(rho, p, n)| serde_json::json!({"spearman": rho, "p_one_sided": p, "n": n})),
+                    "seeds": r.seeds.iter().map(|s| serde_json::json!({
+                        "name": s.name,
+                        "fitness": s.fitness,
+                        "steps": s.steps.iter().map(tally_json).collect::<Vec<_>>(),
+                        "total": tally_json(&s.total),
+                        "trajectories": tally_json(&s.trajectories),
+                    })).collect::<Vec<_>>(),
+                })
+            })
+            .collect(),
+    )
+}
+
+fn plot(reports: &[EvalReport]) -> Plot {
+    let series = reports
+        .iter()
+        .map(|r| {
+            let mut pts: Vec<(f64, f64, (f64, f64))> = r
+                .seeds
+                .iter()
+                .filter_map(|s| {
+                    s.fitness.filter(|f| *f > 0.0).map(|f| {
+                        let (lo, hi) = s.trajectories.wilson95();
+                        (f, 100.0 * s.trajectories.rate(), (100.0 * lo, 100.0 * hi))
+                    })
+                })
+                .collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            Series {
+                label: format!("IK {}", r.mode.name()),
+                points: pts.iter().map(|p| (p.0, p.1)).collect(),
+                line: true,
+                error_bars: Some(pts.iter().map(|p| p.2).collect()),
+            }
+        })
+        .collect();
+    Plot {
+        title: format!(
+            "{}: whole-trajectory IK success vs seed fitness",
+            reports.first().map_or("", |r| r.scenario.as_str())
+        ),
+        x_label: "fitness of the seed (minimum goodness)".into(),
+        y_label: "whole-trajectory success % (95% Wilson)".into(),
+        series,
+        markers: Vec::new(),
+    }
+}

@@ -1,0 +1,289 @@
+//! `ikseed seed`: run the IK seed generator on a scenario.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use ikseed::generator::{SetupEvent, StepOutcome};
+use ikseed::plot::{Plot, Series};
+use ikseed::{GeneratorOptions, Scenario, SeedGenerator, SeedRun, Seeds};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::io::write_atomic;
+
+/// Generate IK seeds for a scenario: a genetic algorithm over the trunk and mobile-base joints
+/// that maximises the minimum goodness over all targets, avoiding collisions.
+///
+/// Writes `seeds.json` (the best full robot state per seeded step by joint name, its fitness and
+/// per-target goodness, the best fitness of every generation, and snapshots of the best at the
+/// scenario's snapshot generations), `history.csv` (generation, best fitness) and `fitness.svg`
+/// (the best fitness per generation) into `--out`, and prints a summary. The reachability maps
+/// the scenario needs are built on first use and cached (see `--map-cache`).
+#[derive(Debug, Args)]
+pub struct SeedArgs {
+    /// The scenario (TOML; see docs/scenarios.md). Bundled: data/scenarios/*.toml.
+    #[arg(long, value_name = "FILE")]
+    pub scenario: PathBuf,
+    /// The output folder [default: out/<scenario name>].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// The GA's random seed (overrides the scenario's `ga.seed`).
+    #[arg(long, value_name = "N")]
+    pub rng_seed: Option<u64>,
+    /// Worker threads for the fitness evaluations [default: all cores]. Results do not depend on it.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// The number of generations (overrides the scenario's `ga.generations`).
+    #[arg(long, value_name = "N")]
+    pub generations: Option<usize>,
+    /// Where reachability maps and collision matrices are cached [default: $IKSEED_CACHE_DIR,
+    /// else $XDG_CACHE_HOME/ikseed, else ~/.cache/ikseed].
+    #[arg(long, value_name = "DIR")]
+    pub map_cache: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs `ikseed seed`.
+pub fn run(args: SeedArgs) -> Result<()> {
+    let pool = rayon_pool(args.threads)?;
+    pool.install(|| run_in_pool(&args))
+}
+
+/// A rayon pool with `threads` workers (all cores when `None`).
+pub fn rayon_pool(threads: Option<usize>) -> Result<ikseed::ga::rayon::ThreadPool> {
+    let mut b = ikseed::ga::rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        anyhow::ensure!(n >= 1, "--threads must be at least 1");
+        b = b.num_threads(n);
+    }
+    b.build().context("cannot start the worker threads")
+}
+
+/// Compiles a scenario with progress reporting on stderr (map builds can take a while).
+pub fn compile(scenario: Scenario, options: &GeneratorOptions, quiet: bool) -> Result<SeedGenerator> {
+    let bar: Mutex<Option<ProgressBar>> = Mutex::new(None);
+    let events = |e: SetupEvent| {
+        if quiet {
+            return;
+        }
+        let mut bar = bar.lock().expect("progress bar lock");
+        match e {
+            SetupEvent::Cached { what, path } => eprintln!("using the cached {what}: {}", path.display()),
+            SetupEvent::BuildingMap { arm, samples, path } => {
+                eprintln!("building the reachability map of arm '{arm}' ({samples} samples) -> {}", path.display());
+                let b = ProgressBar::new(samples);
+                b.set_style(
+                    ProgressStyle::with_template("  {msg:12} [{bar:40}] {percent:>3}% {elapsed_precise}")
+                        .expect("template")
+                        .progress_chars("=> "),
+                );
+                *bar = Some(b);
+            }
+            SetupEvent::MapProgress { stage, done, total } => {
+                if let Some(b) = bar.as_ref() {
+                    b.set_length(total.max(1));
+                    b.set_position(done);
+                    let last = done >= total && stage.starts_with("filling");
+                    b.set_message(stage);
+                    if last {
+                        b.finish_and_clear();
+                    }
+                }
+            }
+            SetupEvent::GeneratingAcm { samples } => {
+                eprintln!("generating the allowed-collision matrix from {samples} random states (cached afterwards)")
+            }
+        }
+    };
+    let generator = SeedGenerator::new(scenario, options, &events)?;
+    if let Some(b) = bar.lock().expect("progress bar lock").take() {
+        b.finish_and_clear();
+    }
+    Ok(generator)
+}
+
+fn run_in_pool(args: &SeedArgs) -> Result<()> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
+    let options =
+        GeneratorOptions {
+        cache_dir: args.map_cache.clone(),
+        rng_seed: args.rng_seed,
+        generations: args.generations,
+        snapshots: None,
+    };
+    let t0 = Instant::now();
+    let generator = compile(scenario, &options, args.quiet)?;
+    let setup = t0.elapsed();
+    let generations = generator.ga_config().generations;
+    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(generations as u64) };
+    bar.set_style(
+        ProgressStyle::with_template("GA {bar:40} {pos}/{len} generations, best fitness {msg} ({elapsed_precise})")
+            .expect("template")
+            .progress_chars("=> "),
+    );
+    let t1 = Instant::now();
+    let run = generator.run(&mut |g, best| {
+        bar.set_position(g as u64);
+        bar.set_message(format!("{best:.4e}"));
+    })?;
+    bar.finish_and_clear();
+    let ga_time = t1.elapsed();
+    write_outputs(&generator, &run, &out)?;
+    print!("{}", summary(&generator, &run, setup.as_secs_f64(), ga_time.as_secs_f64(), &out));
+    Ok(())
+}
+
+/// The robot state of a step as `{joint: value}` (every variable, in configuration order).
+fn state_json(names: &[String], state: &Option<Vec<f64>>) -> serde_json::Value {
+    match state {
+        None => serde_json::Value::Null,
+        Some(q) => {
+            let map: serde_json::Map<String, serde_json::Value> =
+                names.iter().zip(q).map(|(n, x)| (n.clone(), serde_json::json!(x))).collect();
+            serde_json::Value::Object(map)
+        }
+    }
+}
+
+fn steps_json(generator: &SeedGenerator, names: &[String], steps: &[StepOutcome]) -> serde_json::Value {
+    serde_json::Value::Array(
+        steps
+            .iter()
+            .map(|s| {
+                let arms: Vec<&str> =
+                    generator.scenario().steps[s.step].targets.iter().map(|t| t.arm.as_str()).collect();
+                serde_json::json!({
+                    "step": s.step,
+                    "name": s.name,
+                    "arms": arms,
+                    "goodness": s.goodness,
+                    "candidates": s.candidates,
+                    "state": state_json(names, &s.state),
+                })
+            })
+            .collect(),
+    )
+}
+
+fn seeds_json(generator: &SeedGenerator, names: &[String], seeds: &Seeds) -> serde_json::Value {
+    // In gene order (a JSON object would not keep it).
+    let genes: Vec<serde_json::Value> = generator
+        .genes()
+        .iter()
+        .zip(&seeds.genes)
+        .map(|(g, x)| serde_json::json!({"name": g.name, "value": x}))
+        .collect();
+    serde_json::json!({
+        "fitness": seeds.fitness,
+        "genes": genes,
+        "steps": steps_json(generator, names, &seeds.steps),
+    })
+}
+
+/// The `seeds.json` document.
+pub fn seeds_document(generator: &SeedGenerator, run: &SeedRun) -> serde_json::Value {
+    let names = generator.variable_names();
+    let sc = generator.scenario();
+    serde_json::json!({
+        "format": "ikseed-seeds-1",
+        "scenario": sc.name,
+        "scenario_file": sc.path.display().to_string(),
+        "robot": generator.model().name(),
+        "variables": names,
+        "ga": {
+            "population": sc.population,
+            "parents": sc.parents,
+            "generations": run.ga.generations,
+            "seed": generator.ga_config().seed,
+            "evaluations": run.evaluations,
+        },
+        "best_generation": run.best_generation,
+        "best": seeds_json(generator, &names, &run.best),
+        "history": run.history,
+        "snapshots": run.snapshots.iter().map(|s| {
+            let mut v = seeds_json(generator, &names, &s.seeds);
+            v["generation"] = serde_json::json!(s.generation);
+            v
+        }).collect::<Vec<_>>(),
+    })
+}
+
+fn write_outputs(generator: &SeedGenerator, run: &SeedRun, out: &Path) -> Result<()> {
+    let doc = seeds_document(generator, run);
+    write_atomic(&out.join("seeds.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    let mut csv = String::from("generation,best_fitness\n");
+    for (g, f) in run.history.iter().enumerate() {
+        writeln!(csv, "{g},{f:?}").expect("String");
+    }
+    write_atomic(&out.join("history.csv"), csv.as_bytes())?;
+    let plot = Plot {
+        title: format!("{}: best fitness per generation", generator.scenario().name),
+        x_label: "generation".into(),
+        y_label: "fitness (minimum goodness over all targets)".into(),
+        series: vec![Series {
+            label: "best so far".into(),
+            points: run.history.iter().enumerate().map(|(g, f)| (g as f64, *f)).collect(),
+            line: true,
+            error_bars: None,
+        }],
+        markers: run
+            .snapshots
+            .iter()
+            .map(|s| (s.generation as f64, format!("gen {}", s.generation)))
+            .chain(std::iter::once((run.best_generation as f64, format!("best (gen {})", run.best_generation))))
+            .collect(),
+    };
+    write_atomic(&out.join("fitness.svg"), plot.to_svg().as_bytes())?;
+    Ok(())
+}
+
+fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, out: &Path) -> String {
+    let mut s = String::new();
+    let sc = generator.scenario();
+    let _ = writeln!(
+        s,
+        "scenario '{}': best fitness {:.4e} found in generation {} of {} ({} evaluations, {:.2} s; setup {:.2} s)",
+        sc.name, run.best.fitness, run.best_generation, run.ga.generations, run.evaluations, ga_s, setup_s
+    );
+    for snap in &run.snapshots {
+        let _ = writeln!(s, "  generation {:>4}: fitness {:.4e}", snap.generation, snap.seeds.fitness);
+    }
+    for step in &run.best.steps {
+        let goodness: Vec<String> = step.goodness.iter().map(|g| format!("{g:.3e}")).collect();
+        let _ = writeln!(
+            s,
+            "  step '{}': goodness [{}], candidates {:?}{}",
+            step.name,
+            goodness.join(", "),
+            step.candidates,
+            if step.state.is_none() { " (no collision-free seed)" } else { "" }
+        );
+    }
+    let genes: Vec<String> =
+        generator.genes().iter().zip(&run.best.genes).map(|(g, x)| format!("{} = {x:.4}", g.name)).collect();
+    let _ = writeln!(s, "  genes: {}", genes.join(", "));
+    if run.best.fitness <= 0.0 {
+        let _ = writeln!(
+            s,
+            "no gene reached every target without collision. How often 2000 random genes reach each target:"
+        );
+        for d in generator.diagnose(2000, 7) {
+            let _ = writeln!(
+                s,
+                "  step '{}', arm '{}': {:.1}% reached, {:.1}% with a collision-free candidate",
+                d.step,
+                d.arm,
+                100.0 * d.reached as f64 / d.samples as f64,
+                100.0 * d.collision_free as f64 / d.samples as f64
+            );
+        }
+    }
+    let _ = writeln!(s, "wrote {}/seeds.json, history.csv, fitness.svg", out.display());
+    s
+}

@@ -1,0 +1,181 @@
+//! Measures of whole robot states: one or several tips (chains and the variables whose motion
+//! counts), evaluated from a configuration vector, and their minimum.
+
+use ikseed_kinematics::{Chain, JacobianFrame, Model, VarSubset};
+
+use crate::error::GoodnessError;
+use crate::measure::{GoodnessWorkspace, Measure};
+
+/// One tip of a [`GoodnessEvaluator`], compiled: its chain, its columns and their limits.
+#[derive(Clone, Debug)]
+struct Tip {
+    chain: Chain,
+    cols: VarSubset,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+}
+
+/// A measure over one or several tips of a model, evaluated on full configuration vectors.
+///
+/// The paper scores a robot state by the minimum goodness over all its targets (both hands,
+/// every time step of a scenario): [`GoodnessEvaluator::evaluate`] returns that minimum over the
+/// evaluator's tips; [`GoodnessEvaluator::evaluate_each`] gives the value of every tip. Each tip
+/// is a [`Chain`] (from any base link; the measures do not depend on the frame) and the
+/// [`VarSubset`] of variables whose motion counts: the joints IK may move online. A variable of
+/// the subset that does not move the tip gives a zero column (no motion; with fewer than six
+/// variables the volume is then 0) but still counts for the limit distances.
+///
+/// The evaluator is immutable and `Sync`: share it between threads and give each thread its
+/// own [`GoodnessWorkspace`] ([`GoodnessEvaluator::workspace`]).
+///
+/// ```
+/// use ikseed_goodness::{GoodnessEvaluator, Measure};
+/// use ikseed_kinematics::{Chain, LoadOptions, Model, VarSubset};
+/// let urdf = r#"<robot name="planar2">
+///   <link name="base"/><link name="upper"/><link name="lower"/>
+///   <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/>
+///     <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+///   <joint name="elbow" type="revolute"><parent link="upper"/><child link="lower"/>
+///     <origin xyz="0.5 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+/// </robot>"#;
+/// let model = Model::from_urdf_str(urdf, &LoadOptions::default())?;
+/// let chain = Chain::from_names(&model, "base", "lower")?;
+/// let cols = VarSubset::from_names(&model, &["shoulder", "elbow"])?;
+/// let yoshikawa = GoodnessEvaluator::new(&model, Measure::Yoshikawa, vec![(chain, cols)])?;
+/// let mut ws = yoshikawa.workspace();
+/// // A two-link arm whose second link has zero length: the columns are (0, 0.5, 0, 0, 0, 1) and
+/// // (0, 0, 0, 0, 0, 1), and the product of their singular values is 0.5.
+/// let f = yoshikawa.evaluate(&[0.0, 1.0], &mut ws)?;
+/// assert!((f - 0.5).abs() < 1e-15);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct GoodnessEvaluator {
+    measure: Measure,
+    tips: Vec<Tip>,
+    names: Vec<String>,
+    num_vars: usize,
+    max_cols: usize,
+}
+
+impl GoodnessEvaluator {
+    /// An evaluator of `measure` over the given tips of `model`. Errors on an invalid parameter,
+    /// no tips, an empty subset, or a chain or subset made for another model.
+    pub fn new(
+        model: &Model,
+        measure: Measure,
+        tips: impl IntoIterator<Item = (Chain, VarSubset)>,
+    ) -> Result<GoodnessEvaluator, GoodnessError> {
+        measure.validate()?;
+        let nv = model.num_variables();
+        let mut compiled = Vec::new();
+        for (i, (chain, cols)) in tips.into_iter().enumerate() {
+            let link = model.links().get(chain.tip().index()).map_or_else(String::new, |l| l.name.clone());
+            if chain.model_len() != nv {
+                return Err(GoodnessError::ModelMismatch {
+                    tip: i,
+                    link,
+                    what: "chain",
+                    expected: nv,
+                    got: chain.model_len(),
+                });
+            }
+            if cols.model_len() != nv {
+                return Err(GoodnessError::ModelMismatch {
+                    tip: i,
+                    link,
+                    what: "variable subset",
+                    expected: nv,
+                    got: cols.model_len(),
+                });
+            }
+            if cols.is_empty() {
+                return Err(GoodnessError::EmptySubset { tip: i, link });
+            }
+            let lower = cols.vars().iter().map(|v| model.variable(*v).lower).collect();
+            let upper = cols.vars().iter().map(|v| model.variable(*v).upper).collect();
+            compiled.push(Tip { chain, cols, lower, upper });
+        }
+        if compiled.is_empty() {
+            return Err(GoodnessError::NoTips);
+        }
+        let max_cols = compiled.iter().map(|t| t.cols.len()).max().unwrap_or(0);
+        Ok(GoodnessEvaluator {
+            measure,
+            tips: compiled,
+            names: model.variable_names().map(str::to_string).collect(),
+            num_vars: nv,
+            max_cols,
+        })
+    }
+
+    /// The measure.
+    pub fn measure(&self) -> Measure {
+        self.measure
+    }
+
+    /// The number of tips.
+    pub fn num_tips(&self) -> usize {
+        self.tips.len()
+    }
+
+    /// A workspace sized for this evaluator.
+    pub fn workspace(&self) -> GoodnessWorkspace {
+        GoodnessWorkspace::new(self.max_cols)
+    }
+
+    fn check(&self, q: &[f64], ws: &mut GoodnessWorkspace) -> Result<(), GoodnessError> {
+        if q.len() != self.num_vars {
+            return Err(GoodnessError::WrongLength { what: "configuration", expected: self.num_vars, got: q.len() });
+        }
+        if let Some((i, &x)) = q.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(GoodnessError::NonFinite { variable: self.names[i].clone(), value: x });
+        }
+        ws.reserve(self.max_cols);
+        Ok(())
+    }
+
+    #[inline]
+    fn eval_tip(&self, tip: &Tip, q: &[f64], ws: &mut GoodnessWorkspace) -> f64 {
+        let n = tip.cols.len();
+        tip.chain.jacobian(q, &tip.cols, JacobianFrame::Base, &mut ws.jac[..n]);
+        for (slot, v) in ws.values[..n].iter_mut().zip(tip.cols.vars()) {
+            *slot = q[v.index()];
+        }
+        self.measure.eval(&ws.jac[..n], &ws.values[..n], &tip.lower, &tip.upper, &mut ws.scratch)
+    }
+
+    /// The minimum of the measure over the tips at configuration `q` (a full configuration
+    /// vector of the model). Allocates nothing. Errors when `q` has the wrong length or a
+    /// non-finite value, naming the variable.
+    pub fn evaluate(&self, q: &[f64], ws: &mut GoodnessWorkspace) -> Result<f64, GoodnessError> {
+        self.check(q, ws)?;
+        let mut best = f64::INFINITY;
+        for tip in &self.tips {
+            let f = self.eval_tip(tip, q, ws);
+            if f < best {
+                best = f;
+            }
+            if best <= 0.0 {
+                break;
+            }
+        }
+        Ok(best)
+    }
+
+    /// The measure of every tip at `q`, written into `out` (one entry per tip, in order).
+    pub fn evaluate_each(&self, q: &[f64], ws: &mut GoodnessWorkspace, out: &mut [f64]) -> Result<(), GoodnessError> {
+        if out.len() != self.tips.len() {
+            return Err(GoodnessError::WrongLength {
+                what: "output (one per tip)",
+                expected: self.tips.len(),
+                got: out.len(),
+            });
+        }
+        self.check(q, ws)?;
+        for (tip, o) in self.tips.iter().zip(out.iter_mut()) {
+            *o = self.eval_tip(tip, q, ws);
+        }
+        Ok(())
+    }
+}

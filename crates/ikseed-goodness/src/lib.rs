@@ -1,0 +1,11 @@
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+
+mod error;
+mod evaluator;
+mod linalg;
+mod measure;
+
+pub use error::GoodnessError;
+pub use evaluator::GoodnessEvaluator;
+pub use measure::{GoodnessParams, GoodnessWorkspace, Measure, limit_distance};

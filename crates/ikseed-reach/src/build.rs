@@ -1,0 +1,561 @@
+//! Building a map: sample the arm joints on the grid, bin the wrist centres into cells and
+//! sub-cells, encode and write the file atomically.
+//!
+//! The build is parallel (rayon, the current pool) and its memory is bounded whatever the sample
+//! count:
+//!
+//! 1. a box that holds every wrist centre follows from the centre tables alone (the tail points'
+//!    box moved by every head transform), which fixes a dense grid of cells;
+//! 2. one sweep over all samples counts them per (block of head indices, cell) and finds the
+//!    exact bounds;
+//! 3. the cells are split, in key order, into groups whose samples fit the memory budget (8 bytes
+//!    per sample); the counts become every block's write cursors;
+//! 4. per group, a sweep re-computes the wrist centres and writes each of the group's samples
+//!    straight to its final position (its sub-cell in the top bits), then every cell is sorted
+//!    by sub-cell with a stable counting sort, encoded and appended to the file.
+//!
+//! The head-index blocks are fixed ranges that do not depend on the thread count, and within a
+//! block the samples are visited in increasing linear order, so each cell's samples arrive
+//! sorted: the file is byte-identical for any number of threads (and any memory budget).
+//! Centres come from [`CentreKinematics`]' head and tail tables: one affine transform of a
+//! point per sample, and cells and sub-cells by multiplications and floors.
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use ikseed_kinematics::glam::{DAffine3, DVec3};
+use rayon::prelude::*;
+
+use crate::arm::{Arm, ArmJointKind};
+use crate::block::encode_block;
+use crate::error::BuildError;
+use crate::format::{CODEC_VARINT_RUNS, DIR_ENTRY, DirEntry, KEY_BIAS, MAX_SUBDIVISIONS, MapHeader, VERSION, cell_key};
+use crate::grid::{CentreKinematics, JointGrid, JointSpec, MAX_SAMPLES, MAX_TABLE, head_split};
+
+/// The options of a build.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BuildOptions {
+    /// The requested grid step of revolute joints (rad). Default: 2 degrees.
+    pub step_rad: f64,
+    /// The requested grid step of prismatic joints (m). Default: 0.01 m.
+    pub step_m: f64,
+    /// The edge of a cell (m). Default: 0.05 m.
+    pub cell_size: f64,
+    /// Sub-cells per axis in each cell (1 to 16). Default: 3, i.e. 1.67 cm sub-cells for 5 cm
+    /// cells, which keeps the file under 2 bytes per sample at 2 degrees while a 1 cm query
+    /// visits about ten times the volume of its sphere.
+    pub subdivisions: u32,
+    /// The memory the sample buffer of one fill pass may use (bytes; 8 per sample). Default:
+    /// 4 GiB. A single cell larger than the budget is filled alone.
+    pub memory_budget: u64,
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        BuildOptions {
+            step_rad: 2f64.to_radians(),
+            step_m: 0.01,
+            cell_size: 0.05,
+            subdivisions: 3,
+            memory_budget: 4 << 30,
+        }
+    }
+}
+
+/// The stage a build is in, for progress reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BuildStage {
+    /// The counting sweep: samples per block of head indices and cell.
+    Count,
+    /// A fill sweep of group `group` (0-based) of `groups`.
+    Fill {
+        /// The group.
+        group: usize,
+        /// The number of groups.
+        groups: usize,
+    },
+}
+
+impl std::fmt::Display for BuildStage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BuildStage::Count => f.write_str("counting"),
+            BuildStage::Fill { group, groups } => write!(f, "filling {}/{}", group + 1, groups),
+        }
+    }
+}
+
+/// A progress report: `done` of `total` samples of the current stage's sweep.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BuildProgress {
+    /// The stage.
+    pub stage: BuildStage,
+    /// Samples swept so far in this stage.
+    pub done: u64,
+    /// Samples of the sweep.
+    pub total: u64,
+}
+
+/// What a finished build wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BuildReport {
+    /// The file.
+    pub path: PathBuf,
+    /// The number of samples.
+    pub samples: u64,
+    /// The number of non-empty cells.
+    pub cells: u64,
+    /// The file's length in bytes.
+    pub file_len: u64,
+    /// The number of fill sweeps (groups of cells).
+    pub groups: usize,
+    /// The largest sample buffer of a fill sweep (bytes).
+    pub largest_buffer: u64,
+}
+
+/// A planned build: the grid and the centre tables of one arm. [`MapBuilder::build`] writes the
+/// file.
+#[derive(Debug)]
+pub struct MapBuilder {
+    kin: CentreKinematics,
+    options: BuildOptions,
+    fingerprint: u64,
+    robot: String,
+    arm_toml: String,
+    head_joints: u32,
+    tail: DAffine3,
+    centre: DVec3,
+}
+
+fn option_err(option: &'static str, message: String) -> BuildError {
+    BuildError::Option { option, message }
+}
+
+impl MapBuilder {
+    /// Plans the map of `arm`: checks the options and computes the grid and the centre tables.
+    pub fn new(arm: &Arm, options: &BuildOptions) -> Result<MapBuilder, BuildError> {
+        let o = options;
+        if !(o.step_rad.is_finite() && o.step_rad > 0.0) {
+            return Err(option_err("step_rad", format!("{} is not a positive angle", o.step_rad)));
+        }
+        if !(o.step_m.is_finite() && o.step_m > 0.0) {
+            return Err(option_err("step_m", format!("{} is not a positive length", o.step_m)));
+        }
+        if !(o.cell_size.is_finite() && o.cell_size >= 1e-4) {
+            return Err(option_err("cell_size", format!("{} m is not a cell size of at least 0.1 mm", o.cell_size)));
+        }
+        if !(1..=MAX_SUBDIVISIONS).contains(&o.subdivisions) {
+            return Err(option_err("subdivisions", format!("{} is not in 1..={MAX_SUBDIVISIONS}", o.subdivisions)));
+        }
+        if o.memory_budget < 1 << 20 {
+            return Err(option_err("memory_budget", format!("{} bytes is below 1 MiB", o.memory_budget)));
+        }
+        let mut joints = Vec::with_capacity(arm.joints().len());
+        let mut samples: u128 = 1;
+        for j in arm.joints() {
+            let step = match j.kind {
+                ArmJointKind::Revolute => o.step_rad,
+                ArmJointKind::Prismatic => o.step_m,
+            };
+            let grid = JointGrid::from_step(j.lower, j.upper, step).ok_or_else(|| {
+                option_err(
+                    "step",
+                    format!("joint '{}': no grid over [{}, {}] with step {step}", j.name, j.lower, j.upper),
+                )
+            })?;
+            samples *= grid.count as u128;
+            joints.push(JointSpec { name: j.name.clone(), kind: j.kind, grid, pre: j.pre, axis: j.axis });
+        }
+        if samples > MAX_SAMPLES as u128 {
+            return Err(BuildError::TooManySamples { samples });
+        }
+        let grids: Vec<JointGrid> = joints.iter().map(|j| j.grid).collect();
+        let head_joints = head_split(&grids);
+        let kin = CentreKinematics::new(&joints, head_joints, arm.tail(), arm.wrist().center_in_lower_arm())
+            .ok_or_else(|| {
+                option_err("step", format!("the grid is too fine: a centre table would exceed {MAX_TABLE} entries"))
+            })?;
+        Ok(MapBuilder {
+            kin,
+            options: o.clone(),
+            fingerprint: arm.model_fingerprint(),
+            robot: arm.robot_name().to_string(),
+            arm_toml: arm.description().to_toml(),
+            head_joints,
+            tail: arm.tail(),
+            centre: arm.wrist().center_in_lower_arm(),
+        })
+    }
+
+    /// The number of samples the map will hold.
+    pub fn num_samples(&self) -> u64 {
+        self.kin.num_samples()
+    }
+
+    /// The sampled joints and their grids.
+    pub fn joints(&self) -> &[JointSpec] {
+        self.kin.joints()
+    }
+
+    /// The centre tables.
+    pub fn kinematics(&self) -> &CentreKinematics {
+        &self.kin
+    }
+
+    /// Head-index blocks: fixed ranges independent of the thread count.
+    fn blocks(&self, max_blocks: u64) -> Vec<(u64, u64)> {
+        let h = self.kin.head_count();
+        let b = h.clamp(1, max_blocks.max(1));
+        (0..b).map(|i| (i * h / b, (i + 1) * h / b)).collect()
+    }
+
+    /// Builds the map and writes it to `path` atomically (a temporary file in the same
+    /// directory, fsync, rename). `progress` is called from worker threads as sweeps advance.
+    pub fn build(&self, path: &Path, progress: &(dyn Fn(BuildProgress) + Sync)) -> Result<BuildReport, BuildError> {
+        let kin = &self.kin;
+        let cell = self.options.cell_size;
+        let s = self.options.subdivisions;
+        let s3 = (s * s * s) as usize;
+        let tail_n = kin.tail_count();
+        let total = kin.num_samples();
+        let report = |stage: BuildStage, done: &AtomicU64, heads: u64| {
+            let d = done.fetch_add(heads * tail_n, Ordering::Relaxed) + heads * tail_n;
+            progress(BuildProgress { stage, done: d, total });
+        };
+
+        // A box that holds every wrist centre, from the tables alone: the tail points' box
+        // moved by every head transform. The exact bounds come from the counting sweep.
+        let (tmin, tmax) =
+            kin.tables().1.iter().fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(a, b), p| {
+                (a.min(*p), b.max(*p))
+            });
+        let (mid, half) = ((tmin + tmax) * 0.5, (tmax - tmin) * 0.5);
+        let (blo, bhi) =
+            kin.tables().0.iter().fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(a, b), h| {
+                let m = h.matrix3;
+                let c = h.transform_point3(mid);
+                let e = m.x_axis.abs() * half.x + m.y_axis.abs() * half.y + m.z_axis.abs() * half.z;
+                (a.min(c - e), b.max(c + e))
+            });
+        let far = blo.abs().max(bhi.abs()).max_element();
+        if !(far.is_finite() && far / cell < (KEY_BIAS - 2) as f64) {
+            return Err(BuildError::OutOfRange { distance: far });
+        }
+        let grid = CellGrid::new(blo, bhi, cell, s);
+
+        // 1. Samples per (block, cell) and the exact bounds. Every block's counts become its
+        //    write cursors below.
+        let dense_n = grid.len();
+        let blocks = self.blocks((self.options.memory_budget / 4 / (dense_n as u64 * 8)).clamp(1, 64));
+        let mut cursors: Vec<u64> = vec![0; blocks.len() * dense_n];
+        let done = AtomicU64::new(0);
+        let (lo, hi) = cursors
+            .par_chunks_mut(dense_n)
+            .zip(blocks.par_iter())
+            .map(|(cur, &(a, b))| {
+                let mut lo = DVec3::splat(f64::INFINITY);
+                let mut hi = DVec3::splat(f64::NEG_INFINITY);
+                for h in a..b {
+                    kin.for_each_in_head(h, |_, p| {
+                        lo = lo.min(p);
+                        hi = hi.max(p);
+                        cur[grid.locate(p).0] += 1;
+                    });
+                }
+                report(BuildStage::Count, &done, b - a);
+                (lo, hi)
+            })
+            .reduce(
+                || (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                |x, y| (x.0.min(y.0), x.1.max(y.1)),
+            );
+        // Non-empty cells in key order (keys sort by z, y, x like the dense index).
+        let mut cells: Vec<(u64, [i64; 3], u64, usize)> = Vec::new();
+        for i in 0..dense_n {
+            let n: u64 = (0..blocks.len()).map(|b| cursors[b * dense_n + i]).sum();
+            if n > 0 {
+                let c = grid.coords(i);
+                let key = cell_key(c).ok_or(BuildError::OutOfRange { distance: far })?;
+                if n > u32::MAX as u64 {
+                    let [x, y, z] = c.map(|v| v as i32);
+                    return Err(BuildError::CellTooLarge { x, y, z, what: "more than 2^32 samples" });
+                }
+                cells.push((key, c, n, i));
+            }
+        }
+        let nc = cells.len();
+
+        // 2. Groups of cells within the budget, in key order; cursors relative to the group.
+        let budget = (self.options.memory_budget / 8).max(1);
+        let mut groups: Vec<(usize, usize, u64)> = Vec::new();
+        let (mut start, mut acc) = (0, 0u64);
+        for (i, c) in cells.iter().enumerate() {
+            if acc > 0 && acc + c.2 > budget {
+                groups.push((start, i, acc));
+                (start, acc) = (i, 0);
+            }
+            acc += c.2;
+        }
+        if start < nc || nc == 0 {
+            groups.push((start, nc, acc));
+        }
+        let mut group_of = vec![u32::MAX; dense_n];
+        for (g, &(c0, c1, _)) in groups.iter().enumerate() {
+            let mut pos = 0u64;
+            for &(_, _, _, i) in &cells[c0..c1] {
+                group_of[i] = g as u32;
+                for b in 0..blocks.len() {
+                    let n = cursors[b * dense_n + i];
+                    cursors[b * dense_n + i] = pos;
+                    pos += n;
+                }
+            }
+        }
+
+        // The file: header and directory placeholders, blocks, then the real header and directory.
+        let header_len = MapHeader::encoded_len(kin.joints(), &self.robot, &self.arm_toml);
+        let data_offset = (header_len + nc * DIR_ENTRY) as u64;
+        let mut out = AtomicFile::create(path)?;
+        let io = |e: std::io::Error| BuildError::Io { path: path.to_path_buf(), source: e };
+        out.writer.write_all(&vec![0u8; data_offset as usize]).map_err(io)?;
+        let mut directory: Vec<DirEntry> = Vec::with_capacity(nc);
+        let mut offset = data_offset;
+        let mut largest_buffer = 0u64;
+        for (g, &(c0, c1, n)) in groups.iter().enumerate() {
+            // 3. Re-sweep, writing each sample of the group (its sub-cell in the top bits) at
+            //    its final position: per cell, blocks in order, each block in linear order.
+            let stage = BuildStage::Fill { group: g, groups: groups.len() };
+            largest_buffer = largest_buffer.max(n * 8);
+            let buf: Vec<AtomicU64> = (0..n).map(|_| AtomicU64::new(0)).collect();
+            let done = AtomicU64::new(0);
+            let g32 = g as u32;
+            cursors.par_chunks_mut(dense_n).zip(blocks.par_iter()).for_each(|(cur, &(a, b))| {
+                for h in a..b {
+                    kin.for_each_in_head(h, |lin, p| {
+                        let (i, sub) = grid.locate(p);
+                        if group_of[i] == g32 {
+                            buf[cur[i] as usize].store(((sub as u64) << SUB_SHIFT) | lin, Ordering::Relaxed);
+                            cur[i] += 1;
+                        }
+                    });
+                }
+                report(stage, &done, b - a);
+            });
+            // In place: AtomicU64 and u64 have the same layout, so this reuses the allocation.
+            let buf: Vec<u64> = buf.into_iter().map(AtomicU64::into_inner).collect();
+            let mut starts = Vec::with_capacity(c1 - c0 + 1);
+            let mut pos = 0usize;
+            for c in &cells[c0..c1] {
+                starts.push(pos);
+                pos += c.2 as usize;
+            }
+            starts.push(pos);
+            // 4. Encode: a stable counting sort by sub-cell keeps each sub-cell's indices sorted.
+            let encoded: Vec<Vec<u8>> = (0..c1 - c0)
+                .into_par_iter()
+                .map(|k| {
+                    let slice = &buf[starts[k]..starts[k + 1]];
+                    let mut first = vec![0usize; s3 + 1];
+                    for v in slice {
+                        first[(v >> SUB_SHIFT) as usize + 1] += 1;
+                    }
+                    for i in 0..s3 {
+                        first[i + 1] += first[i];
+                    }
+                    let mut sorted = vec![0u64; slice.len()];
+                    let mut next = first.clone();
+                    for v in slice {
+                        let sub = (v >> SUB_SHIFT) as usize;
+                        sorted[next[sub]] = v & LINEAR_MASK;
+                        next[sub] += 1;
+                    }
+                    let subs: Vec<&[u64]> = (0..s3).map(|i| &sorted[first[i]..first[i + 1]]).collect();
+                    encode_block(&subs)
+                })
+                .collect();
+            drop(buf);
+            for (k, block) in encoded.into_iter().enumerate() {
+                let (key, c, count, _) = cells[c0 + k];
+                let len = u32::try_from(block.len()).map_err(|_| {
+                    let [x, y, z] = c.map(|v| v as i32);
+                    BuildError::CellTooLarge { x, y, z, what: "a block of more than 4 GiB" }
+                })?;
+                directory.push(DirEntry { key, offset, len, count: count as u32, crc: crc32fast::hash(&block) });
+                out.writer.write_all(&block).map_err(io)?;
+                offset += block.len() as u64;
+            }
+        }
+        let mut dir_bytes = Vec::with_capacity(nc * DIR_ENTRY);
+        for e in &directory {
+            e.encode(&mut dir_bytes);
+        }
+        let header = MapHeader {
+            version: VERSION,
+            header_len: header_len as u32,
+            fingerprint: self.fingerprint,
+            samples: total,
+            cells: nc as u64,
+            file_len: offset,
+            directory_offset: header_len as u64,
+            data_offset,
+            directory_crc: crc32fast::hash(&dir_bytes),
+            codec: CODEC_VARINT_RUNS,
+            cell_size: cell,
+            subdivisions: s,
+            head_joints: self.head_joints,
+            bounds_min: lo,
+            bounds_max: hi,
+            tail: self.tail,
+            centre: self.centre,
+            joints: kin.joints().to_vec(),
+            robot: self.robot.clone(),
+            arm_toml: self.arm_toml.clone(),
+        };
+        let head_bytes = header.encode();
+        debug_assert_eq!(head_bytes.len(), header_len);
+        out.finish(&head_bytes, &dir_bytes).map_err(io)?;
+        Ok(BuildReport {
+            path: path.to_path_buf(),
+            samples: total,
+            cells: nc as u64,
+            file_len: offset,
+            groups: groups.len(),
+            largest_buffer,
+        })
+    }
+}
+
+/// Where the sub-cell index sits in a fill slot (the linear index takes the 40 bits below).
+const SUB_SHIFT: u32 = 40;
+const LINEAR_MASK: u64 = (1 << SUB_SHIFT) - 1;
+
+/// The dense grid of cells over a box that holds every wrist centre. A point's cell and
+/// sub-cell come from one multiply-add and one truncating conversion per axis (in sub-cell
+/// units, shifted to be positive, so truncation is the floor) and two small table lookups: no
+/// divisions and no library calls in the builder's inner loop.
+struct CellGrid {
+    lo: [i64; 3],
+    dims: [usize; 3],
+    inv_sub: f64,
+    offset: DVec3,
+    /// Per axis, per sub-cell coordinate: (dense cell coordinate, sub-cell coordinate).
+    tables: [Vec<(u32, u32)>; 3],
+    s: usize,
+}
+
+impl CellGrid {
+    fn new(lo: DVec3, hi: DVec3, cell: f64, s: u32) -> CellGrid {
+        // One cell of margin on each side covers rounding in the box and in `locate`.
+        let a = (lo / cell).floor().to_array().map(|v| v as i64 - 1);
+        let b = (hi / cell).floor().to_array().map(|v| v as i64 + 1);
+        let dims = [0, 1, 2].map(|k| (b[k] - a[k] + 1) as usize);
+        debug_assert!(dims.iter().all(|&d| d * (s as usize) < i32::MAX as usize));
+        let su = s as usize;
+        let tables = dims.map(|d| (0..d * su).map(|v| ((v / su) as u32, (v % su) as u32)).collect());
+        CellGrid {
+            lo: a,
+            dims,
+            inv_sub: s as f64 / cell,
+            offset: DVec3::from_array(a.map(|v| -(v as f64) * s as f64)),
+            tables,
+            s: su,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.dims.iter().product()
+    }
+
+    /// The dense index of a point's cell and its sub-cell `(sz * S + sy) * S + sx`. A point
+    /// lies within rounding of its cell's box; a query grows its boxes by more than that.
+    #[inline(always)]
+    fn locate(&self, p: DVec3) -> (usize, usize) {
+        let v = p * self.inv_sub + self.offset;
+        // A signed 32-bit conversion is one instruction (plus Rust's saturation); `as usize`
+        // from f64 is a longer sequence on x86-64. Sub-cell coordinates are below 2^24.
+        let look = |k: usize, x: f64| {
+            let t = &self.tables[k];
+            t[(x as i32).clamp(0, t.len() as i32 - 1) as usize]
+        };
+        let ((cx, sx), (cy, sy), (cz, sz)) = (look(0, v.x), look(1, v.y), look(2, v.z));
+        let s = self.s;
+        (
+            (cz as usize * self.dims[1] + cy as usize) * self.dims[0] + cx as usize,
+            (sz as usize * s + sy as usize) * s + sx as usize,
+        )
+    }
+
+    fn coords(&self, i: usize) -> [i64; 3] {
+        let x = i % self.dims[0];
+        let y = (i / self.dims[0]) % self.dims[1];
+        let z = i / (self.dims[0] * self.dims[1]);
+        [x as i64 + self.lo[0], y as i64 + self.lo[1], z as i64 + self.lo[2]]
+    }
+}
+
+/// A file written under a temporary name in the target's directory, renamed over the target
+/// when finished; removed if dropped unfinished.
+struct AtomicFile {
+    tmp: PathBuf,
+    target: PathBuf,
+    writer: BufWriter<File>,
+    finished: bool,
+}
+
+impl AtomicFile {
+    fn create(path: &Path) -> Result<AtomicFile, BuildError> {
+        let io = |e: std::io::Error| BuildError::Io { path: path.to_path_buf(), source: e };
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let name = path.file_name().ok_or_else(|| {
+            io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path does not name a file"))
+        })?;
+        let mut n = 0u32;
+        loop {
+            let tmp = dir.join(format!(".{}.tmp-{}-{n}", name.to_string_lossy(), std::process::id()));
+            match OpenOptions::new().write(true).create_new(true).open(&tmp) {
+                Ok(f) => {
+                    return Ok(AtomicFile {
+                        tmp,
+                        target: path.to_path_buf(),
+                        writer: BufWriter::with_capacity(1 << 20, f),
+                        finished: false,
+                    });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && n < 1000 => n += 1,
+                Err(e) => return Err(io(e)),
+            }
+        }
+    }
+
+    fn finish(&mut self, header: &[u8], directory: &[u8]) -> std::io::Result<()> {
+        self.writer.flush()?;
+        let f = self.writer.get_mut();
+        f.seek(SeekFrom::Start(0))?;
+        f.write_all(header)?;
+        f.write_all(directory)?;
+        f.sync_all()?;
+        std::fs::rename(&self.tmp, &self.target)?;
+        self.finished = true;
+        if let Some(dir) = self.target.parent().filter(|d| !d.as_os_str().is_empty()) {
+            // Make the rename durable; a directory that cannot be opened for syncing (some
+            // platforms) does not make the finished map invalid.
+            if let Ok(d) = File::open(dir) {
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if !self.finished {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}

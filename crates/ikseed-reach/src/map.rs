@@ -1,0 +1,534 @@
+//! Reading a map: memory-mapped, lazily verified, radius queries into caller-owned buffers.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU8, Ordering};
+
+use ikseed_kinematics::glam::{DAffine3, DVec3};
+
+use crate::block::{BlockFault, for_each_run, stream_ranges};
+use crate::error::{MapError, Section};
+use crate::format::get_varint;
+use crate::format::{DIR_ENTRY, DirEntry, FIXED_HEADER, MapHeader, cell_key, key_cell};
+use crate::grid::CentreKinematics;
+
+/// A sample found by a query: its linear grid index and its wrist centre (arm-base frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    /// The linear index of the sample (see [`crate::grid`]).
+    pub linear: u64,
+    /// The sample's wrist centre, recomputed exactly from its joint values.
+    pub centre: DVec3,
+}
+
+/// Per-thread scratch space of [`ReachabilityMap::query`]; reuse it so queries allocate nothing.
+#[derive(Clone, Debug, Default)]
+pub struct QueryWorkspace {
+    ranges: Vec<(usize, usize)>,
+    scratch: Vec<u64>,
+}
+
+impl QueryWorkspace {
+    /// An empty workspace; it grows to the map's sub-cell count on first use.
+    pub fn new() -> QueryWorkspace {
+        QueryWorkspace::default()
+    }
+}
+
+/// The bytes of a map: memory-mapped from a file, or owned.
+#[derive(Debug)]
+enum Storage {
+    Mapped(memmap2::Mmap),
+    Owned(Vec<u8>),
+}
+
+impl Storage {
+    fn bytes(&self) -> &[u8] {
+        match self {
+            Storage::Mapped(m) => m,
+            Storage::Owned(v) => v,
+        }
+    }
+}
+
+const UNCHECKED: u8 = 0;
+const VERIFIED: u8 = 1;
+const BAD_CHECKSUM: u8 = 2;
+const BAD_BLOCK: u8 = 3;
+
+/// Slack of the cell and sub-cell tests (m): a sample lies in its cell up to rounding, so the
+/// boxes a query visits are grown by this much.
+const BOX_SLACK: f64 = 1e-9;
+
+/// A varint with a fast path for the common one-byte case (the query's inner loop).
+#[inline(always)]
+fn read_varint(buf: &[u8], pos: &mut usize) -> Option<u64> {
+    let b = *buf.get(*pos)?;
+    if b < 0x80 {
+        *pos += 1;
+        return Some(b as u64);
+    }
+    get_varint(buf, pos)
+}
+
+/// Slack of the head-frame prefilter (m): far above the rounding of a rigid transform of
+/// arm-sized coordinates (~1e-15 m), far below any radius of interest.
+const PREFILTER_SLACK: f64 = 1e-9;
+
+/// The largest radius and point coordinate a query accepts (m); beyond it (where squared
+/// distances would overflow) a query gives no samples.
+const MAX_INPUT: f64 = 1e100;
+
+/// One cell of the directory, as [`ReachabilityMap::cells`] lists it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CellInfo {
+    /// The cell's (x, y, z) index: it covers `[i c, (i + 1) c)` on each axis.
+    pub index: [i32; 3],
+    /// The number of samples.
+    pub samples: u32,
+    /// The block's length in bytes.
+    pub bytes: u32,
+}
+
+/// A reachability map opened for reading: the header and directory are parsed and validated;
+/// cell blocks are read (and their checksums verified, once) when a query first needs them.
+///
+/// The map is `Sync`: share one between threads, each with its own [`QueryWorkspace`].
+#[derive(Debug)]
+pub struct ReachabilityMap {
+    storage: Storage,
+    path: Option<PathBuf>,
+    header: MapHeader,
+    keys: Vec<u64>,
+    entries: Vec<DirEntry>,
+    state: Vec<AtomicU8>,
+    kin: CentreKinematics,
+    cell_lo: [i64; 3],
+    cell_hi: [i64; 3],
+}
+
+impl ReachabilityMap {
+    /// Opens a map file: maps it into memory and validates the header and the directory (every
+    /// block's offset and length against the file's size). Cell blocks are not touched.
+    pub fn open(path: impl AsRef<Path>) -> Result<ReachabilityMap, MapError> {
+        let path = path.as_ref();
+        let wrap = |e: MapError| e.in_file(path);
+        let file = std::fs::File::open(path).map_err(|e| wrap(MapError::Io(e)))?;
+        let len = file.metadata().map_err(|e| wrap(MapError::Io(e)))?.len();
+        let storage = if len < FIXED_HEADER as u64 {
+            // Too short to be a map; read it to report what is missing.
+            Storage::Owned(std::fs::read(path).map_err(|e| wrap(MapError::Io(e)))?)
+        } else {
+            // SAFETY: the mapping is read-only and every access goes through bounds-checked
+            // slices of it. The writer never changes a finished map in place (it renames a new
+            // file over the old one), so the bytes stay as validated while the map is open. A
+            // third party truncating the file under us would make the OS signal the reading
+            // thread, as it would for any memory-mapped reader.
+            Storage::Mapped(unsafe { memmap2::Mmap::map(&file) }.map_err(|e| wrap(MapError::Io(e)))?)
+        };
+        let mut map = Self::from_storage(storage).map_err(wrap)?;
+        map.path = Some(path.to_path_buf());
+        Ok(map)
+    }
+
+    /// A map from bytes in memory (validated like [`ReachabilityMap::open`]).
+    pub fn from_bytes(bytes: Vec<u8>) -> Result<ReachabilityMap, MapError> {
+        Self::from_storage(Storage::Owned(bytes))
+    }
+
+    fn from_storage(storage: Storage) -> Result<ReachabilityMap, MapError> {
+        let buf = storage.bytes();
+        let len = buf.len() as u64;
+        let header = MapHeader::decode(buf)?;
+        if len < header.file_len {
+            let section = if len < header.data_offset { Section::Directory } else { Section::Block };
+            let needed = if len < header.data_offset { header.data_offset } else { header.file_len };
+            return Err(MapError::Truncated { section, needed, len });
+        }
+        let invalid = |section: Section, message: String| MapError::Invalid { section, cell: None, message };
+        if len > header.file_len {
+            return Err(invalid(
+                Section::Header,
+                format!("the file has {len} bytes, the header says {}", header.file_len),
+            ));
+        }
+        let dir = buf
+            .get(header.directory_offset as usize..header.data_offset as usize)
+            .ok_or(MapError::Truncated { section: Section::Directory, needed: header.data_offset, len })?;
+        if crc32fast::hash(dir) != header.directory_crc {
+            return Err(MapError::Checksum { section: Section::Directory, cell: None });
+        }
+        let kin =
+            CentreKinematics::new(&header.joints, header.head_joints, header.tail, header.centre).ok_or_else(|| {
+                invalid(Section::Header, format!("{} head joints do not fit the grid", header.head_joints))
+            })?;
+        let mut entries = Vec::with_capacity(header.cells as usize);
+        let mut next = header.data_offset;
+        let mut samples = 0u64;
+        for (i, b) in dir.chunks_exact(DIR_ENTRY).enumerate() {
+            let e = DirEntry::decode(b).expect("32-byte chunks");
+            let cell = key_cell(e.key).filter(|c| cell_key(c.map(i64::from)) == Some(e.key));
+            let Some(cell) = cell else {
+                return Err(invalid(Section::Directory, format!("entry {i}: key {:#x} is not a cell key", e.key)));
+            };
+            let at = |message: String| MapError::Invalid { section: Section::Directory, cell: Some(cell), message };
+            if let Some(prev) = entries.last().map(|p: &DirEntry| p.key)
+                && e.key <= prev
+            {
+                return Err(at("the directory is not sorted by cell key".into()));
+            }
+            if e.offset != next {
+                return Err(at(format!("the block is at offset {}, expected {next}", e.offset)));
+            }
+            next = e.offset.checked_add(e.len as u64).filter(|&n| n <= header.file_len).ok_or_else(|| {
+                at(format!(
+                    "the block ({} bytes at {}) ends past the file ({} bytes)",
+                    e.len, e.offset, header.file_len
+                ))
+            })?;
+            if e.count == 0 {
+                return Err(at("an empty cell is listed".into()));
+            }
+            samples += e.count as u64;
+            entries.push(e);
+        }
+        if next != header.file_len {
+            return Err(invalid(
+                Section::Directory,
+                format!("the blocks end at {next}, the file at {}", header.file_len),
+            ));
+        }
+        if samples != header.samples {
+            return Err(invalid(
+                Section::Directory,
+                format!("the cells hold {samples} samples, the header says {}", header.samples),
+            ));
+        }
+        // The box of the cells that exist (the directory is the truth, not the header's bounds).
+        let mut cell_lo = [i64::MAX; 3];
+        let mut cell_hi = [i64::MIN; 3];
+        for e in &entries {
+            let c = key_cell(e.key).expect("validated above");
+            for a in 0..3 {
+                cell_lo[a] = cell_lo[a].min(c[a] as i64);
+                cell_hi[a] = cell_hi[a].max(c[a] as i64);
+            }
+        }
+        let keys = entries.iter().map(|e| e.key).collect();
+        let state = (0..entries.len()).map(|_| AtomicU8::new(UNCHECKED)).collect();
+        Ok(ReachabilityMap { storage, path: None, header, keys, entries, state, kin, cell_lo, cell_hi })
+    }
+
+    /// The file the map was opened from, if any.
+    pub fn path(&self) -> Option<&Path> {
+        self.path.as_deref()
+    }
+
+    /// The header.
+    pub fn header(&self) -> &MapHeader {
+        &self.header
+    }
+
+    /// The centre tables (grids, wrist centres and lower-arm poses of samples).
+    pub fn kinematics(&self) -> &CentreKinematics {
+        &self.kin
+    }
+
+    /// The number of samples.
+    pub fn num_samples(&self) -> u64 {
+        self.header.samples
+    }
+
+    /// The number of non-empty cells.
+    pub fn num_cells(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// The file's length in bytes.
+    pub fn file_len(&self) -> u64 {
+        self.header.file_len
+    }
+
+    /// The cells of the directory, in key order (z, then y, then x).
+    pub fn cells(&self) -> impl ExactSizeIterator<Item = CellInfo> + '_ {
+        self.entries.iter().map(|e| CellInfo {
+            index: key_cell(e.key).expect("keys were validated at open"),
+            samples: e.count,
+            bytes: e.len,
+        })
+    }
+
+    /// The joint values of a sample (one per sampled joint, in chain order), into `out`.
+    pub fn joint_values(&self, linear: u64, out: &mut [f64]) {
+        self.kin.values(linear, out);
+    }
+
+    /// The pose of the lower-arm link of a sample in the arm-base frame.
+    pub fn lower_arm_pose(&self, linear: u64) -> DAffine3 {
+        self.kin.lower_arm_pose(linear)
+    }
+
+    fn wrap(&self, e: MapError) -> MapError {
+        match &self.path {
+            Some(p) => e.in_file(p),
+            None => e,
+        }
+    }
+
+    /// The bytes of cell `i`'s block, verified (checksum and structure) on first use.
+    fn block(&self, i: usize, ws: &mut QueryWorkspace) -> Result<&[u8], MapError> {
+        let e = &self.entries[i];
+        let bytes = self
+            .storage
+            .bytes()
+            .get(e.offset as usize..(e.offset + e.len as u64) as usize)
+            .expect("block ranges were validated at open");
+        let cell = key_cell(e.key);
+        match self.state[i].load(Ordering::Acquire) {
+            VERIFIED => return Ok(bytes),
+            BAD_CHECKSUM => return Err(MapError::Checksum { section: Section::Block, cell }),
+            BAD_BLOCK => {
+                return Err(MapError::Invalid {
+                    section: Section::Block,
+                    cell,
+                    message: "the block does not decode".into(),
+                });
+            }
+            _ => {}
+        }
+        if crc32fast::hash(bytes) != e.crc {
+            self.state[i].store(BAD_CHECKSUM, Ordering::Release);
+            return Err(MapError::Checksum { section: Section::Block, cell });
+        }
+        let mut check = || -> Result<u64, BlockFault> {
+            let s3 = self.subcells();
+            ws.ranges.resize(s3, (0, 0));
+            stream_ranges(bytes, &mut ws.ranges)?;
+            let mut n = 0u64;
+            for &(a, b) in &ws.ranges {
+                for_each_run(&bytes[a..b], self.header.samples, |_, len| {
+                    n += len;
+                    Ok(())
+                })?;
+            }
+            Ok(n)
+        };
+        let fault = match check() {
+            Ok(n) if n == e.count as u64 => None,
+            Ok(n) => Some(format!("the block holds {n} samples, the directory says {}", e.count)),
+            Err(f) => Some(f.message().to_string()),
+        };
+        if let Some(message) = fault {
+            self.state[i].store(BAD_BLOCK, Ordering::Release);
+            return Err(MapError::Invalid { section: Section::Block, cell, message });
+        }
+        self.state[i].store(VERIFIED, Ordering::Release);
+        Ok(bytes)
+    }
+
+    fn subcells(&self) -> usize {
+        let s = self.header.subdivisions as usize;
+        s * s * s
+    }
+
+    /// Checks every cell block (checksum and structure): the whole file, read once.
+    pub fn verify(&self) -> Result<(), MapError> {
+        let mut ws = QueryWorkspace::new();
+        for i in 0..self.entries.len() {
+            self.block(i, &mut ws).map_err(|e| self.wrap(e))?;
+        }
+        Ok(())
+    }
+
+    /// Appends the samples of cell `i` (at cell coordinates `c`) within `radius` of `point`,
+    /// visiting only the sub-cells the sphere touches.
+    fn scan_cell(
+        &self,
+        i: usize,
+        c: [i64; 3],
+        point: DVec3,
+        radius: f64,
+        ws: &mut QueryWorkspace,
+        out: &mut Vec<Candidate>,
+    ) -> Result<(), MapError> {
+        let size = self.header.cell_size;
+        let s = self.header.subdivisions as usize;
+        let sc = size / s as f64;
+        let reach = radius + BOX_SLACK;
+        let reach2 = reach * reach;
+        let p = point.to_array();
+        // Squared distance from coordinate x to the interval [a, b].
+        let gap2 = |x: f64, a: f64, b: f64| {
+            let d = if x < a {
+                a - x
+            } else if x > b {
+                x - b
+            } else {
+                0.0
+            };
+            d * d
+        };
+        let o = c.map(|v| v as f64 * size);
+        if (0..3).map(|a| gap2(p[a], o[a], o[a] + size)).sum::<f64>() > reach2 {
+            return Ok(());
+        }
+        let block = self.block(i, ws).map_err(|e| self.wrap(e))?;
+        ws.ranges.resize(s * s * s, (0, 0));
+        let cell = key_cell(self.keys[i]);
+        let bad =
+            |f: BlockFault| self.wrap(MapError::Invalid { section: Section::Block, cell, message: f.message().into() });
+        stream_ranges(block, &mut ws.ranges).map_err(bad)?;
+        let r2 = radius * radius;
+        for sz in 0..s {
+            let dz = gap2(p[2], o[2] + sz as f64 * sc, o[2] + (sz + 1) as f64 * sc);
+            if dz > reach2 {
+                continue;
+            }
+            for sy in 0..s {
+                let dy = gap2(p[1], o[1] + sy as f64 * sc, o[1] + (sy + 1) as f64 * sc);
+                if dz + dy > reach2 {
+                    continue;
+                }
+                for sx in 0..s {
+                    let dx = gap2(p[0], o[0] + sx as f64 * sc, o[0] + (sx + 1) as f64 * sc);
+                    if dz + dy + dx > reach2 {
+                        continue;
+                    }
+                    let (a, b) = ws.ranges[(sz * s + sy) * s + sx];
+                    self.scan_stream(&block[a..b], point, r2, &mut ws.scratch, out).map_err(bad)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Appends the samples of one sub-cell stream whose centre is within `sqrt(r2)` of `point`.
+    ///
+    /// The runs are sorted, so the (head, tail) split of each run's start follows from the
+    /// previous one without a division. For each run the query point is moved into the frame of
+    /// the head transform `H` of its samples (`H^-1 point`, once per head: consecutive runs mostly
+    /// share it), and a sample is kept as a *survivor* when its
+    /// tail point lies within `sqrt(r2) + PREFILTER_SLACK` of it (rigid transforms keep
+    /// distances; the slack covers rounding). Survivors are written without a branch into
+    /// `scratch`; only they get the exact test on `H * Tail[b]`, the expression the builder used.
+    /// The loop is written for few mispredicted branches: runs are short (1 to 3 samples at 2
+    /// degrees) and their lengths, like the survivors, are unpredictable.
+    #[inline]
+    fn scan_stream(
+        &self,
+        stream: &[u8],
+        point: DVec3,
+        r2: f64,
+        scratch: &mut Vec<u64>,
+        out: &mut Vec<Candidate>,
+    ) -> Result<(), BlockFault> {
+        let tail_n = self.kin.tail_count();
+        let (heads, tails) = self.kin.tables();
+        let pre = r2.sqrt() + PREFILTER_SLACK;
+        let pre2 = pre * pre;
+        let samples = self.header.samples;
+        let (mut lin, mut h, mut t) = (0u64, 0u64, 0u64);
+        let (mut local_h, mut local) = (u64::MAX, DVec3::ZERO);
+        let mut kept = 0usize;
+        let mut pos = 0usize;
+        while pos < stream.len() {
+            let gap = read_varint(stream, &mut pos).ok_or(BlockFault::Varint)?;
+            let extra = read_varint(stream, &mut pos).ok_or(BlockFault::Varint)?;
+            let start = lin.checked_add(gap).ok_or(BlockFault::Range)?;
+            let len = extra.checked_add(1).ok_or(BlockFault::Range)?;
+            if start.checked_add(len).is_none_or(|end| end > samples) {
+                return Err(BlockFault::Range);
+            }
+            t += gap;
+            if t >= tail_n {
+                h += t / tail_n;
+                t %= tail_n;
+            }
+            lin = start + len;
+            if scratch.len() < kept + len as usize {
+                scratch.resize(kept + len as usize, 0);
+            }
+            let mut left = len;
+            while left > 0 {
+                let head = &heads[h as usize];
+                if h != local_h {
+                    local = head.matrix3.transpose() * (point - head.translation);
+                    local_h = h;
+                }
+                let n = left.min(tail_n - t);
+                let base = h << 32;
+                for (k, p) in tails[t as usize..(t + n) as usize].iter().enumerate() {
+                    scratch[kept] = base | (t + k as u64);
+                    kept += ((*p - local).length_squared() <= pre2) as usize;
+                }
+                t += n;
+                left -= n;
+                if t == tail_n {
+                    t = 0;
+                    h += 1;
+                }
+            }
+        }
+        for &v in &scratch[..kept] {
+            let (hh, tt) = (v >> 32, v & 0xffff_ffff);
+            let centre = heads[hh as usize].transform_point3(tails[tt as usize]);
+            if (centre - point).length_squared() <= r2 {
+                out.push(Candidate { linear: hh * tail_n + tt, centre });
+            }
+        }
+        Ok(())
+    }
+
+    /// Every sample whose wrist centre lies within `radius` of `point` (arm-base frame), written
+    /// into `out` (cleared first) in a deterministic order: by cell key, sub-cell, then linear
+    /// index. Visits every cell and sub-cell the sphere touches and filters by the exact distance
+    /// of each sample's recomputed centre, so the result equals a brute-force scan. A point or
+    /// radius that is not finite, a negative radius, or values beyond 1e100 m give no samples. Allocates nothing once
+    /// `ws` and `out` have grown. Errors only for a damaged cell block.
+    pub fn query(
+        &self,
+        point: DVec3,
+        radius: f64,
+        ws: &mut QueryWorkspace,
+        out: &mut Vec<Candidate>,
+    ) -> Result<(), MapError> {
+        out.clear();
+        if !(point.abs().max_element() <= MAX_INPUT && (0.0..=MAX_INPUT).contains(&radius)) {
+            return Ok(());
+        }
+        let c = self.header.cell_size;
+        let reach = radius + BOX_SLACK;
+        let lo_f = (point - DVec3::splat(reach)) / c;
+        let hi_f = (point + DVec3::splat(reach)) / c;
+        let mut lo = [0i64; 3];
+        let mut hi = [0i64; 3];
+        for a in 0..3 {
+            lo[a] = (lo_f[a].floor().max(self.cell_lo[a] as f64)) as i64;
+            hi[a] = (hi_f[a].floor().min(self.cell_hi[a] as f64)) as i64;
+            if lo[a] > hi[a] {
+                return Ok(());
+            }
+        }
+        let cells = (0..3).map(|a| (hi[a] - lo[a] + 1) as u128).product::<u128>();
+        if cells > self.entries.len() as u128 {
+            // A sphere wider than the map (or a crafted directory): test the existing cells.
+            for i in 0..self.entries.len() {
+                let c = key_cell(self.keys[i]).expect("keys were validated at open").map(i64::from);
+                if (0..3).all(|a| c[a] >= lo[a] && c[a] <= hi[a]) {
+                    self.scan_cell(i, c, point, radius, ws, out)?;
+                }
+            }
+            return Ok(());
+        }
+        for cz in lo[2]..=hi[2] {
+            for cy in lo[1]..=hi[1] {
+                for cx in lo[0]..=hi[0] {
+                    let Some(key) = cell_key([cx, cy, cz]) else { continue };
+                    if let Ok(i) = self.keys.binary_search(&key) {
+                        self.scan_cell(i, [cx, cy, cz], point, radius, ws, out)?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,271 @@
+//! The paper's arm-initial-guess provider: for a hand pose in the arm-base frame, every arm
+//! state the map and the spherical-wrist solver offer.
+
+use std::ops::ControlFlow;
+
+use ikseed_kinematics::PreparedHand;
+use ikseed_kinematics::glam::{DAffine3, DMat3};
+use ikseed_kinematics::wrist::angle_within;
+
+use crate::arm::{Arm, MAX_STATE, WristSlot};
+use crate::error::MapError;
+use crate::map::{Candidate, QueryWorkspace, ReachabilityMap};
+
+/// Full arm joint states, one row per candidate, in [`Arm::state_variables`] order (sampled
+/// joints, then every wrist joint, held ones at their value). A caller-owned, reusable buffer.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ArmStates {
+    width: usize,
+    values: Vec<f64>,
+}
+
+impl ArmStates {
+    /// An empty buffer.
+    pub fn new() -> ArmStates {
+        ArmStates::default()
+    }
+
+    /// The number of states.
+    pub fn len(&self) -> usize {
+        self.values.len().checked_div(self.width).unwrap_or(0)
+    }
+
+    /// True when there is no state.
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// The number of joints per state.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// State `i`.
+    ///
+    /// # Panics
+    /// If `i >= len()`.
+    pub fn get(&self, i: usize) -> &[f64] {
+        &self.values[i * self.width..(i + 1) * self.width]
+    }
+
+    /// The states in order.
+    pub fn iter(&self) -> impl ExactSizeIterator<Item = &[f64]> + '_ {
+        self.values.chunks_exact(self.width.max(1))
+    }
+
+    /// All values, row after row.
+    pub fn as_flat(&self) -> &[f64] {
+        &self.values
+    }
+
+    fn reset(&mut self, width: usize) {
+        self.width = width;
+        self.values.clear();
+    }
+}
+
+/// Per-thread scratch space of the provider: the last query's map samples and hand orientation.
+#[derive(Clone, Debug, Default)]
+pub struct ProviderWorkspace {
+    query: QueryWorkspace,
+    hits: Vec<Candidate>,
+    /// The hand orientation of the last query, prepared for the wrist solver.
+    hand: Option<PreparedHand>,
+}
+
+impl ProviderWorkspace {
+    /// An empty workspace.
+    pub fn new() -> ProviderWorkspace {
+        ProviderWorkspace::default()
+    }
+
+    /// The map samples the last call found near the wrist centre (before the wrist solver and
+    /// the limits filtered them).
+    pub fn samples(&self) -> &[Candidate] {
+        &self.hits
+    }
+}
+
+/// The arm-initial-guess provider of one arm: a reachability map plus the analytic
+/// spherical-wrist solver.
+///
+/// ```no_run
+/// use ikseed_kinematics::glam::{DAffine3, DVec3};
+/// use ikseed_kinematics::{LoadOptions, Model};
+/// use ikseed_reach::{Arm, ArmInitialGuessProvider, ArmStates, ArmsFile, ProviderWorkspace, ReachabilityMap};
+/// let model = Model::from_urdf_file("data/robots/seednoid/seednoid.urdf", &LoadOptions::default())?;
+/// let arms = ArmsFile::read("data/robots/seednoid/arms.toml")?;
+/// let arm = Arm::new(&model, arms.arm("right")?)?;
+/// let provider = ArmInitialGuessProvider::new(arm, ReachabilityMap::open("right.map")?)?;
+/// let (mut ws, mut states) = (ProviderWorkspace::new(), ArmStates::new());
+/// let hand = DAffine3::from_translation(DVec3::new(0.25, -0.25, -0.1));
+/// provider.candidates(&hand, 0.01, &mut ws, &mut states)?;
+/// println!("{} arm states", states.len());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug)]
+pub struct ArmInitialGuessProvider {
+    arm: Arm,
+    map: ReachabilityMap,
+    hint: f64,
+}
+
+impl ArmInitialGuessProvider {
+    /// The provider of `arm` over `map`. Errors when the map was built for another robot
+    /// (model fingerprint) or another arm (joint names, kinematics or limits).
+    pub fn new(arm: Arm, map: ReachabilityMap) -> Result<ArmInitialGuessProvider, MapError> {
+        let h = map.header();
+        let wrap = |e: MapError| match map.path() {
+            Some(p) => e.in_file(p),
+            None => e,
+        };
+        if h.fingerprint != arm.model_fingerprint() {
+            return Err(wrap(MapError::WrongRobot {
+                map: h.fingerprint,
+                model: arm.model_fingerprint(),
+                map_robot: h.robot.clone(),
+                model_robot: arm.robot_name().to_string(),
+            }));
+        }
+        let wrong = |message: String| wrap(MapError::WrongArm { arm: arm.name().to_string(), message });
+        let names: Vec<&str> = h.joints.iter().map(|j| j.name.as_str()).collect();
+        let arm_names: Vec<&str> = arm.joints().iter().map(|j| j.name.as_str()).collect();
+        if names != arm_names {
+            return Err(wrong(format!("the map samples {names:?}, the arm's joints are {arm_names:?}")));
+        }
+        let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-12);
+        let aff = |a: &DAffine3| {
+            let mut v = a.matrix3.to_cols_array().to_vec();
+            v.extend(a.translation.to_array());
+            v
+        };
+        for (m, a) in h.joints.iter().zip(arm.joints()) {
+            let same = m.kind == a.kind
+                && m.grid.lower == a.lower
+                && m.grid.upper == a.upper
+                && close(&aff(&m.pre), &aff(&a.pre))
+                && close(&m.axis.to_array(), &a.axis.to_array());
+            if !same {
+                return Err(wrong(format!("joint '{}' has other kinematics or limits than in the map", a.name)));
+            }
+        }
+        if !close(&aff(&h.tail), &aff(&arm.tail()))
+            || !close(&h.centre.to_array(), &arm.wrist().center_in_lower_arm().to_array())
+        {
+            return Err(wrong("the lower-arm link or the wrist centre differ from the map's".into()));
+        }
+        let (lo, hi) = arm.wrist_limits()[0];
+        let hint = 0f64.clamp(lo, hi);
+        Ok(ArmInitialGuessProvider { arm, map, hint })
+    }
+
+    /// The arm.
+    pub fn arm(&self) -> &Arm {
+        &self.arm
+    }
+
+    /// The map.
+    pub fn map(&self) -> &ReachabilityMap {
+        &self.map
+    }
+
+    /// The number of joints of a state: sampled joints plus all wrist joints.
+    pub fn state_len(&self) -> usize {
+        self.arm.state_variables().len()
+    }
+
+    /// Step one of listing candidates lazily: the map samples whose wrist centre is within
+    /// `radius` of the centre that `hand` (a pose of the hand link in the arm-base frame)
+    /// demands, kept in `ws` with the hand pose. Returns their number: 0 means no candidate;
+    /// more means candidates are possible (the wrist limits filter them in
+    /// [`for_each_candidate`](Self::for_each_candidate)). Allocates nothing once `ws` has grown.
+    /// Errors only for a damaged map block.
+    pub fn query(&self, hand: &DAffine3, radius: f64, ws: &mut ProviderWorkspace) -> Result<usize, MapError> {
+        let centre = hand.transform_point3(self.arm.wrist().center_in_hand());
+        self.map.query(centre, radius, &mut ws.query, &mut ws.hits)?;
+        ws.hand = Some(self.arm.wrist().prepare_hand(&hand.matrix3));
+        Ok(ws.hits.len())
+    }
+
+    /// Step two: solves the wrist for each sample of the last [`query`](Self::query) in `ws`,
+    /// both branches, and calls `f` with every full arm state whose wrist angles lie inside
+    /// the joint limits (each angle taken modulo 2 pi into the range where possible), in
+    /// [`Arm::state_variables`] order, until `f` breaks. At the wrist singularity the first
+    /// wrist joint takes 0 (or the limit nearest to it). Returns the number of states `f` saw.
+    /// Allocates nothing.
+    pub fn for_each_candidate(&self, ws: &ProviderWorkspace, mut f: impl FnMut(&[f64]) -> ControlFlow<()>) -> usize {
+        let n = self.arm.joints().len();
+        let width = self.state_len();
+        let limits = self.arm.wrist_limits();
+        let slots = self.arm.wrist_slots();
+        let Some(hand) = &ws.hand else { return 0 };
+        let mut state = [0.0; MAX_STATE];
+        let mut seen = 0;
+        for hit in &ws.hits {
+            self.map.joint_values(hit.linear, &mut state[..n]);
+            let lower: DMat3 = self.map.lower_arm_pose(hit.linear).matrix3;
+            let sols = self.arm.wrist().solve_prepared(&lower, hand, self.hint);
+            for sol in sols.as_slice() {
+                let mut t = [0.0; 3];
+                let inside = (0..3).all(|k| match angle_within(sol[k], limits[k].0, limits[k].1) {
+                    Some(x) => {
+                        t[k] = x;
+                        true
+                    }
+                    None => false,
+                });
+                if !inside {
+                    continue;
+                }
+                for (v, slot) in state[n..width].iter_mut().zip(slots) {
+                    *v = match *slot {
+                        WristSlot::Held(x) => x,
+                        WristSlot::Free(k) => t[k],
+                    };
+                }
+                seen += 1;
+                if f(&state[..width]).is_break() {
+                    return seen;
+                }
+            }
+        }
+        seen
+    }
+
+    /// The arm states for a pose of the hand link in the arm-base frame, all of them, written
+    /// into `out` (cleared first): [`query`](Self::query) then
+    /// [`for_each_candidate`](Self::for_each_candidate). Returns the number of states. An
+    /// unreachable pose gives no states; errors only for a damaged map block.
+    pub fn candidates(
+        &self,
+        hand: &DAffine3,
+        radius: f64,
+        ws: &mut ProviderWorkspace,
+        out: &mut ArmStates,
+    ) -> Result<usize, MapError> {
+        out.reset(self.state_len());
+        self.query(hand, radius, ws)?;
+        Ok(self.for_each_candidate(ws, |s| {
+            out.values.extend_from_slice(s);
+            ControlFlow::Continue(())
+        }))
+    }
+
+    /// The arm states for a pose of the grasp link in the arm-base frame: the hand pose is
+    /// `grasp * (hand -> grasp)^-1`. Errors when the arm has no grasp link.
+    pub fn candidates_for_grasp(
+        &self,
+        grasp: &DAffine3,
+        radius: f64,
+        ws: &mut ProviderWorkspace,
+        out: &mut ArmStates,
+    ) -> Result<usize, MapError> {
+        let Some(offset) = self.arm.hand_to_grasp() else {
+            return Err(MapError::WrongArm {
+                arm: self.arm.name().to_string(),
+                message: "the arm description names no grasp_link".into(),
+            });
+        };
+        self.candidates(&(*grasp * offset.inverse()), radius, ws, out)
+    }
+}

@@ -1,0 +1,112 @@
+//! Radius queries against a brute-force scan over every sample of the grid.
+
+mod common;
+
+use ikseed_kinematics::glam::DVec3;
+use ikseed_reach::{Candidate, QueryWorkspace, ReachabilityMap};
+use proptest::prelude::*;
+
+/// Every sample within `r` of `x`, by scanning the whole grid with the map's own centre tables.
+fn brute_force(map: &ReachabilityMap, x: DVec3, r: f64) -> Vec<u64> {
+    let kin = map.kinematics();
+    let mut out = Vec::new();
+    for h in 0..kin.head_count() {
+        kin.for_each_in_head(h, |lin, p| {
+            if (p - x).length_squared() <= r * r {
+                out.push(lin);
+            }
+        });
+    }
+    out
+}
+
+fn query(map: &ReachabilityMap, x: DVec3, r: f64) -> Vec<Candidate> {
+    let mut ws = QueryWorkspace::new();
+    let mut out = Vec::new();
+    map.query(x, r, &mut ws, &mut out).unwrap();
+    out
+}
+
+fn check(map: &ReachabilityMap, x: DVec3, r: f64) -> Result<usize, TestCaseError> {
+    let got = query(map, x, r);
+    let mut lins: Vec<u64> = got.iter().map(|c| c.linear).collect();
+    lins.sort_unstable();
+    let n = lins.len();
+    lins.dedup();
+    prop_assert_eq!(lins.len(), n, "a sample was returned twice");
+    prop_assert_eq!(&lins, &brute_force(map, x, r), "query at {} r {}", x, r);
+    for c in &got {
+        prop_assert_eq!(c.centre, map.kinematics().centre(c.linear));
+    }
+    Ok(n)
+}
+
+fn coarse() -> ReachabilityMap {
+    ReachabilityMap::open(common::right_map(8.0)).unwrap()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Points near sample centres (so that results are non-empty) and anywhere in the bounds.
+    #[test]
+    fn query_equals_brute_force(
+        pick in 0u64..u64::MAX, offset in prop::array::uniform3(-0.03f64..0.03),
+        unit in prop::array::uniform3(0.0f64..1.0), r in 0.0f64..0.08, near in any::<bool>(),
+    ) {
+        let map = coarse();
+        let h = map.header();
+        let x = if near {
+            map.kinematics().centre(pick % map.num_samples()) + DVec3::from_array(offset)
+        } else {
+            h.bounds_min + (h.bounds_max - h.bounds_min) * DVec3::from_array(unit)
+        };
+        check(&map, x, r)?;
+    }
+}
+
+#[test]
+fn queries_at_cell_corners_and_edge_cases() {
+    let map = coarse();
+    let c = map.header().cell_size;
+    let centre = map.kinematics().centre(map.num_samples() / 3);
+    let corner = (centre / c).round() * c;
+    let mut total = 0;
+    for r in [0.0, 0.005, 0.01, 0.025, 0.05, 0.12] {
+        total += check(&map, corner, r).unwrap();
+        total += check(&map, centre, r).unwrap();
+    }
+    assert!(total > 0, "queries at a sample centre find it");
+    // A radius of zero at a sample's centre finds exactly the samples with that centre.
+    let at = query(&map, centre, 0.0);
+    assert!(at.iter().any(|s| s.linear == map.num_samples() / 3));
+    // Far away, non-finite or negative: nothing, and no error.
+    for (x, r) in [
+        (DVec3::splat(100.0), 0.01),
+        (DVec3::splat(f64::NAN), 0.01),
+        (centre, f64::INFINITY),
+        (centre, -1.0),
+        (DVec3::splat(1e300), 1e300),
+    ] {
+        assert!(query(&map, x, r).is_empty(), "{x} {r}");
+    }
+    // A huge radius finds every sample.
+    assert_eq!(query(&map, centre, 10.0).len() as u64, map.num_samples());
+}
+
+#[test]
+fn workspace_and_output_are_reused() {
+    let map = coarse();
+    let mut ws = QueryWorkspace::new();
+    let mut out = Vec::new();
+    let x = map.kinematics().centre(12345);
+    map.query(x, 0.03, &mut ws, &mut out).unwrap();
+    let first = out.clone();
+    assert!(!first.is_empty());
+    let cap = out.capacity();
+    map.query(DVec3::splat(50.0), 0.03, &mut ws, &mut out).unwrap();
+    assert!(out.is_empty());
+    map.query(x, 0.03, &mut ws, &mut out).unwrap();
+    assert_eq!(out, first, "same query, same answer, same order");
+    assert_eq!(out.capacity(), cap, "no reallocation");
+}

@@ -1,0 +1,488 @@
+//! The paper's evaluation: how often numerical IK succeeds from a seed when the targets are
+//! perturbed as the real world perturbs them, per time step and over whole trajectories, with 95%
+//! Wilson intervals, for seeds of different fitness side by side.
+//!
+//! A trial draws one perturbation (the scenario's `[perturbation]`), then solves IK time step by
+//! time step over that step's online variables, the trunk held where the seed put it. The first
+//! step starts from its seed; each later step from its own seed where it has one, and otherwise
+//! from the previous step's solution. Once a step fails, the later steps of that trial are not
+//! attempted (the paper's rule). Success is the IK layer's: every position and rotation component
+//! within 1e-5 and the joints inside their limits.
+
+use glam::{DAffine3, DMat3, DQuat, DVec3};
+use ikseed_ik::{IkConfig, IkSolver, IkTip, Target};
+use ikseed_kinematics::{Chain, VarSubset};
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+
+use crate::generator::{SeedError, SeedGenerator, Seeds};
+use crate::scenario::{PerturbationMode, PerturbationSpec, TargetFrame};
+
+/// How IK is run in the evaluation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum IkMode {
+    /// One local solve from the seed with a fixed iteration budget and no restarts: this
+    /// measures the seed.
+    Local {
+        /// The iteration budget.
+        max_iterations: u32,
+    },
+    /// The solver's full mode, with random restarts within an iteration budget.
+    Full {
+        /// The total iteration budget.
+        max_iterations: u32,
+    },
+}
+
+impl IkMode {
+    /// A short name for reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            IkMode::Local { .. } => "local",
+            IkMode::Full { .. } => "full",
+        }
+    }
+}
+
+/// One seed to evaluate: a robot state per seeded step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeedSet {
+    /// The name in reports ("gen 7", "best", "random", ...).
+    pub name: String,
+    /// The generator's fitness, if the seed came from it.
+    pub fitness: Option<f64>,
+    /// One full state per scenario step that has a seed (`None` for the others).
+    pub states: Vec<Option<Vec<f64>>>,
+}
+
+/// Successes and attempts, with the Wilson interval.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Tally {
+    /// Successes.
+    pub successes: u64,
+    /// Attempts.
+    pub attempts: u64,
+}
+
+impl Tally {
+    /// The success rate (0 without attempts).
+    pub fn rate(&self) -> f64 {
+        if self.attempts == 0 { 0.0 } else { self.successes as f64 / self.attempts as f64 }
+    }
+
+    /// The 95% Wilson score interval of the success rate.
+    pub fn wilson95(&self) -> (f64, f64) {
+        wilson(self.successes, self.attempts, 1.959_963_984_540_054)
+    }
+}
+
+/// The Wilson score interval for `k` successes in `n` trials at normal quantile `z`.
+pub fn wilson(k: u64, n: u64, z: f64) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let n = n as f64;
+    let p = k as f64 / n;
+    let z2 = z * z;
+    let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+    let half = z / (1.0 + z2 / n) * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    // At k = 0 and k = n the interval touches 0 or 1 exactly (the formula rounds to 1 - 1e-16).
+    let lo = if k == 0 { 0.0 } else { (centre - half).max(0.0) };
+    let hi = if k as f64 == n { 1.0 } else { (centre + half).min(1.0) };
+    (lo, hi)
+}
+
+/// The results of one seed in one IK mode.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeedResult {
+    /// The seed's name.
+    pub name: String,
+    /// Its fitness, if any.
+    pub fitness: Option<f64>,
+    /// Per step.
+    pub steps: Vec<Tally>,
+    /// All steps together.
+    pub total: Tally,
+    /// Whole trajectories (every step of a trial solved).
+    pub trajectories: Tally,
+}
+
+/// A full evaluation report.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EvalReport {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The step names.
+    pub step_names: Vec<String>,
+    /// The number of trials.
+    pub trials: usize,
+    /// The IK mode.
+    pub mode: IkMode,
+    /// One result per seed, in the order given.
+    pub seeds: Vec<SeedResult>,
+}
+
+/// One trial's perturbation: a position offset and a rotation, and how it is applied.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Perturbation {
+    /// The position offset (m).
+    pub offset: DVec3,
+    /// Roll, pitch and yaw of the rotation offset (rad).
+    pub rpy: DVec3,
+}
+
+/// The perturbation of trial `trial` of a run with `rng_seed`: uniform in the scenario's bounds,
+/// drawn from its own ChaCha stream so that a trial's perturbation does not depend on the others
+/// (nor on the thread that runs it).
+pub fn sample_perturbation(spec: &PerturbationSpec, rng_seed: u64, trial: u64) -> Perturbation {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(rng_seed);
+    rng.set_stream(trial);
+    let mut u = |b: f64| if b > 0.0 { rng.random_range(-b..=b) } else { 0.0 };
+    let offset = DVec3::new(u(spec.position), u(spec.position), u(spec.position));
+    let rpy = DVec3::new(u(spec.rotation), u(spec.rotation), u(spec.rotation));
+    Perturbation { offset, rpy }
+}
+
+/// Applies a perturbation to a target pose at step `step` of `steps`: the position moves by the
+/// offset and the orientation turns by the rotation (in the world frame, about the target's own
+/// position); in `ramp` mode both are scaled by `step / (steps - 1)`.
+pub fn perturb(pose: &DAffine3, p: &Perturbation, mode: PerturbationMode, step: usize, steps: usize) -> DAffine3 {
+    let s = match mode {
+        PerturbationMode::Object => 1.0,
+        PerturbationMode::Ramp => {
+            if steps > 1 {
+                step as f64 / (steps - 1) as f64
+            } else {
+                1.0
+            }
+        }
+    };
+    let r = DMat3::from_euler(glam::EulerRot::ZYX, p.rpy.z * s, p.rpy.y * s, p.rpy.x * s);
+    DAffine3::from_mat3_translation(r * pose.matrix3, pose.translation + p.offset * s)
+}
+
+/// A compiled step of the evaluation.
+struct EvalStep {
+    solver: IkSolver,
+    /// The unperturbed target of each tip, and whether it is perturbed.
+    targets: Vec<(DAffine3, bool)>,
+}
+
+/// The evaluator of one scenario.
+pub struct Evaluator<'a> {
+    generator: &'a SeedGenerator,
+    steps: Vec<EvalStep>,
+    perturbation: PerturbationSpec,
+}
+
+impl std::fmt::Debug for Evaluator<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Evaluator").field("steps", &self.steps.len()).finish_non_exhaustive()
+    }
+}
+
+impl<'a> Evaluator<'a> {
+    /// Compiles the IK problem of every step of the generator's scenario in `mode`.
+    pub fn new(generator: &'a SeedGenerator, mode: IkMode, rng_seed: u64) -> Result<Evaluator<'a>, SeedError> {
+        let sc = generator.scenario();
+        let model = generator.model();
+        let invalid = |field: &str, message: String| SeedError::Invalid {
+            path: sc.path.clone(),
+            field: field.to_string(),
+            message,
+        };
+        let perturbation = sc.perturbation.clone().unwrap_or(PerturbationSpec {
+            position: 0.0,
+            rotation: 0.0,
+            mode: PerturbationMode::Object,
+            arms: Vec::new(),
+        });
+        let arms = ikseed_reach::ArmsFile::read(&sc.arms)?;
+        let mut steps = Vec::new();
+        for (k, spec) in sc.steps.iter().enumerate() {
+            let mut online = Vec::new();
+            let mut tips = Vec::new();
+            let mut targets = Vec::new();
+            for entry in &spec.online {
+                match entry.strip_prefix("arm:") {
+                    Some(a) => online.extend(ikseed_reach::Arm::new(model, arms.arm(a)?)?.state_variables().iter().copied()),
+                    None => online.push(model.variable_id(entry).map_err(|_| {
+                        invalid(&format!("step[{k}].online"), format!("no variable '{entry}'"))
+                    })?),
+                }
+            }
+            online.sort();
+            online.dedup();
+            for t in &spec.targets {
+                let arm = ikseed_reach::Arm::new(model, arms.arm(&t.arm)?)?;
+                let tip = match t.frame {
+                    TargetFrame::Hand => arm.hand_link(),
+                    TargetFrame::Grasp => arm.grasp_link().ok_or_else(|| {
+                        invalid(&format!("step[{k}].target"), format!("arm '{}' has no grasp_link", t.arm))
+                    })?,
+                };
+                tips.push(IkTip::new(Chain::from_root(model, tip)?));
+                let pose = DAffine3::from_rotation_translation(
+                    DQuat::from_xyzw(t.quat[0], t.quat[1], t.quat[2], t.quat[3]),
+                    DVec3::from_array(t.xyz),
+                );
+                let perturbed = perturbation.arms.is_empty() || perturbation.arms.contains(&t.arm);
+                targets.push((pose, perturbed));
+            }
+            let config = match mode {
+                IkMode::Local { max_iterations } => {
+                    IkConfig { max_iterations, restarts: false, rng_seed, ..IkConfig::default() }
+                }
+                IkMode::Full { max_iterations } => {
+                    IkConfig { max_iterations, restarts: true, rng_seed, ..IkConfig::default() }
+                }
+            };
+            let solver = IkSolver::new(model, tips, VarSubset::new(model, &online)?, config)
+                .map_err(|e| invalid(&format!("step[{k}]"), e.to_string()))?;
+            steps.push(EvalStep { solver, targets });
+        }
+        if sc.steps.first().is_some_and(|s| !s.seed) {
+            return Err(invalid("step[0].seed", "the first step needs a seed: IK has nothing to start from".into()));
+        }
+        Ok(Evaluator { generator, steps, perturbation })
+    }
+
+    /// Runs `trials` trials of every seed (in parallel over trials; the result does not depend
+    /// on the thread count).
+    pub fn run(&self, seeds: &[SeedSet], trials: usize, rng_seed: u64, mode: IkMode) -> EvalReport {
+        let n = self.steps.len();
+        let results = seeds
+            .iter()
+            .map(|seed| {
+                let per_trial: Vec<(Vec<Option<bool>>, bool)> = (0..trials as u64)
+                    .into_par_iter()
+                    .map_init(
+                        || (self.steps.iter().map(|s| s.solver.workspace()).collect::<Vec<_>>(), Vec::new(), Vec::new()),
+                        |(ws, q, out), trial| self.trial(seed, rng_seed, trial, ws, q, out),
+                    )
+                    .collect();
+                let mut steps = vec![Tally::default(); n];
+                let mut total = Tally::default();
+                let mut trajectories = Tally::default();
+                for (outcome, whole) in &per_trial {
+                    for (k, o) in outcome.iter().enumerate() {
+                        if let Some(ok) = o {
+                            steps[k].attempts += 1;
+                            total.attempts += 1;
+                            if *ok {
+                                steps[k].successes += 1;
+                                total.successes += 1;
+                            }
+                        }
+                    }
+                    trajectories.attempts += 1;
+                    trajectories.successes += *whole as u64;
+                }
+                SeedResult { name: seed.name.clone(), fitness: seed.fitness, steps, total, trajectories }
+            })
+            .collect();
+        EvalReport {
+            scenario: self.generator.scenario().name.clone(),
+            step_names: self.generator.scenario().steps.iter().map(|s| s.name.clone()).collect(),
+            trials,
+            mode,
+            seeds: results,
+        }
+    }
+
+    /// One trial: the outcome of every step (`None`: not attempted) and whether the whole
+    /// trajectory succeeded.
+    fn trial(
+        &self,
+        seed: &SeedSet,
+        rng_seed: u64,
+        trial: u64,
+        ws: &mut [ikseed_ik::IkWorkspace],
+        q: &mut Vec<f64>,
+        out: &mut Vec<f64>,
+    ) -> (Vec<Option<bool>>, bool) {
+        let p = sample_perturbation(&self.perturbation, rng_seed, trial);
+        let n = self.steps.len();
+        let mut outcome = vec![None; n];
+        let mut targets: Vec<Target> = Vec::new();
+        for (k, step) in self.steps.iter().enumerate() {
+            match &seed.states[k] {
+                Some(s) => {
+                    q.clear();
+                    q.extend_from_slice(s);
+                }
+                None if k == 0 => return (outcome, false),
+                None => {}
+            }
+            targets.clear();
+            targets.extend(step.targets.iter().map(|(pose, perturbed)| {
+                Target::Pose(if *perturbed { perturb(pose, &p, self.perturbation.mode, k, n) } else { *pose })
+            }));
+            out.resize(q.len(), 0.0);
+            let ok = match step.solver.solve_stream(q, &targets, trial, &mut ws[k], out) {
+                Ok(report) => report.converged(),
+                Err(_) => false,
+            };
+            outcome[k] = Some(ok);
+            if !ok {
+                return (outcome, false);
+            }
+            std::mem::swap(q, out);
+        }
+        (outcome, true)
+    }
+}
+
+/// The seed sets of a generator run: its snapshots and best, as `seeds.json` gives them.
+pub fn seed_set(generator: &SeedGenerator, name: &str, seeds: &Seeds) -> SeedSet {
+    let n = generator.scenario().steps.len();
+    let mut states = vec![None; n];
+    for s in &seeds.steps {
+        states[s.step] = s.state.clone();
+    }
+    SeedSet { name: name.to_string(), fitness: Some(seeds.fitness), states }
+}
+
+/// The baseline seeds: `random` (uniform genes decoded into the trunk, every arm joint uniform in
+/// its limits), `mid` (mid-range genes, arms at the middle of their limits) and `zero` (every
+/// variable at 0, where 0 is inside the limits and the gene ranges; otherwise `None`).
+pub fn baseline(generator: &SeedGenerator, kind: &str, rng_seed: u64) -> Option<SeedSet> {
+    let model = generator.model();
+    let sc = generator.scenario();
+    let genes: Vec<f64> = match kind {
+        "random" => {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(rng_seed ^ 0xba5e);
+            generator.genes().iter().map(|g| rng.random_range(g.range.0..=g.range.1)).collect()
+        }
+        "mid" => generator.genes().iter().map(|g| 0.5 * (g.range.0 + g.range.1)).collect(),
+        "zero" => {
+            if generator.genes().iter().any(|g| !(g.range.0 <= 0.0 && 0.0 <= g.range.1)) {
+                return None;
+            }
+            vec![0.0; generator.genes().len()]
+        }
+        _ => return None,
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(rng_seed ^ 0xa2a5);
+    let mut states = vec![None; sc.steps.len()];
+    for k in sc.seeded_steps() {
+        let mut q = generator.trunk_state(&genes, k)?;
+        for v in generator.arm_variables() {
+            let var = model.variable(v);
+            q[v.index()] = match kind {
+                "random" => rng.random_range(var.lower..=var.upper),
+                "mid" => 0.5 * (var.lower + var.upper),
+                _ => {
+                    if var.lower <= 0.0 && 0.0 <= var.upper {
+                        0.0
+                    } else {
+                        return None;
+                    }
+                }
+            };
+        }
+        states[k] = Some(q);
+    }
+    Some(SeedSet { name: kind.to_string(), fitness: None, states })
+}
+
+/// Spearman's rank correlation of `x` and `y` (average ranks for ties) and the exact one-sided
+/// permutation p-value of a correlation at least this large (for up to 8 points; `None` beyond).
+pub fn spearman(x: &[f64], y: &[f64]) -> (f64, Option<f64>) {
+    fn ranks(v: &[f64]) -> Vec<f64> {
+        let mut idx: Vec<usize> = (0..v.len()).collect();
+        idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+        let mut r = vec![0.0; v.len()];
+        let mut i = 0;
+        while i < idx.len() {
+            let mut j = i;
+            while j + 1 < idx.len() && v[idx[j + 1]] == v[idx[i]] {
+                j += 1;
+            }
+            let avg = (i + j) as f64 / 2.0 + 1.0;
+            for k in i..=j {
+                r[idx[k]] = avg;
+            }
+            i = j + 1;
+        }
+        r
+    }
+    fn pearson(a: &[f64], b: &[f64]) -> f64 {
+        let n = a.len() as f64;
+        let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+        let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+        let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
+        let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
+        if va == 0.0 || vb == 0.0 { 0.0 } else { cov / (va * vb).sqrt() }
+    }
+    let (rx, ry) = (ranks(x), ranks(y));
+    let rho = pearson(&rx, &ry);
+    if x.len() < 2 || x.len() > 8 {
+        return (rho, None);
+    }
+    // Every permutation of y's ranks: the share at least as correlated.
+    let mut perm: Vec<usize> = (0..ry.len()).collect();
+    let (mut count, mut total) = (0u64, 0u64);
+    loop {
+        let shuffled: Vec<f64> = perm.iter().map(|&i| ry[i]).collect();
+        total += 1;
+        if pearson(&rx, &shuffled) >= rho - 1e-12 {
+            count += 1;
+        }
+        // Next permutation (lexicographic).
+        let Some(i) = (0..perm.len() - 1).rev().find(|&i| perm[i] < perm[i + 1]) else { break };
+        let j = (i + 1..perm.len()).rev().find(|&j| perm[j] > perm[i]).expect("exists");
+        perm.swap(i, j);
+        perm[i + 1..].reverse();
+    }
+    (rho, Some(count as f64 / total as f64))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_matches_known_values() {
+        // 95/100: (0.8882, 0.9785); 0/10: (0, 0.2775); 10/10: (0.7225, 1).
+        let (lo, hi) = wilson(95, 100, 1.959963984540054);
+        assert!((lo - 0.88826).abs() < 1e-4 && (hi - 0.97845).abs() < 1e-4, "{lo} {hi}");
+        let (lo, hi) = wilson(0, 10, 1.959963984540054);
+        assert!(lo == 0.0 && (hi - 0.27753).abs() < 1e-4);
+        let (lo, hi) = wilson(10, 10, 1.959963984540054);
+        assert!((lo - 0.72247).abs() < 1e-4 && hi == 1.0);
+        assert_eq!(Tally { successes: 3, attempts: 4 }.rate(), 0.75);
+    }
+
+    #[test]
+    fn perturbations_stay_in_range_and_are_deterministic() {
+        let spec = PerturbationSpec { position: 0.07, rotation: 5f64.to_radians(), mode: PerturbationMode::Object, arms: vec![] };
+        let mut seen_big = false;
+        for t in 0..2000 {
+            let p = sample_perturbation(&spec, 3, t);
+            assert_eq!(p, sample_perturbation(&spec, 3, t));
+            assert!(p.offset.abs().max_element() <= 0.07 && p.rpy.abs().max_element() <= 5f64.to_radians());
+            seen_big |= p.offset.abs().max_element() > 0.06;
+        }
+        assert!(seen_big, "the samples cover the range");
+        assert_ne!(sample_perturbation(&spec, 3, 0), sample_perturbation(&spec, 4, 0));
+        // Ramp: nothing at the first step, everything at the last.
+        let p = Perturbation { offset: DVec3::new(0.03, -0.02, 0.01), rpy: DVec3::ZERO };
+        let pose = DAffine3::from_translation(DVec3::new(1.0, 2.0, 3.0));
+        assert_eq!(perturb(&pose, &p, PerturbationMode::Ramp, 0, 13), pose);
+        let last = perturb(&pose, &p, PerturbationMode::Ramp, 12, 13);
+        assert!((last.translation - (pose.translation + p.offset)).length() < 1e-15);
+        let mid = perturb(&pose, &p, PerturbationMode::Ramp, 6, 13);
+        assert!((mid.translation - (pose.translation + p.offset * 0.5)).length() < 1e-15);
+    }
+
+    #[test]
+    fn spearman_and_its_permutation_test() {
+        let (rho, p) = spearman(&[1.0, 2.0, 3.0, 4.0], &[0.1, 0.2, 0.3, 0.4]);
+        assert!((rho - 1.0).abs() < 1e-12 && (p.unwrap() - 1.0 / 24.0).abs() < 1e-12);
+        let (rho, p) = spearman(&[1.0, 2.0, 3.0, 4.0], &[0.4, 0.3, 0.2, 0.1]);
+        assert!((rho + 1.0).abs() < 1e-12 && p.unwrap() == 1.0);
+        let (rho, _) = spearman(&[1.0, 2.0, 3.0], &[1.0, 1.0, 2.0]);
+        assert!((rho - 0.8660254).abs() < 1e-6, "{rho}");
+    }
+}

@@ -1,0 +1,1214 @@
+//! The IK seed generator: a genetic algorithm over the trunk and mobile-base variables that
+//! maximises the minimum goodness over all targets of a scenario, avoiding collisions.
+//!
+//! For one gene: decode it into the trunk variables of every seeded step; bring each hand target
+//! into its arm-base frame; ask the arm-initial-guess provider for candidates; score each by
+//! goodness over the step's online variables; drop colliding ones; take the best per target, and
+//! the minimum over all targets as the fitness.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use glam::{DAffine3, DQuat, DVec3};
+use ikseed_collision::{AcmOptions, AllowedCollisionMatrix, CollisionChecker, CollisionWorkspace, Environment};
+use ikseed_ga::{Ga, GaConfig, GaResult};
+use ikseed_goodness::{GoodnessEvaluator, GoodnessParams, GoodnessWorkspace, Measure};
+use ikseed_kinematics::{Chain, Lifter, LinkId, LoadOptions, Model, VarId, VarSubset};
+use ikseed_reach::{
+    Arm, ArmInitialGuessProvider, ArmsFile, BuildOptions, MapBuilder, ProviderWorkspace, ReachabilityMap,
+};
+
+use crate::scenario::{GeneScope, LifterMode, Scenario, TargetFrame};
+
+/// Errors of setting up or running the seed generator; each names the scenario field, joint,
+/// link or file at fault.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SeedError {
+    /// The scenario file.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// The robot model.
+    #[error(transparent)]
+    Model(#[from] ikseed_kinematics::ModelError),
+    /// The arm descriptions.
+    #[error(transparent)]
+    Arm(#[from] ikseed_reach::ArmError),
+    /// A reachability map (opening or reading).
+    #[error(transparent)]
+    Map(#[from] ikseed_reach::MapError),
+    /// A reachability-map build.
+    #[error(transparent)]
+    Build(#[from] ikseed_reach::BuildError),
+    /// The collision layer.
+    #[error(transparent)]
+    Collision(#[from] ikseed_collision::CollisionError),
+    /// The goodness layer.
+    #[error(transparent)]
+    Goodness(#[from] ikseed_goodness::GoodnessError),
+    /// The GA configuration.
+    #[error(transparent)]
+    Ga(#[from] ikseed_ga::GaError),
+    /// The scenario does not fit the robot: an unknown joint, an arm that does not exist, a
+    /// range outside the joint limits, a target no gene can reach.
+    #[error("{}: {field}: {message}", path.display())]
+    Invalid {
+        /// The scenario file.
+        path: PathBuf,
+        /// The field.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A file or folder of the map cache.
+    #[error("{}: {error}", path.display())]
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// The error.
+        error: std::io::Error,
+    },
+}
+
+/// Options that are not part of the scenario.
+#[derive(Clone, Debug, Default)]
+pub struct GeneratorOptions {
+    /// Where reachability maps and collision matrices are cached. `None`: the scenario's
+    /// `map.cache`, else `$IKSEED_CACHE_DIR`, else `$XDG_CACHE_HOME/ikseed`, else
+    /// `~/.cache/ikseed`.
+    pub cache_dir: Option<PathBuf>,
+    /// Overrides the scenario's GA seed.
+    pub rng_seed: Option<u64>,
+    /// Overrides the scenario's number of generations.
+    pub generations: Option<usize>,
+    /// Overrides the scenario's snapshot generations.
+    pub snapshots: Option<Vec<usize>>,
+}
+
+/// What the generator reports while it sets up (map builds can take a while).
+#[derive(Clone, Debug)]
+pub enum SetupEvent {
+    /// A cached file is used.
+    Cached {
+        /// What it is.
+        what: String,
+        /// The file.
+        path: PathBuf,
+    },
+    /// A map build started.
+    BuildingMap {
+        /// The arm.
+        arm: String,
+        /// The number of samples.
+        samples: u64,
+        /// The file being written.
+        path: PathBuf,
+    },
+    /// A map build's progress: `done` of `total` in the current stage.
+    MapProgress {
+        /// The stage's name.
+        stage: String,
+        /// Samples done.
+        done: u64,
+        /// Samples in the stage.
+        total: u64,
+    },
+    /// The collision matrix is being generated from random states.
+    GeneratingAcm {
+        /// The number of random states.
+        samples: usize,
+    },
+}
+
+/// One gene: a variable, its range, and the seeded step it belongs to (`None`: every step).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GeneSlot {
+    /// The variable.
+    pub var: VarId,
+    /// Its name.
+    pub name: String,
+    /// The range.
+    pub range: (f64, f64),
+    /// The index (into the scenario's steps) of the step it belongs to, or `None` when shared.
+    pub step: Option<usize>,
+}
+
+/// A target compiled against the robot.
+#[derive(Debug)]
+struct TargetPlan {
+    arm: usize,
+    /// The hand link's pose demanded by the target, in the world frame.
+    hand_world: DAffine3,
+    /// Goodness of this target over its online variables.
+    goodness: GoodnessEvaluator,
+    /// The arm's state variables, in provider order.
+    arm_vars: Vec<VarId>,
+    name: String,
+}
+
+#[derive(Debug)]
+struct StepPlan {
+    index: usize,
+    name: String,
+    targets: Vec<TargetPlan>,
+}
+
+/// An arm with its provider.
+#[derive(Debug)]
+struct ArmSlot {
+    name: String,
+    provider: ArmInitialGuessProvider,
+    /// World -> arm base.
+    base_chain: Chain,
+}
+
+/// The result of one step for a gene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepOutcome {
+    /// The index of the step in the scenario.
+    pub step: usize,
+    /// Its name.
+    pub name: String,
+    /// The full robot state (every variable of the model), `None` when a target had no
+    /// collision-free candidate.
+    pub state: Option<Vec<f64>>,
+    /// The goodness of each target (0 without a candidate).
+    pub goodness: Vec<f64>,
+    /// The number of candidates the provider gave each target.
+    pub candidates: Vec<usize>,
+}
+
+/// The seeds of one gene: the state per seeded step and the fitness.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Seeds {
+    /// The genes.
+    pub genes: Vec<f64>,
+    /// The fitness: the minimum goodness over all targets when every target has a
+    /// collision-free candidate; otherwise minus the share of targets that have none (in
+    /// [-1, 0)), so that the GA climbs toward feasible genes.
+    pub fitness: f64,
+    /// One outcome per seeded step, in scenario order.
+    pub steps: Vec<StepOutcome>,
+}
+
+/// How often random genes reach one target ([`SeedGenerator::diagnose`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TargetDiagnosis {
+    /// The step's name.
+    pub step: String,
+    /// The arm.
+    pub arm: String,
+    /// The number of random genes tried.
+    pub samples: usize,
+    /// Genes that give the target at least one candidate.
+    pub reached: usize,
+    /// Genes that give it a collision-free candidate (other arms of the step at rest).
+    pub collision_free: usize,
+}
+
+/// The best state of a generation, kept for the evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    /// The generation.
+    pub generation: usize,
+    /// Its seeds.
+    pub seeds: Seeds,
+}
+
+/// The output of a GA run.
+#[derive(Clone, Debug)]
+pub struct SeedRun {
+    /// The best seeds found.
+    pub best: Seeds,
+    /// The generation that found them.
+    pub best_generation: usize,
+    /// The best fitness of every generation (generation 0 first).
+    pub history: Vec<f64>,
+    /// The snapshots at the scenario's requested generations.
+    pub snapshots: Vec<Snapshot>,
+    /// Fitness evaluations made.
+    pub evaluations: usize,
+    /// The GA's own result.
+    pub ga: GaResult,
+}
+
+/// Per-thread scratch space of a fitness evaluation.
+#[derive(Debug)]
+pub struct Scratch {
+    q: Vec<f64>,
+    /// The provider's query of every target of every seeded step (global target order).
+    queries: Vec<ProviderWorkspace>,
+    /// The candidates of the targets of multi-target steps, row after row.
+    states: Vec<Vec<f64>>,
+    scored: Vec<Vec<(f64, u32)>>,
+    /// The order in which steps are scored.
+    order: Vec<(usize, usize)>,
+    /// The chosen candidates of a step's targets, row after row.
+    chosen: Vec<f64>,
+    /// The map samples each target's last query found.
+    hits: Vec<usize>,
+    goodness: GoodnessWorkspace,
+    collision: Option<CollisionWorkspace>,
+}
+
+/// How many candidates of a target are tried against collisions before giving up on it.
+const MAX_COLLISION_TRIES: usize = 48;
+
+/// The compiled scenario: robot, providers, collision checker, gene layout.
+#[derive(Debug)]
+pub struct SeedGenerator {
+    scenario: Scenario,
+    model: Arc<Model>,
+    arms: Vec<ArmSlot>,
+    checker: Option<CollisionChecker>,
+    rest: Vec<f64>,
+    genes: Vec<GeneSlot>,
+    lifter: Option<(Lifter, f64)>,
+    steps: Vec<StepPlan>,
+    generations: usize,
+    rng_seed: u64,
+}
+
+/// The default cache folder for maps and collision matrices.
+pub fn default_cache_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("IKSEED_CACHE_DIR") {
+        return PathBuf::from(d);
+    }
+    if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
+        return PathBuf::from(d).join("ikseed");
+    }
+    if let Some(h) = std::env::var_os("HOME") {
+        return PathBuf::from(h).join(".cache").join("ikseed");
+    }
+    PathBuf::from(".ikseed-cache")
+}
+
+impl SeedGenerator {
+    /// Compiles a scenario: loads the robot and arm descriptions, opens (or builds and caches)
+    /// the reachability maps, builds the collision checker, and checks every name, range and
+    /// target against the robot. Errors before the GA starts on anything it cannot use, including
+    /// a target that no sampled gene brings within reach.
+    pub fn new(
+        scenario: Scenario,
+        options: &GeneratorOptions,
+        events: &(dyn Fn(SetupEvent) + Sync),
+    ) -> Result<SeedGenerator, SeedError> {
+        let path = scenario.path.clone();
+        let invalid = |field: String, message: String| SeedError::Invalid { path: path.clone(), field, message };
+        let model = Arc::new(Model::from_urdf_file(&scenario.urdf, &LoadOptions::default())?);
+        let arms_file = ArmsFile::read(&scenario.arms)?;
+        let cache = options
+            .cache_dir
+            .clone()
+            .or_else(|| scenario.map_cache.clone())
+            .unwrap_or_else(default_cache_dir);
+
+        // Variables by name, with the field that names them.
+        let var = |field: &str, name: &str| {
+            model.variable_id(name).map_err(|_| {
+                let hint = if model.joint_id(name).is_ok() {
+                    "is a fixed or mimic joint, not a variable".to_string()
+                } else {
+                    format!("the robot '{}' has no joint '{name}'", model.name())
+                };
+                invalid(field.to_string(), format!("'{name}' {hint}"))
+            })
+        };
+
+        // The rest state: 0 (or the middle of the range when 0 is outside it), then the fixed
+        // values, which must lie inside the limits.
+        let mut rest: Vec<f64> = model
+            .variables()
+            .iter()
+            .map(|v| if v.lower <= 0.0 && 0.0 <= v.upper { 0.0 } else { 0.5 * (v.lower + v.upper) })
+            .collect();
+        for (name, &value) in &scenario.fixed {
+            let v = var(&format!("trunk.fixed.{name}"), name)?;
+            let vv = model.variable(v);
+            if value < vv.lower || value > vv.upper {
+                return Err(invalid(
+                    format!("trunk.fixed.{name}"),
+                    format!("{value} is outside the joint's limits [{}, {}]", vv.lower, vv.upper),
+                ));
+            }
+            rest[v.index()] = value;
+        }
+
+        // Seeded steps and the gene layout.
+        let seeded: Vec<usize> = scenario.seeded_steps().collect();
+        let mut genes = Vec::new();
+        for (i, g) in scenario.genes.iter().enumerate() {
+            let field = format!("gene[{i}] ({})", g.joint);
+            let v = var(&field, &g.joint)?;
+            let vv = model.variable(v);
+            if g.range.0 < vv.lower - 1e-12 || g.range.1 > vv.upper + 1e-12 {
+                return Err(invalid(
+                    format!("{field}.range"),
+                    format!(
+                        "[{}, {}] is not inside the joint's limits [{}, {}]",
+                        g.range.0, g.range.1, vv.lower, vv.upper
+                    ),
+                ));
+            }
+            match g.scope {
+                GeneScope::Shared => genes.push(GeneSlot { var: v, name: g.joint.clone(), range: g.range, step: None }),
+                GeneScope::PerStep => {
+                    for &s in &seeded {
+                        genes.push(GeneSlot {
+                            var: v,
+                            name: format!("{}@{}", g.joint, scenario.steps[s].name),
+                            range: g.range,
+                            step: Some(s),
+                        })
+                    }
+                }
+            }
+        }
+        if genes.is_empty() {
+            return Err(invalid("gene".into(), "the scenario has no [[gene]]: there is nothing to optimise".into()));
+        }
+
+        // The lifter coupling.
+        let lifter = match scenario.lifter {
+            LifterMode::Free => None,
+            LifterMode::HeightOnly => {
+                let spec = read_lifter(&scenario.arms)?.ok_or_else(|| {
+                    invalid("trunk.lifter".into(), format!("{} describes no [trunk] lifter", scenario.arms.display()))
+                })?;
+                let lifter = Lifter::from_names(&model, &spec.ankle, &spec.knee, &spec.base_link, &spec.top_link)?;
+                if scenario.genes.iter().any(|g| g.joint == spec.knee) || scenario.fixed.contains_key(&spec.knee) {
+                    return Err(invalid(
+                        "trunk.lifter".into(),
+                        format!("with lifter = \"height-only\" the knee '{}' follows the ankle: it cannot be a gene or fixed", spec.knee),
+                    ));
+                }
+                let x0 = lifter.forward(0.0, 0.0).0;
+                Some((lifter, x0))
+            }
+        };
+
+        // Arms used by the targets, with their providers.
+        let mut arms: Vec<ArmSlot> = Vec::new();
+        let arm_index = |name: &str, field: &str, arms: &mut Vec<ArmSlot>| -> Result<usize, SeedError> {
+            if let Some(i) = arms.iter().position(|a| a.name == name) {
+                return Ok(i);
+            }
+            let desc = arms_file.arm(name).map_err(|_| {
+                let known: Vec<&str> = arms_file.arms.iter().map(|a| a.name.as_str()).collect();
+                invalid(field.to_string(), format!("no arm '{name}' in {} (arms: {known:?})", scenario.arms.display()))
+            })?;
+            let arm = Arm::new(&model, desc)?;
+            let map = open_or_build_map(&arm, &scenario, &cache, events)?;
+            let base_chain = Chain::new(&model, model.root(), arm.base_link())?;
+            let provider = ArmInitialGuessProvider::new(arm, map)?;
+            arms.push(ArmSlot { name: name.to_string(), provider, base_chain });
+            Ok(arms.len() - 1)
+        };
+
+        // Steps.
+        let mut steps = Vec::new();
+        for &s in &seeded {
+            let spec = &scenario.steps[s];
+            // Online variables.
+            let mut online: Vec<VarId> = Vec::new();
+            for entry in &spec.online {
+                let field = format!("step[{s}].online");
+                if let Some(arm) = entry.strip_prefix("arm:") {
+                    let i = arm_index(arm, &field, &mut arms)?;
+                    online.extend(arms[i].provider.arm().state_variables());
+                } else {
+                    online.push(var(&field, entry)?);
+                }
+            }
+            online.sort();
+            online.dedup();
+            let mut targets = Vec::new();
+            for (k, t) in spec.targets.iter().enumerate() {
+                let field = format!("step[{s}].target[{k}]");
+                let a = arm_index(&t.arm, &format!("{field}.arm"), &mut arms)?;
+                let arm = arms[a].provider.arm();
+                let target = DAffine3::from_rotation_translation(
+                    DQuat::from_xyzw(t.quat[0], t.quat[1], t.quat[2], t.quat[3]),
+                    DVec3::from_array(t.xyz),
+                );
+                let (tip, hand_world): (LinkId, DAffine3) = match t.frame {
+                    TargetFrame::Hand => (arm.hand_link(), target),
+                    TargetFrame::Grasp => {
+                        let (Some(g), Some(off)) = (arm.grasp_link(), arm.hand_to_grasp()) else {
+                            return Err(invalid(
+                                format!("{field}.frame"),
+                                format!("arm '{}' has no grasp_link in {}", t.arm, scenario.arms.display()),
+                            ));
+                        };
+                        (g, target * off.inverse())
+                    }
+                };
+                let arm_vars = arm.state_variables().to_vec();
+                let chain = goodness_chain(&model, tip, &online)?;
+                let cols: Vec<VarId> = online.iter().copied().filter(|v| chain.variables().contains(v)).collect();
+                if cols.is_empty() {
+                    return Err(invalid(format!("step[{s}].online"), format!("no online variable moves the target of arm '{}'", t.arm)));
+                }
+                let cols = VarSubset::new(&model, &cols)?;
+                let goodness = GoodnessEvaluator::new(
+                    &model,
+                    Measure::Goodness(GoodnessParams { d_max: scenario.d_max, w: scenario.w }),
+                    vec![(chain, cols)],
+                )?;
+                targets.push(TargetPlan { arm: a, hand_world, goodness, arm_vars, name: t.arm.clone() });
+            }
+            steps.push(StepPlan { index: s, name: spec.name.clone(), targets });
+        }
+
+        // Collision checking.
+        let checker = if scenario.collision {
+            let mut env = Environment::new();
+            if !scenario.environment_toml.is_empty() {
+                env = Environment::from_toml_str(&scenario.environment_toml, &scenario.path)?;
+            }
+            Some(build_checker(&model, env, &cache, events)?)
+        } else {
+            None
+        };
+
+        let mut scenario = scenario;
+        if let Some(snaps) = &options.snapshots {
+            scenario.snapshots = snaps.clone();
+        }
+        let generator = SeedGenerator {
+            generations: options.generations.unwrap_or(scenario.generations),
+            rng_seed: options.rng_seed.unwrap_or(scenario.rng_seed),
+            scenario,
+            model,
+            arms,
+            checker,
+            rest,
+            genes,
+            lifter,
+            steps,
+        };
+        generator.check_reachable()?;
+        Ok(generator)
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The robot model.
+    pub fn model(&self) -> &Arc<Model> {
+        &self.model
+    }
+
+    /// The genes.
+    pub fn genes(&self) -> &[GeneSlot] {
+        &self.genes
+    }
+
+    /// The collision checker, if the scenario checks collisions.
+    pub fn checker(&self) -> Option<&CollisionChecker> {
+        self.checker.as_ref()
+    }
+
+    /// The rest state: every variable that is neither a gene nor chosen by the provider.
+    pub fn rest_state(&self) -> &[f64] {
+        &self.rest
+    }
+
+    /// The GA configuration of this scenario (the paper's PyGAD setting with the scenario's
+    /// population, parents, generations and seed).
+    pub fn ga_config(&self) -> GaConfig {
+        let mut c = GaConfig::pygad_paper(self.genes.iter().map(|g| g.range).collect());
+        c.population = self.scenario.population;
+        c.parents = self.scenario.parents;
+        c.generations = self.generations;
+        c.seed = self.rng_seed;
+        c.stall_generations = self.scenario.stall_generations;
+        c
+    }
+
+    /// Fresh per-thread scratch space.
+    pub fn scratch(&self) -> Scratch {
+        let targets: usize = self.steps.iter().map(|s| s.targets.len()).sum();
+        Scratch {
+            q: self.rest.clone(),
+            queries: (0..targets).map(|_| ProviderWorkspace::new()).collect(),
+            states: vec![Vec::new(); targets],
+            scored: vec![Vec::new(); targets],
+            order: Vec::with_capacity(self.steps.len()),
+            chosen: Vec::new(),
+            hits: vec![0; targets],
+            goodness: self.steps[0].targets[0].goodness.workspace(),
+            collision: self.checker.as_ref().map(|c| c.workspace()),
+        }
+    }
+
+    /// Writes the trunk state of seeded step `step` for gene `genes` into `q` (which starts from
+    /// the rest state). Returns false when the lifter coupling has no solution.
+    fn decode(&self, genes: &[f64], step: usize, q: &mut [f64]) -> bool {
+        q.copy_from_slice(&self.rest);
+        for (g, slot) in genes.iter().zip(&self.genes) {
+            if slot.step.is_none_or(|s| s == step) {
+                q[slot.var.index()] = *g;
+            }
+        }
+        if let Some((lifter, x0)) = &self.lifter {
+            let a = q[lifter.ankle().index()];
+            let Some(k) = lifter.knee_for_x(a, *x0) else { return false };
+            let kv = self.model.variable(lifter.knee());
+            if k < kv.lower - 1e-12 || k > kv.upper + 1e-12 {
+                return false;
+            }
+            q[lifter.knee().index()] = k.clamp(kv.lower, kv.upper);
+        }
+        true
+    }
+
+    /// The fitness of a gene: the minimum over all targets of the best collision-free goodness.
+    ///
+    /// Every target's candidates are listed first; the steps are then scored from the one with
+    /// the fewest candidates up, and a target stops searching at the first collision-free
+    /// candidate that reaches the minimum found so far (it cannot lower the minimum). The result
+    /// is the same as an exhaustive search, to the bit.
+    pub fn fitness(&self, genes: &[f64], s: &mut Scratch) -> f64 {
+        let unreached = self.list_candidates(genes, s);
+        let mut order = std::mem::take(&mut s.order);
+        order.clear();
+        let mut first = 0;
+        for (k, plan) in self.steps.iter().enumerate() {
+            let hits = &s.hits[first..first + plan.targets.len()];
+            if hits.iter().all(|&n| n > 0) {
+                order.push((hits.iter().sum::<usize>(), k));
+            }
+            first += plan.targets.len();
+        }
+        order.sort_unstable();
+        let mut fitness = f64::INFINITY;
+        let mut failed = unreached;
+        for &(_, k) in &order {
+            // Once a target has failed only feasibility counts: no goodness floor.
+            let floor = if failed > 0 { 0.0 } else { fitness };
+            let f = self.score_step(k, genes, s, floor, None);
+            if f <= 0.0 {
+                failed += 1;
+            }
+            fitness = fitness.min(f);
+        }
+        s.order = order;
+        if failed > 0 { -(failed as f64) / self.num_targets() as f64 } else { fitness }
+    }
+
+    /// The number of targets of all seeded steps.
+    pub fn num_targets(&self) -> usize {
+        self.steps.iter().map(|p| p.targets.len()).sum()
+    }
+
+    /// The seeds of a gene: the chosen state, goodness and candidate count of every seeded step
+    /// (an exhaustive search of every target).
+    pub fn seeds(&self, genes: &[f64], s: &mut Scratch) -> Seeds {
+        let unreached = self.list_candidates(genes, s);
+        let mut steps = Vec::new();
+        let mut fitness = f64::INFINITY;
+        let mut failed = 0;
+        let mut first = 0;
+        for (k, plan) in self.steps.iter().enumerate() {
+            let mut out = StepOutcome {
+                step: plan.index,
+                name: plan.name.clone(),
+                state: None,
+                goodness: vec![0.0; plan.targets.len()],
+                candidates: vec![0; plan.targets.len()],
+            };
+            let reached = s.hits[first..first + plan.targets.len()].iter().all(|&n| n > 0);
+            let f = if reached { self.score_step(k, genes, s, f64::INFINITY, Some(&mut out)) } else { 0.0 };
+            if reached && f <= 0.0 {
+                failed += 1;
+            }
+            fitness = fitness.min(f);
+            steps.push(out);
+            first += plan.targets.len();
+        }
+        let failed = failed + unreached;
+        let fitness = if failed > 0 { -(failed as f64) / self.num_targets() as f64 } else { fitness };
+        Seeds { genes: genes.to_vec(), fitness, steps }
+    }
+
+    /// The index of the first target of seeded step `k` in the global target order.
+    fn first_target(&self, k: usize) -> usize {
+        self.steps[..k].iter().map(|p| p.targets.len()).sum()
+    }
+
+    /// Queries the map of every target for a gene (the wrists are solved later, lazily).
+    /// Returns the number of targets with no map sample near their wrist centre (all the targets
+    /// of a step whose lifter coupling fails count).
+    fn list_candidates(&self, genes: &[f64], s: &mut Scratch) -> usize {
+        let mut g = 0;
+        let mut unreached = 0;
+        for plan in &self.steps {
+            let ok = self.decode(genes, plan.index, &mut s.q);
+            for target in &plan.targets {
+                let n = if ok {
+                    let slot = &self.arms[target.arm];
+                    let base = slot.base_chain.fk(&s.q);
+                    let hand = base.inverse() * target.hand_world;
+                    slot.provider.query(&hand, self.scenario.radius, &mut s.queries[g]).unwrap_or(0)
+                } else {
+                    0
+                };
+                s.hits[g] = n;
+                unreached += (n == 0) as usize;
+                g += 1;
+            }
+        }
+        unreached
+    }
+
+    /// Scores seeded step `k` (its candidates already listed): the minimum over its targets of
+    /// the chosen candidate's goodness. With `floor` finite, a target may stop at any
+    /// collision-free candidate whose goodness reaches `floor`. `record` receives the chosen
+    /// state and goodness (and makes the search exhaustive).
+    fn score_step(
+        &self,
+        k: usize,
+        genes: &[f64],
+        s: &mut Scratch,
+        floor: f64,
+        mut record: Option<&mut StepOutcome>,
+    ) -> f64 {
+        let plan = &self.steps[k];
+        let first = self.first_target(k);
+        if !self.decode(genes, plan.index, &mut s.q) {
+            return 0.0;
+        }
+        let floor = if record.is_some() { f64::INFINITY } else { floor };
+        let mut q = std::mem::take(&mut s.q);
+        // Each target alone (the step's other arms at rest): its best collision-free candidate.
+        // Candidates are scored in provider order; one that reaches `floor` and is free ends the
+        // search (the target cannot lower the minimum). Otherwise the scored candidates are
+        // checked for collisions best first, which usually takes one check.
+        let mut value = f64::INFINITY;
+        let mut chosen = std::mem::take(&mut s.chosen);
+        chosen.clear();
+        for (t, target) in plan.targets.iter().enumerate() {
+            let provider = &self.arms[target.arm].provider;
+            let width = target.arm_vars.len();
+            let at = chosen.len();
+            chosen.resize(at + width, 0.0);
+            let checker = self.checker.as_ref();
+            let gws = &mut s.goodness;
+            let mut cws = s.collision.as_mut();
+            let flat = &mut s.states[first + t];
+            let scored = &mut s.scored[first + t];
+            flat.clear();
+            scored.clear();
+            let mut early: Option<f64> = None;
+            let count = provider.for_each_candidate(&s.queries[first + t], |values| {
+                apply(&mut q, &target.arm_vars, values);
+                let g = target.goodness.evaluate(&q, gws).unwrap_or(0.0);
+                if g <= 0.0 {
+                    return std::ops::ControlFlow::Continue(());
+                }
+                if g >= floor {
+                    let free = match (checker, cws.as_deref_mut()) {
+                        (Some(c), Some(ws)) => !c.in_collision(&q, ws).unwrap_or(true),
+                        _ => true,
+                    };
+                    if free {
+                        early = Some(g);
+                        chosen[at..at + width].copy_from_slice(values);
+                        return std::ops::ControlFlow::Break(());
+                    }
+                    return std::ops::ControlFlow::Continue(());
+                }
+                scored.push((g, (flat.len() / width) as u32));
+                flat.extend_from_slice(values);
+                std::ops::ControlFlow::Continue(())
+            });
+            let best = match early {
+                Some(g) => g,
+                None => {
+                    scored.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+                    let mut found = 0.0;
+                    for &(g, c) in scored.iter().take(MAX_COLLISION_TRIES) {
+                        let values = row(flat, width, c);
+                        apply(&mut q, &target.arm_vars, values);
+                        let free = match (checker, cws.as_deref_mut()) {
+                            (Some(ch), Some(ws)) => !ch.in_collision(&q, ws).unwrap_or(true),
+                            _ => true,
+                        };
+                        if free {
+                            found = g;
+                            chosen[at..at + width].copy_from_slice(values);
+                            break;
+                        }
+                    }
+                    found
+                }
+            };
+            // Back to rest for the next target's search.
+            for v in &target.arm_vars {
+                q[v.index()] = self.rest[v.index()];
+            }
+            if let Some(r) = record.as_deref_mut() {
+                r.candidates[t] = count;
+                r.goodness[t] = best;
+            }
+            value = value.min(best);
+            if best <= 0.0 {
+                break;
+            }
+        }
+        if value > 0.0 {
+            // Together: usually the choices do not collide with each other; when they do, search
+            // the pairs.
+            let mut at = 0;
+            for target in &plan.targets {
+                let width = target.arm_vars.len();
+                apply(&mut q, &target.arm_vars, &chosen[at..at + width]);
+                at += width;
+            }
+            let together_free = plan.targets.len() == 1
+                || match (&self.checker, s.collision.as_mut()) {
+                    (Some(c), Some(ws)) => !c.in_collision(&q, ws).unwrap_or(true),
+                    _ => true,
+                };
+            if together_free {
+                if let Some(r) = record.as_deref_mut() {
+                    r.state = Some(q.clone());
+                }
+            } else {
+                value = self.score_pairs(plan, first, s, &mut q, floor, record.as_deref_mut());
+            }
+        }
+        s.chosen = chosen;
+        // Back to the rest values for the arms, ready for the next step.
+        let value = value.max(0.0);
+        for target in &plan.targets {
+            for v in &target.arm_vars {
+                q[v.index()] = self.rest[v.index()];
+            }
+        }
+        s.q = q;
+        value
+    }
+
+    /// The exhaustive joint choice of a multi-target step whose individually best candidates
+    /// collide with each other: every candidate of every target scored, then
+    /// [`choose_jointly`](Self::choose_jointly).
+    fn score_pairs(
+        &self,
+        plan: &StepPlan,
+        first: usize,
+        s: &mut Scratch,
+        q: &mut [f64],
+        floor: f64,
+        mut record: Option<&mut StepOutcome>,
+    ) -> f64 {
+        for (t, target) in plan.targets.iter().enumerate() {
+            let provider = &self.arms[target.arm].provider;
+            let flat = &mut s.states[first + t];
+            flat.clear();
+            provider.for_each_candidate(&s.queries[first + t], |values| {
+                flat.extend_from_slice(values);
+                std::ops::ControlFlow::Continue(())
+            });
+            let width = target.arm_vars.len();
+            let scored = &mut s.scored[first + t];
+            scored.clear();
+            for (c, values) in flat.chunks_exact(width).enumerate() {
+                apply(q, &target.arm_vars, values);
+                let g = target.goodness.evaluate(q, &mut s.goodness).unwrap_or(0.0);
+                if g > 0.0 {
+                    scored.push((g, c as u32));
+                }
+            }
+            if scored.is_empty() {
+                return 0.0;
+            }
+            scored.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        }
+        if let Some(r) = record.as_deref_mut() {
+            r.goodness.iter_mut().for_each(|g| *g = 0.0);
+        }
+        self.choose_jointly(plan, first, s, q, floor, record)
+    }
+
+    /// Chooses one scored candidate per target of a multi-target step: without collisions the
+    /// best of each; with collisions, for two targets a branch and bound over both lists (best
+    /// first, at most [`MAX_COLLISION_TRIES`] each), for more the best free one of each target
+    /// given the choices before it.
+    fn choose_jointly(
+        &self,
+        plan: &StepPlan,
+        first: usize,
+        s: &mut Scratch,
+        q: &mut [f64],
+        floor: f64,
+        record: Option<&mut StepOutcome>,
+    ) -> f64 {
+        let n = plan.targets.len();
+        let mut chosen: Vec<(f64, u32)> = Vec::with_capacity(n);
+        let value = match (&self.checker, s.collision.as_mut()) {
+            (Some(checker), Some(ws)) if n == 2 => {
+                let (ta, tb) = (&plan.targets[0], &plan.targets[1]);
+                let mut best = 0.0;
+                let mut pair: Option<((f64, u32), (f64, u32))> = None;
+                'outer: for &(ga, ca) in s.scored[first].iter().take(MAX_COLLISION_TRIES) {
+                    if ga <= best {
+                        break;
+                    }
+                    apply(q, &ta.arm_vars, row(&s.states[first], ta.arm_vars.len(), ca));
+                    for &(gb, cb) in s.scored[first + 1].iter().take(MAX_COLLISION_TRIES) {
+                        if gb <= best {
+                            break;
+                        }
+                        apply(q, &tb.arm_vars, row(&s.states[first + 1], tb.arm_vars.len(), cb));
+                        if !checker.in_collision(q, ws).unwrap_or(true) {
+                            best = ga.min(gb);
+                            pair = Some(((ga, ca), (gb, cb)));
+                            if best >= floor {
+                                break 'outer;
+                            }
+                            break;
+                        }
+                    }
+                }
+                if let Some((a, b)) = pair {
+                    chosen.push(a);
+                    chosen.push(b);
+                }
+                best
+            }
+            (Some(checker), Some(ws)) => {
+                let mut value = f64::INFINITY;
+                for (t, target) in plan.targets.iter().enumerate() {
+                    let mut found = None;
+                    for &(g, c) in s.scored[first + t].iter().take(MAX_COLLISION_TRIES) {
+                        apply(q, &target.arm_vars, row(&s.states[first + t], target.arm_vars.len(), c));
+                        if !checker.in_collision(q, ws).unwrap_or(true) {
+                            found = Some((g, c));
+                            break;
+                        }
+                    }
+                    match found {
+                        Some(x) => {
+                            value = value.min(x.0);
+                            chosen.push(x);
+                        }
+                        None => {
+                            value = 0.0;
+                            chosen.clear();
+                            break;
+                        }
+                    }
+                }
+                value
+            }
+            _ => {
+                chosen.extend((0..n).map(|t| s.scored[first + t][0]));
+                chosen.iter().map(|x| x.0).fold(f64::INFINITY, f64::min)
+            }
+        };
+        if let Some(r) = record {
+            if chosen.len() == n {
+                for (t, (target, &(g, c))) in plan.targets.iter().zip(&chosen).enumerate() {
+                    apply(q, &target.arm_vars, row(&s.states[first + t], target.arm_vars.len(), c));
+                    r.goodness[t] = g;
+                }
+                r.state = Some(q.to_vec());
+            }
+        }
+        value
+    }
+
+    /// Runs the GA. `progress` is called after every generation with the generation and the best
+    /// fitness so far.
+    pub fn run(&self, progress: &mut dyn FnMut(usize, f64)) -> Result<SeedRun, SeedError> {
+        let ga = Ga::new(self.ga_config())?;
+        let wanted: Vec<usize> = self.scenario.snapshots.clone();
+        let mut snapshot_genes: Vec<(usize, Vec<f64>)> = Vec::new();
+        let result = ga.run_with_callback(
+            || self.scratch(),
+            |s: &mut Scratch, genes: &[f64]| self.fitness(genes, s),
+            |report| {
+                if wanted.contains(&report.generation) {
+                    snapshot_genes.push((report.generation, report.best_genes.to_vec()));
+                }
+                progress(report.generation, report.best_fitness);
+                std::ops::ControlFlow::Continue(())
+            },
+        );
+        let mut s = self.scratch();
+        let best = self.seeds(&result.best_genes, &mut s);
+        let snapshots = snapshot_genes
+            .into_iter()
+            .map(|(generation, genes)| Snapshot { generation, seeds: self.seeds(&genes, &mut s) })
+            .collect();
+        Ok(SeedRun {
+            best,
+            best_generation: result.best_generation,
+            history: result.history.clone(),
+            snapshots,
+            evaluations: result.evaluations,
+            ga: result,
+        })
+    }
+
+    /// Errors when some target gets no candidate for any of a spread of genes (the corners and
+    /// centre of the gene box and 512 seeded random genes): the scenario cannot be solved.
+    fn check_reachable(&self) -> Result<(), SeedError> {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed);
+        let n = self.genes.len();
+        let mut samples: Vec<Vec<f64>> = vec![self.genes.iter().map(|g| 0.5 * (g.range.0 + g.range.1)).collect()];
+        for _ in 0..512 {
+            samples.push(self.genes.iter().map(|g| rng.random_range(g.range.0..=g.range.1)).collect());
+        }
+        if n <= 10 {
+            for mask in 0..(1u32 << n) {
+                samples.push(
+                    self.genes.iter().enumerate().map(|(i, g)| if mask >> i & 1 == 1 { g.range.1 } else { g.range.0 }).collect(),
+                );
+            }
+        }
+        let mut s = self.scratch();
+        for (k, plan) in self.steps.iter().enumerate() {
+            let first = self.first_target(k);
+            for (t, target) in plan.targets.iter().enumerate() {
+                let slot = &self.arms[target.arm];
+                let reached = samples.iter().any(|genes| {
+                    self.decode(genes, plan.index, &mut s.q)
+                        && {
+                            let base = slot.base_chain.fk(&s.q);
+                            let hand = base.inverse() * target.hand_world;
+                            slot.provider.query(&hand, self.scenario.radius, &mut s.queries[first + t]).unwrap_or(0) > 0
+                                && slot.provider.for_each_candidate(&s.queries[first + t], |_| std::ops::ControlFlow::Break(()))
+                                    > 0
+                        }
+                });
+                if !reached {
+                    return Err(SeedError::Invalid {
+                        path: self.scenario.path.clone(),
+                        field: format!("step[{}].target[{t}]", plan.index),
+                        message: format!(
+                            "the target of arm '{}' in step '{}' is out of reach for every one of {} sampled genes (the gene ranges cannot bring it within the arm's reachability map)",
+                            target.name,
+                            plan.name,
+                            samples.len()
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Feasibility of each target over `samples` seeded random genes: how many genes give it any
+    /// candidate, and how many a collision-free one (with the step's other arms at rest). What
+    /// `ikseed seed` prints when no gene is feasible, to show which target is the problem.
+    pub fn diagnose(&self, samples: usize, seed: u64) -> Vec<TargetDiagnosis> {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut s = self.scratch();
+        let mut out: Vec<TargetDiagnosis> = self
+            .steps
+            .iter()
+            .flat_map(|p| {
+                p.targets.iter().map(|t| TargetDiagnosis {
+                    step: p.name.clone(),
+                    arm: t.name.clone(),
+                    samples,
+                    reached: 0,
+                    collision_free: 0,
+                })
+            })
+            .collect();
+        for _ in 0..samples {
+            let genes: Vec<f64> = self.genes.iter().map(|g| rng.random_range(g.range.0..=g.range.1)).collect();
+            let mut g = 0;
+            for plan in &self.steps {
+                let ok = self.decode(&genes, plan.index, &mut s.q);
+                for target in &plan.targets {
+                    if ok {
+                        let slot = &self.arms[target.arm];
+                        let base = slot.base_chain.fk(&s.q);
+                        let hand = base.inverse() * target.hand_world;
+                        let _ = slot.provider.query(&hand, self.scenario.radius, &mut s.queries[g]);
+                        let mut q = s.q.clone();
+                        let mut any = false;
+                        let mut free = false;
+                        slot.provider.for_each_candidate(&s.queries[g], |values| {
+                            any = true;
+                            apply(&mut q, &target.arm_vars, values);
+                            free = match (&self.checker, s.collision.as_mut()) {
+                                (Some(c), Some(ws)) => !c.in_collision(&q, ws).unwrap_or(true),
+                                _ => true,
+                            };
+                            if free { std::ops::ControlFlow::Break(()) } else { std::ops::ControlFlow::Continue(()) }
+                        });
+                        out[g].reached += any as usize;
+                        out[g].collision_free += free as usize;
+                    }
+                    g += 1;
+                }
+            }
+        }
+        out
+    }
+
+    /// The trunk state of scenario step `step` (which must be seeded) for `genes`: the rest
+    /// state with the genes and the lifter coupling applied. `None` when the lifter coupling
+    /// has no solution.
+    pub fn trunk_state(&self, genes: &[f64], step: usize) -> Option<Vec<f64>> {
+        let mut q = self.rest.clone();
+        self.decode(genes, step, &mut q).then_some(q)
+    }
+
+    /// The arm variables the provider chooses, over all arms of the scenario.
+    pub fn arm_variables(&self) -> Vec<VarId> {
+        let mut v: Vec<VarId> = self.arms.iter().flat_map(|a| a.provider.arm().state_variables().iter().copied()).collect();
+        v.sort();
+        v.dedup();
+        v
+    }
+
+    /// The names of all variables, in configuration order.
+    pub fn variable_names(&self) -> Vec<String> {
+        self.model.variable_names().map(str::to_string).collect()
+    }
+}
+
+/// The `[trunk] lifter` entry of an arm-description file.
+#[derive(serde::Deserialize)]
+struct LifterSpec {
+    ankle: String,
+    knee: String,
+    base_link: String,
+    top_link: String,
+}
+
+fn read_lifter(path: &Path) -> Result<Option<LifterSpec>, SeedError> {
+    #[derive(serde::Deserialize)]
+    struct File {
+        trunk: Option<Trunk>,
+    }
+    #[derive(serde::Deserialize)]
+    struct Trunk {
+        lifter: Option<LifterSpec>,
+    }
+    let text = std::fs::read_to_string(path).map_err(|error| SeedError::Io { path: path.to_path_buf(), error })?;
+    let file: File = toml::from_str(&text).map_err(|e| SeedError::Invalid {
+        path: path.to_path_buf(),
+        field: "trunk.lifter".into(),
+        message: e.to_string(),
+    })?;
+    Ok(file.trunk.and_then(|t| t.lifter))
+}
+
+/// Row `c` of a flat buffer of rows of `width` values.
+fn row(flat: &[f64], width: usize, c: u32) -> &[f64] {
+    let c = c as usize;
+    &flat[c * width..(c + 1) * width]
+}
+
+fn apply(q: &mut [f64], vars: &[VarId], values: &[f64]) {
+    for (v, x) in vars.iter().zip(values) {
+        q[v.index()] = *x;
+    }
+}
+
+/// The chain for a target's goodness: from the parent link of the online joint nearest the root
+/// (the measure does not depend on the base frame, and a shorter chain is cheaper) to the tip.
+fn goodness_chain(model: &Model, tip: LinkId, online: &[VarId]) -> Result<Chain, SeedError> {
+    let full = Chain::from_root(model, tip)?;
+    let path = model.joints_between(model.root(), tip)?;
+    let mut base = model.root();
+    for j in path {
+        let joint = model.joint(j);
+        let moves = match joint.mimic {
+            Some(m) => model.joint(m.source).variables.iter().any(|v| online.contains(v)),
+            None => joint.variables.iter().any(|v| online.contains(v)),
+        };
+        if moves {
+            base = joint.parent;
+            break;
+        }
+    }
+    if base == model.root() { Ok(full) } else { Ok(Chain::new(model, base, tip)?) }
+}
+
+fn ensure_dir(dir: &Path) -> Result<(), SeedError> {
+    std::fs::create_dir_all(dir).map_err(|error| SeedError::Io { path: dir.to_path_buf(), error })
+}
+
+/// Opens the cached map of an arm, or builds it (atomically) on first use.
+fn open_or_build_map(
+    arm: &Arm,
+    scenario: &Scenario,
+    cache: &Path,
+    events: &(dyn Fn(SetupEvent) + Sync),
+) -> Result<ReachabilityMap, SeedError> {
+    ensure_dir(cache)?;
+    let options = BuildOptions { step_rad: scenario.map_step, cell_size: scenario.map_cell, ..BuildOptions::default() };
+    let name = format!(
+        "{}-{}-{:016x}-{:.4}deg-{:.0}mm.ikmap",
+        arm.robot_name(),
+        arm.name(),
+        arm.model_fingerprint(),
+        scenario.map_step.to_degrees(),
+        scenario.map_cell * 1000.0
+    );
+    let path = cache.join(name);
+    if path.exists() {
+        match ReachabilityMap::open(&path) {
+            Ok(map) => {
+                events(SetupEvent::Cached { what: format!("reachability map of arm '{}'", arm.name()), path });
+                return Ok(map);
+            }
+            Err(_) => {
+                // A damaged cache file is rebuilt (the build replaces it atomically).
+            }
+        }
+    }
+    let builder = MapBuilder::new(arm, &options)?;
+    events(SetupEvent::BuildingMap { arm: arm.name().to_string(), samples: builder.num_samples(), path: path.clone() });
+    builder.build(&path, &|p| {
+        events(SetupEvent::MapProgress { stage: p.stage.to_string(), done: p.done, total: p.total })
+    })?;
+    Ok(ReachabilityMap::open(&path)?)
+}
+
+/// The collision checker: adjacent pairs and, cached per model, the pairs an automatic matrix
+/// (MoveIt Setup Assistant's method) finds never or always colliding.
+fn build_checker(
+    model: &Arc<Model>,
+    env: Environment,
+    cache: &Path,
+    events: &(dyn Fn(SetupEvent) + Sync),
+) -> Result<CollisionChecker, SeedError> {
+    ensure_dir(cache)?;
+    // The matrix depends on the collision shapes as well as on the kinematics.
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for link in model.links() {
+        for b in format!("{}{:?}", link.name, link.collisions).bytes() {
+            h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    let path = cache.join(format!("{}-{:016x}-{h:016x}.acm.srdf", model.name(), model.fingerprint()));
+    let acm = match AllowedCollisionMatrix::from_srdf_file(&path, model) {
+        Ok(acm) if path.exists() => {
+            events(SetupEvent::Cached { what: "collision matrix".into(), path });
+            acm
+        }
+        _ => {
+            let plain = CollisionChecker::builder(model.clone()).allowed(AllowedCollisionMatrix::adjacent(model)).build()?;
+            let options = AcmOptions { samples: 20_000, ..AcmOptions::default() };
+            events(SetupEvent::GeneratingAcm { samples: options.samples });
+            let generated = ikseed_collision::generate_acm(&plain, &options, &|_| {})?;
+            generated.matrix.write_srdf(&path, model.name())?;
+            generated.matrix
+        }
+    };
+    Ok(CollisionChecker::builder(model.clone()).allowed(acm).environment(env).build()?)
+}

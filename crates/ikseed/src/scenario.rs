@@ -1,0 +1,647 @@
+//! Scenarios: what the seed generator is asked to do, read from a TOML file.
+//!
+//! A scenario names the robot and its arm descriptions, the time steps and their hand targets
+//! (pre-grasp and grasp, both arms, the via-points of a trajectory), the gene design (which
+//! trunk variables the genetic algorithm chooses, their ranges, and whether one value serves
+//! every step or each step has its own), the variables IK may move online at each step (on which
+//! goodness is computed), and the parameters of goodness, the GA, the reachability maps,
+//! collision checking and the evaluation's perturbations. `docs/scenarios.md` documents the
+//! format; the bundled scenarios are in `data/scenarios/`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+/// Errors of reading a scenario file (the semantic checks against the robot are
+/// errors of the seed generator).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("{}: cannot read the scenario: {error}", path.display())]
+    Io {
+        /// The scenario file.
+        path: PathBuf,
+        /// The I/O error.
+        error: std::io::Error,
+    },
+    /// The TOML is malformed or has a wrong, missing or unknown field.
+    #[error("{}: {message}", path.display())]
+    Toml {
+        /// The scenario file.
+        path: PathBuf,
+        /// The parser's message, with the line, column and field.
+        message: String,
+    },
+    /// A field has a value the scenario cannot use.
+    #[error("{}: {field}: {message}", path.display())]
+    Invalid {
+        /// The scenario file.
+        path: PathBuf,
+        /// The field, e.g. `gene[2].range` or `step[1].target[0].arm`.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Which frame of the arm a target pose is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TargetFrame {
+    /// The arm's hand link (`hand_link` in the arm description).
+    Hand,
+    /// The arm's grasp frame (`grasp_link` in the arm description).
+    Grasp,
+}
+
+/// How the lifter's knee follows its ankle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LifterMode {
+    /// The knee is like any other variable: a gene, fixed, or at rest.
+    #[default]
+    Free,
+    /// The knee follows the ankle so that the lifter top stays above the lifter base (x = 0):
+    /// the lifter only changes the height (the paper's front-grasp setting).
+    HeightOnly,
+}
+
+/// Whether a gene's value is shared by every seeded step or chosen per step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GeneScope {
+    /// One value for every step (the base moves once).
+    #[default]
+    Shared,
+    /// One value per seeded step (the waist at pre-grasp and at grasp).
+    PerStep,
+}
+
+/// How the evaluation perturbs the targets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PerturbationMode {
+    /// One random offset per trial moves every perturbed target alike (the object moved).
+    #[default]
+    Object,
+    /// The offset grows linearly from zero at the first step to the full offset at the last (the
+    /// motion bends gradually toward the perturbed goal, as the paper's pouring experiment).
+    Ramp,
+}
+
+/// One gene of the GA: a trunk variable and its range.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GeneSpec {
+    /// The variable (a URDF joint name).
+    pub joint: String,
+    /// Its range (rad or m).
+    pub range: (f64, f64),
+    /// Shared or per step.
+    pub scope: GeneScope,
+}
+
+/// One hand target of a step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TargetSpec {
+    /// The arm (a name of the arm description).
+    pub arm: String,
+    /// Hand or grasp frame.
+    pub frame: TargetFrame,
+    /// Position in the world frame (m).
+    pub xyz: [f64; 3],
+    /// Orientation in the world frame as a unit quaternion `[x, y, z, w]`.
+    pub quat: [f64; 4],
+}
+
+/// One time step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepSpec {
+    /// A name for reports.
+    pub name: String,
+    /// Whether the seed generator produces a seed for this step (and includes it in the fitness).
+    pub seed: bool,
+    /// The variables IK moves online at this step; goodness is computed over them. `arm:NAME`
+    /// entries are expanded to that arm's joints.
+    pub online: Vec<String>,
+    /// The hand targets.
+    pub targets: Vec<TargetSpec>,
+}
+
+/// The perturbation of the evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PerturbationSpec {
+    /// Uniform position offset bound per axis (m).
+    pub position: f64,
+    /// Uniform rotation offset bound per roll, pitch, yaw (rad).
+    pub rotation: f64,
+    /// Object or ramp.
+    pub mode: PerturbationMode,
+    /// The arms whose targets are perturbed (all when empty).
+    pub arms: Vec<String>,
+}
+
+/// A scenario, with its paths resolved relative to the file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// Its name.
+    pub name: String,
+    /// Free text.
+    pub description: String,
+    /// The robot's URDF.
+    pub urdf: PathBuf,
+    /// The arm descriptions.
+    pub arms: PathBuf,
+    /// Reachability-map grid step (rad).
+    pub map_step: f64,
+    /// Reachability-map cell size (m).
+    pub map_cell: f64,
+    /// Candidate radius of the arm-initial-guess provider (m).
+    pub radius: f64,
+    /// Where maps are cached (`None`: the default cache folder).
+    pub map_cache: Option<PathBuf>,
+    /// Goodness clipping distance (rad or m).
+    pub d_max: f64,
+    /// Goodness position/orientation ratio.
+    pub w: f64,
+    /// GA population.
+    pub population: usize,
+    /// GA parents mating.
+    pub parents: usize,
+    /// GA generations.
+    pub generations: usize,
+    /// GA stop after this many generations without improvement.
+    pub stall_generations: Option<usize>,
+    /// GA random seed.
+    pub rng_seed: u64,
+    /// Generations whose best state is kept as a snapshot (for the evaluation).
+    pub snapshots: Vec<usize>,
+    /// Variables held at fixed values.
+    pub fixed: BTreeMap<String, f64>,
+    /// The lifter's knee coupling.
+    pub lifter: LifterMode,
+    /// The genes.
+    pub genes: Vec<GeneSpec>,
+    /// Whether candidates are checked for collisions.
+    pub collision: bool,
+    /// Environment objects, as the collision layer's TOML (`[[object]]` tables), or empty.
+    pub environment_toml: String,
+    /// The time steps.
+    pub steps: Vec<StepSpec>,
+    /// The evaluation's perturbation.
+    pub perturbation: Option<PerturbationSpec>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    name: String,
+    #[serde(default)]
+    description: String,
+    robot: RawRobot,
+    #[serde(default)]
+    map: RawMap,
+    #[serde(default)]
+    goodness: RawGoodness,
+    #[serde(default)]
+    ga: RawGa,
+    #[serde(default)]
+    trunk: RawTrunk,
+    #[serde(default, rename = "gene")]
+    genes: Vec<RawGene>,
+    #[serde(default)]
+    collision: RawCollision,
+    #[serde(rename = "step")]
+    steps: Vec<RawStep>,
+    perturbation: Option<RawPerturbation>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRobot {
+    urdf: PathBuf,
+    arms: PathBuf,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMap {
+    #[serde(default = "default_step_deg")]
+    step_deg: f64,
+    #[serde(default = "default_cell")]
+    cell: f64,
+    #[serde(default = "default_radius")]
+    radius: f64,
+    cache: Option<PathBuf>,
+}
+
+fn default_step_deg() -> f64 {
+    2.0
+}
+fn default_cell() -> f64 {
+    0.05
+}
+fn default_radius() -> f64 {
+    0.01
+}
+
+impl Default for RawMap {
+    fn default() -> Self {
+        RawMap { step_deg: default_step_deg(), cell: default_cell(), radius: default_radius(), cache: None }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGoodness {
+    #[serde(default = "default_d_max")]
+    d_max: f64,
+    #[serde(default = "default_w")]
+    w: f64,
+}
+
+fn default_d_max() -> f64 {
+    0.25
+}
+fn default_w() -> f64 {
+    1.0
+}
+
+impl Default for RawGoodness {
+    fn default() -> Self {
+        RawGoodness { d_max: default_d_max(), w: default_w() }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGa {
+    #[serde(default = "default_population")]
+    population: usize,
+    #[serde(default = "default_parents")]
+    parents: usize,
+    #[serde(default = "default_generations")]
+    generations: usize,
+    stall_generations: Option<usize>,
+    #[serde(default = "default_seed")]
+    seed: u64,
+    #[serde(default)]
+    snapshots: Vec<usize>,
+}
+
+fn default_population() -> usize {
+    50
+}
+fn default_parents() -> usize {
+    10
+}
+fn default_generations() -> usize {
+    300
+}
+fn default_seed() -> u64 {
+    1
+}
+
+impl Default for RawGa {
+    fn default() -> Self {
+        RawGa {
+            population: default_population(),
+            parents: default_parents(),
+            generations: default_generations(),
+            stall_generations: None,
+            seed: default_seed(),
+            snapshots: Vec::new(),
+        }
+    }
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawTrunk {
+    #[serde(default)]
+    fixed: BTreeMap<String, f64>,
+    #[serde(default)]
+    fixed_deg: BTreeMap<String, f64>,
+    #[serde(default)]
+    lifter: LifterMode,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGene {
+    joint: String,
+    range: Option<[f64; 2]>,
+    range_deg: Option<[f64; 2]>,
+    #[serde(default)]
+    scope: GeneScope,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCollision {
+    #[serde(default = "default_true")]
+    enabled: bool,
+    #[serde(default, rename = "object")]
+    objects: Vec<toml::Table>,
+}
+
+impl Default for RawCollision {
+    fn default() -> Self {
+        RawCollision { enabled: true, objects: Vec::new() }
+    }
+}
+
+fn default_true() -> bool {
+    true
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStep {
+    name: Option<String>,
+    #[serde(default = "default_true")]
+    seed: bool,
+    online: Vec<String>,
+    #[serde(rename = "target")]
+    targets: Vec<RawTarget>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTarget {
+    arm: String,
+    #[serde(default = "default_frame")]
+    frame: TargetFrame,
+    xyz: [f64; 3],
+    rpy: Option<[f64; 3]>,
+    rpy_deg: Option<[f64; 3]>,
+    quat: Option<[f64; 4]>,
+}
+
+fn default_frame() -> TargetFrame {
+    TargetFrame::Grasp
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPerturbation {
+    position: f64,
+    #[serde(default)]
+    rotation_deg: f64,
+    #[serde(default)]
+    mode: PerturbationMode,
+    #[serde(default)]
+    arms: Vec<String>,
+}
+
+impl Scenario {
+    /// Reads a scenario file; relative paths in it resolve from its folder.
+    pub fn load(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|error| ScenarioError::Io { path: path.into(), error })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses scenario text; `path` names the file in errors and anchors relative paths.
+    pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
+        let raw: RawScenario =
+            toml::from_str(text).map_err(|e| ScenarioError::Toml { path: path.into(), message: e.to_string() })?;
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let invalid = |field: String, message: String| ScenarioError::Invalid { path: path.into(), field, message };
+        let finite = |field: &str, x: f64| -> Result<f64, ScenarioError> {
+            if x.is_finite() { Ok(x) } else { Err(invalid(field.into(), format!("{x} is not a finite number"))) }
+        };
+        let positive = |field: &str, x: f64| -> Result<f64, ScenarioError> {
+            if x.is_finite() && x > 0.0 { Ok(x) } else { Err(invalid(field.into(), format!("{x} must be positive"))) }
+        };
+        positive("map.step_deg", raw.map.step_deg)?;
+        positive("map.cell", raw.map.cell)?;
+        positive("map.radius", raw.map.radius)?;
+        positive("goodness.d_max", raw.goodness.d_max)?;
+        positive("goodness.w", raw.goodness.w)?;
+
+        let mut fixed = BTreeMap::new();
+        for (k, v) in &raw.trunk.fixed {
+            fixed.insert(k.clone(), finite(&format!("trunk.fixed.{k}"), *v)?);
+        }
+        for (k, v) in &raw.trunk.fixed_deg {
+            if fixed.insert(k.clone(), finite(&format!("trunk.fixed_deg.{k}"), *v)?.to_radians()).is_some() {
+                return Err(invalid(format!("trunk.fixed_deg.{k}"), "also given in trunk.fixed".into()));
+            }
+        }
+
+        let mut genes = Vec::new();
+        for (i, g) in raw.genes.iter().enumerate() {
+            let field = format!("gene[{i}] ({})", g.joint);
+            let range = match (g.range, g.range_deg) {
+                (Some(r), None) => r,
+                (None, Some(r)) => [r[0].to_radians(), r[1].to_radians()],
+                _ => return Err(invalid(field, "give exactly one of `range` (rad or m) and `range_deg`".into())),
+            };
+            if !(range[0].is_finite() && range[1].is_finite()) || range[0] >= range[1] {
+                return Err(invalid(
+                    format!("{field}.range"),
+                    format!("[{}, {}] is empty; a range needs lower < upper (use trunk.fixed for a fixed value)", range[0], range[1]),
+                ));
+            }
+            if fixed.contains_key(&g.joint) {
+                return Err(invalid(field, "the joint is also in trunk.fixed".into()));
+            }
+            if genes.iter().any(|x: &GeneSpec| x.joint == g.joint) {
+                return Err(invalid(field, "the joint has two genes".into()));
+            }
+            genes.push(GeneSpec { joint: g.joint.clone(), range: (range[0], range[1]), scope: g.scope });
+        }
+
+        if raw.steps.is_empty() {
+            return Err(invalid("step".into(), "a scenario needs at least one [[step]]".into()));
+        }
+        let mut steps = Vec::new();
+        for (i, s) in raw.steps.iter().enumerate() {
+            if s.targets.is_empty() {
+                return Err(invalid(format!("step[{i}].target"), "a step needs at least one [[step.target]]".into()));
+            }
+            let mut targets = Vec::new();
+            for (k, t) in s.targets.iter().enumerate() {
+                let field = format!("step[{i}].target[{k}]");
+                for (c, x) in t.xyz.iter().enumerate() {
+                    finite(&format!("{field}.xyz[{c}]"), *x)?;
+                }
+                let quat = match (t.rpy, t.rpy_deg, t.quat) {
+                    (Some(r), None, None) => quat_from_rpy(r),
+                    (None, Some(r), None) => quat_from_rpy([r[0].to_radians(), r[1].to_radians(), r[2].to_radians()]),
+                    (None, None, Some(q)) => {
+                        let n = (q.iter().map(|x| x * x).sum::<f64>()).sqrt();
+                        if !(n.is_finite() && n > 1e-9) {
+                            return Err(invalid(format!("{field}.quat"), "not a valid quaternion".into()));
+                        }
+                        [q[0] / n, q[1] / n, q[2] / n, q[3] / n]
+                    }
+                    (None, None, None) => [0.0, 0.0, 0.0, 1.0],
+                    _ => return Err(invalid(field, "give at most one of `rpy`, `rpy_deg` and `quat`".into())),
+                };
+                if quat.iter().any(|x| !x.is_finite()) {
+                    return Err(invalid(field, "the orientation is not finite".into()));
+                }
+                if targets.iter().any(|x: &TargetSpec| x.arm == t.arm) {
+                    return Err(invalid(format!("{field}.arm"), format!("arm '{}' has two targets in this step", t.arm)));
+                }
+                targets.push(TargetSpec { arm: t.arm.clone(), frame: t.frame, xyz: t.xyz, quat });
+            }
+            if s.online.is_empty() {
+                return Err(invalid(format!("step[{i}].online"), "name the variables IK may move online".into()));
+            }
+            steps.push(StepSpec {
+                name: s.name.clone().unwrap_or_else(|| format!("step {i}")),
+                seed: s.seed,
+                online: s.online.clone(),
+                targets,
+            });
+        }
+        if !steps.iter().any(|s| s.seed) {
+            return Err(invalid("step".into(), "no step has seed = true: there is nothing to generate".into()));
+        }
+        if raw.ga.population < 2 || raw.ga.parents == 0 || raw.ga.parents > raw.ga.population {
+            return Err(invalid(
+                "ga".into(),
+                format!("population {} and parents {} (need population >= 2, 1 <= parents <= population)", raw.ga.population, raw.ga.parents),
+            ));
+        }
+        let perturbation = match &raw.perturbation {
+            None => None,
+            Some(p) => {
+                if !(p.position.is_finite() && p.position >= 0.0) {
+                    return Err(invalid("perturbation.position".into(), "must be >= 0".into()));
+                }
+                if !(p.rotation_deg.is_finite() && p.rotation_deg >= 0.0) {
+                    return Err(invalid("perturbation.rotation_deg".into(), "must be >= 0".into()));
+                }
+                Some(PerturbationSpec {
+                    position: p.position,
+                    rotation: p.rotation_deg.to_radians(),
+                    mode: p.mode,
+                    arms: p.arms.clone(),
+                })
+            }
+        };
+        let mut environment_toml = String::new();
+        if !raw.collision.objects.is_empty() {
+            let mut t = toml::Table::new();
+            t.insert(
+                "object".into(),
+                toml::Value::Array(raw.collision.objects.iter().cloned().map(toml::Value::Table).collect()),
+            );
+            environment_toml = toml::to_string(&t).map_err(|e| invalid("collision.object".into(), e.to_string()))?;
+        }
+        Ok(Scenario {
+            path: path.to_path_buf(),
+            name: raw.name,
+            description: raw.description,
+            urdf: dir.join(raw.robot.urdf),
+            arms: dir.join(raw.robot.arms),
+            map_step: raw.map.step_deg.to_radians(),
+            map_cell: raw.map.cell,
+            radius: raw.map.radius,
+            map_cache: raw.map.cache.map(|c| dir.join(c)),
+            d_max: raw.goodness.d_max,
+            w: raw.goodness.w,
+            population: raw.ga.population,
+            parents: raw.ga.parents,
+            generations: raw.ga.generations,
+            stall_generations: raw.ga.stall_generations,
+            rng_seed: raw.ga.seed,
+            snapshots: raw.ga.snapshots,
+            fixed,
+            lifter: raw.trunk.lifter,
+            genes,
+            collision: raw.collision.enabled,
+            environment_toml,
+            steps,
+            perturbation,
+        })
+    }
+
+    /// The indices of the steps the generator seeds.
+    pub fn seeded_steps(&self) -> impl Iterator<Item = usize> + '_ {
+        self.steps.iter().enumerate().filter(|(_, s)| s.seed).map(|(i, _)| i)
+    }
+}
+
+/// The quaternion `[x, y, z, w]` of URDF roll, pitch, yaw.
+pub fn quat_from_rpy(rpy: [f64; 3]) -> [f64; 4] {
+    let q = glam::DQuat::from_euler(glam::EulerRot::ZYX, rpy[2], rpy[1], rpy[0]);
+    [q.x, q.y, q.z, q.w]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+name = "t"
+[robot]
+urdf = "r.urdf"
+arms = "arms.toml"
+[[gene]]
+joint = "base_y_joint"
+range = [-1.0, 1.0]
+[[step]]
+online = ["arm:right"]
+[[step.target]]
+arm = "right"
+xyz = [0.5, 0.0, 0.8]
+rpy_deg = [0.0, 90.0, 0.0]
+"#;
+
+    fn parse(s: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::parse(s, Path::new("/data/s/scn.toml"))
+    }
+
+    #[test]
+    fn defaults_and_paths() {
+        let s = parse(MINIMAL).unwrap();
+        assert_eq!(s.urdf, PathBuf::from("/data/s/r.urdf"));
+        assert_eq!((s.population, s.parents, s.generations), (50, 10, 300));
+        assert_eq!((s.d_max, s.w, s.radius, s.map_cell), (0.25, 1.0, 0.01, 0.05));
+        assert!((s.map_step - 2f64.to_radians()).abs() < 1e-15);
+        assert_eq!(s.steps[0].targets[0].frame, TargetFrame::Grasp);
+        let q = s.steps[0].targets[0].quat;
+        // A 90 degree pitch: (0, sin 45, 0, cos 45).
+        assert!((q[1] - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-15 && (q[3] - q[1]).abs() < 1e-15);
+        assert!(s.collision && s.environment_toml.is_empty());
+    }
+
+    #[test]
+    fn bad_scenarios_name_the_field() {
+        let cases: Vec<(String, &str)> = vec![
+            (MINIMAL.replace("range = [-1.0, 1.0]", "range = [1.0, 1.0]"), "gene[0] (base_y_joint).range"),
+            (MINIMAL.replace("range = [-1.0, 1.0]", "range = [1.0, 1.0]\nrange_deg = [0.0, 1.0]"), "exactly one"),
+            (MINIMAL.replace("online = [\"arm:right\"]", "online = []"), "step[0].online"),
+            (MINIMAL.replace("xyz = [0.5, 0.0, 0.8]", "xyz = [0.5, nan, 0.8]"), "step[0].target[0].xyz[1]"),
+            (MINIMAL.replace("name = \"t\"", "name = \"t\"\nbogus = 1"), "unknown field `bogus`"),
+            (MINIMAL.replace("[[step]]", "[ga]\npopulation = 5\nparents = 9\n[[step]]"), "parents 9"),
+            (MINIMAL.replace("[[step]]\n", "[[step]]\nseed = false\n"), "nothing to generate"),
+            (MINIMAL.replace("rpy_deg = [0.0, 90.0, 0.0]", "rpy_deg = [0.0, 90.0, 0.0]\nquat = [0.0, 0.0, 0.0, 1.0]"), "at most one"),
+            (MINIMAL.replace("[[gene]]", "[trunk]\nfixed = { base_y_joint = 0.0 }\n[[gene]]"), "also in trunk.fixed"),
+        ];
+        for (text, want) in cases {
+            let e = parse(&text).unwrap_err().to_string();
+            assert!(e.contains(want) && e.contains("scn.toml"), "want '{want}' in: {e}");
+        }
+        let e = Scenario::load("/no/such/scenario.toml").unwrap_err().to_string();
+        assert!(e.contains("/no/such/scenario.toml"), "{e}");
+    }
+
+    #[test]
+    fn environment_objects_pass_through_as_collision_toml() {
+        let text = MINIMAL.replace(
+            "[[step]]",
+            "[[collision.object]]\nname = \"table\"\nshape = \"box\"\nsize = [1.0, 1.0, 0.1]\nxyz = [1.0, 0.0, 0.7]\n[[step]]",
+        );
+        let s = parse(&text).unwrap();
+        assert!(s.environment_toml.contains("[[object]]") && s.environment_toml.contains("table"), "{}", s.environment_toml);
+    }
+}

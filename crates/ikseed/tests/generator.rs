@@ -1,0 +1,219 @@
+//! The seed generator: its fitness equals an exhaustive, independent recomputation; the seeds
+//! it returns are inside the limits, collision-free and reach their targets' wrist centres; runs
+//! are deterministic for any thread count; every bundled scenario runs; bad scenarios are
+//! rejected before the GA starts.
+
+use std::path::{Path, PathBuf};
+
+use ikseed::collision::CollisionChecker;
+use ikseed::generator::SetupEvent;
+use ikseed::goodness::{GoodnessEvaluator, GoodnessParams, Measure};
+use ikseed::kinematics::{Chain, VarSubset};
+use ikseed::{GeneratorOptions, Scenario, SeedGenerator};
+use rand::{Rng, SeedableRng};
+
+fn data() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data")
+}
+
+/// Maps are cached per test process in the target folder, so tests build them once.
+fn options() -> GeneratorOptions {
+    let cache = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ikseed-maps");
+    GeneratorOptions { cache_dir: Some(cache), ..GeneratorOptions::default() }
+}
+
+fn load(name: &str) -> SeedGenerator {
+    let scenario = Scenario::load(data().join("scenarios").join(name)).unwrap();
+    SeedGenerator::new(scenario, &options(), &|_: SetupEvent| {}).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+fn random_genes(g: &SeedGenerator, rng: &mut impl Rng) -> Vec<f64> {
+    g.genes().iter().map(|s| rng.random_range(s.range.0..=s.range.1)).collect()
+}
+
+/// The pruned fitness (steps reordered, early stops) is the exhaustive one, to the bit.
+#[test]
+fn fitness_equals_the_exhaustive_search() {
+    for name in ["front-grasp.toml", "pouring.toml"] {
+        let g = load(name);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut s = g.scratch();
+        // Random genes (mostly infeasible: negative fitness) and genes near a feasible one (mostly
+        // feasible): for front grasp the best of a short run; for pouring, which needs about a
+        // hundred generations to become feasible, the best genes of a full `ikseed seed` run
+        // (seed 1) as a fixture input.
+        let best = if name == "pouring.toml" {
+            vec![0.213245802024568, 0.05821217341906182, -0.021107706217905364, 0.2514267184600659, 0.17238123619913884]
+        } else {
+            let scenario = Scenario::load(data().join("scenarios").join(name)).unwrap();
+            let opts = GeneratorOptions { generations: Some(40), ..options() };
+            SeedGenerator::new(scenario, &opts, &|_| {}).unwrap().run(&mut |_, _| {}).unwrap().best.genes
+        };
+        let mut feasible = 0;
+        for i in 0..80 {
+            let genes: Vec<f64> = if i % 4 == 0 {
+                random_genes(&g, &mut rng)
+            } else {
+                g.genes()
+                    .iter()
+                    .zip(&best)
+                    .map(|(slot, x)| {
+                        let w = 0.01 * (slot.range.1 - slot.range.0);
+                        (x + rng.random_range(-w..=w)).clamp(slot.range.0, slot.range.1)
+                    })
+                    .collect()
+            };
+            let f = g.fitness(&genes, &mut s);
+            let seeds = g.seeds(&genes, &mut s);
+            assert_eq!(f.to_bits(), seeds.fitness.to_bits(), "{name}: {genes:?}");
+            if f > 0.0 {
+                feasible += 1;
+                let worst = seeds.steps.iter().flat_map(|st| st.goodness.iter().copied()).fold(f64::INFINITY, f64::min);
+                assert_eq!(worst.to_bits(), f.to_bits(), "{name}: the fitness is the minimum goodness");
+            } else {
+                assert!((-1.0..0.0).contains(&f), "{name}: infeasible fitness {f}");
+            }
+        }
+        assert!(feasible >= 10, "{name}: only {feasible} of 80 genes near the best are feasible");
+    }
+}
+
+/// An independent recomputation of a seed's goodness and collision state, from the model alone.
+fn check_seed(g: &SeedGenerator, checker: Option<&CollisionChecker>, step: usize, state: &[f64], goodness: &[f64]) {
+    let sc = g.scenario();
+    let model = g.model();
+    assert!(model.within_limits(state, 1e-12), "step {step}: a seed outside the limits");
+    if let Some(c) = checker {
+        let mut ws = c.workspace();
+        assert!(!c.in_collision(state, &mut ws).unwrap(), "step {step}: the seed collides");
+    }
+    let spec = &sc.steps[step];
+    let arms = ikseed::reach::ArmsFile::read(&sc.arms).unwrap();
+    for (t, target) in spec.targets.iter().enumerate() {
+        let arm = ikseed::reach::Arm::new(model, arms.arm(&target.arm).unwrap()).unwrap();
+        // Online variables that move this target, by name.
+        let mut online: Vec<_> = spec
+            .online
+            .iter()
+            .flat_map(|e| match e.strip_prefix("arm:") {
+                Some(a) => ikseed::reach::Arm::new(model, arms.arm(a).unwrap()).unwrap().state_variables().to_vec(),
+                None => vec![model.variable_id(e).unwrap()],
+            })
+            .collect();
+        online.sort();
+        online.dedup();
+        let tip = arm.grasp_link().unwrap();
+        let chain = Chain::from_root(model, tip).unwrap();
+        online.retain(|v| chain.variables().contains(v));
+        let eval = GoodnessEvaluator::new(
+            model,
+            Measure::Goodness(GoodnessParams { d_max: sc.d_max, w: sc.w }),
+            vec![(chain.clone(), VarSubset::new(model, &online).unwrap())],
+        )
+        .unwrap();
+        let f = eval.evaluate(state, &mut eval.workspace()).unwrap();
+        assert!((f - goodness[t]).abs() <= 1e-12 * f.abs().max(1e-30), "step {step} target {t}: {f} vs {}", goodness[t]);
+        // The wrist centre is within the map radius of the one the target demands, and the
+        // orientation is exact.
+        let want = glam_pose(target.xyz, target.quat);
+        let got = chain.fk(state);
+        let (_, rot_err) = ikseed::kinematics::math::pose_error_inf(&got, &want);
+        assert!(rot_err < 1e-9, "step {step} target {t}: rotation error {rot_err}");
+        let centre = arm.wrist().center_in_hand();
+        let hand = Chain::from_root(model, arm.hand_link()).unwrap().fk(state);
+        let hand_want = want * arm.hand_to_grasp().unwrap().inverse();
+        let d = (hand.transform_point3(centre) - hand_want.transform_point3(centre)).length();
+        assert!(d <= sc.radius + 1e-12, "step {step} target {t}: wrist centre {d} m off");
+    }
+}
+
+fn glam_pose(xyz: [f64; 3], q: [f64; 4]) -> ikseed::kinematics::glam::DAffine3 {
+    use ikseed::kinematics::glam::{DAffine3, DQuat, DVec3};
+    DAffine3::from_rotation_translation(DQuat::from_xyzw(q[0], q[1], q[2], q[3]), DVec3::from_array(xyz))
+}
+
+/// A short GA run: the returned seeds check out independently, and 1 and 2 threads agree.
+#[test]
+fn short_runs_are_valid_and_deterministic() {
+    for name in ["front-grasp.toml", "can-front.toml"] {
+        let scenario = Scenario::load(data().join("scenarios").join(name)).unwrap();
+        let opts = GeneratorOptions { generations: Some(20), ..options() };
+        let g = SeedGenerator::new(scenario, &opts, &|_| {}).unwrap();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| g.run(&mut |_, _| {}).unwrap())
+        };
+        let (a, b) = (run(1), run(2));
+        assert_eq!(a.history, b.history, "{name}");
+        assert_eq!(a.best, b.best, "{name}");
+        assert!(a.best.fitness > 0.0, "{name}: no feasible seed in 20 generations");
+        assert!(a.history.windows(2).all(|w| w[1] >= w[0]), "{name}: elitism keeps the best");
+        for step in &a.best.steps {
+            let state = step.state.as_ref().unwrap();
+            check_seed(&g, g.checker(), step.step, state, &step.goodness);
+        }
+        assert!((a.best.fitness - a.best.steps.iter().flat_map(|s| s.goodness.iter().copied()).fold(f64::INFINITY, f64::min)).abs() == 0.0);
+    }
+}
+
+/// The seeds of a feasible pouring gene (both hands, four seeded via-points) check out
+/// independently.
+#[test]
+fn pouring_seeds_check_out() {
+    let g = load("pouring.toml");
+    let genes =
+        [0.213245802024568, 0.05821217341906182, -0.021107706217905364, 0.2514267184600659, 0.17238123619913884];
+    let seeds = g.seeds(&genes, &mut g.scratch());
+    assert!(seeds.fitness > 0.0, "the fixture gene is feasible");
+    assert_eq!(seeds.steps.len(), 4);
+    for step in &seeds.steps {
+        check_seed(&g, g.checker(), step.step, step.state.as_ref().unwrap(), &step.goodness);
+    }
+}
+
+#[test]
+fn every_bundled_scenario_runs() {
+    let dir = data().join("scenarios");
+    let mut names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    names.sort();
+    assert!(names.len() >= 6);
+    for path in names.iter().filter(|p| p.extension().is_some_and(|e| e == "toml")) {
+        let scenario = Scenario::load(path).unwrap();
+        let opts = GeneratorOptions { generations: Some(3), ..options() };
+        let g = SeedGenerator::new(scenario, &opts, &|_| {}).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let run = g.run(&mut |_, _| {}).unwrap();
+        assert_eq!(run.history.len(), 4, "{}", path.display());
+        assert!((-1.0..=1.0).contains(&run.best.fitness), "{}: fitness {}", path.display(), run.best.fitness);
+    }
+}
+
+fn bad(text_edit: impl Fn(&str) -> String, want: &str) {
+    let path = data().join("scenarios/front-grasp.toml");
+    let text = text_edit(&std::fs::read_to_string(&path).unwrap());
+    let dir = tempfile::tempdir().unwrap();
+    // Keep the relative robot paths valid: write beside the bundled scenarios' robots.
+    let p = dir.path().join("bad.toml");
+    let text = text.replace("../robots/", &format!("{}/", data().join("robots").display()));
+    std::fs::write(&p, text).unwrap();
+    let err = match Scenario::load(&p) {
+        Err(e) => e.to_string(),
+        Ok(s) => match SeedGenerator::new(s, &options(), &|_| {}) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("accepted a bad scenario (want '{want}')"),
+        },
+    };
+    assert!(err.contains(want) && err.contains("bad.toml"), "want '{want}' in: {err}");
+}
+
+#[test]
+fn bad_scenarios_are_rejected_before_the_ga() {
+    bad(|t| t.replace("joint = \"base_y_joint\"", "joint = \"base_q_joint\""), "no joint 'base_q_joint'");
+    bad(|t| t.replace("joint = \"base_y_joint\"", "joint = \"ankle_joint_mimic\""), "fixed or mimic joint");
+    bad(|t| t.replace("range = [0.1, 1.4]", "range = [0.1, 2.4]"), "not inside the joint's limits");
+    bad(|t| t.replace("arm = \"right\"", "arm = \"middle\""), "no arm 'middle'");
+    bad(|t| t.replace("waist_r_joint = 0.0 }", "waist_r_joint = 0.5 }"), "outside the joint's limits");
+    // A target far out of reach for every gene.
+    bad(|t| t.replace("xyz = [0.7, 0.0, 0.85]", "xyz = [3.0, 0.0, 0.85]"), "out of reach");
+    bad(|t| t.replace("online = [\"waist_y_joint\", \"waist_p_joint\", \"arm:right\"]", "online = [\"neck_y_joint\"]"), "no online variable moves");
+    let _ = Path::new("");
+}
