@@ -28,11 +28,14 @@ fn benches(c: &mut Criterion) {
         // Fill the cache (map builds are excluded from the measurement).
         let warm = SeedGenerator::new(scenario(file), &options(), &|_| {}).expect("generator");
         let run = warm.run(&mut |_, _| {}).expect("run");
-        eprintln!("{id}: best fitness {:.4e} in generation {} ({} evaluations)", run.best.fitness, run.best_generation, run.evaluations);
+        eprintln!(
+            "{id}: best fitness {:.4e} in generation {} ({} evaluations)",
+            run.best.fitness, run.best_generation, run.evaluations
+        );
         g.bench_function(id, |b| {
             b.iter(|| {
-                let gen = SeedGenerator::new(scenario(file), &options(), &|_| {}).expect("generator");
-                gen.run(&mut |_, _| {}).expect("run")
+                let generator = SeedGenerator::new(scenario(file), &options(), &|_| {}).expect("generator");
+                generator.run(&mut |_, _| {}).expect("run")
             })
         });
     }

@@ -258,7 +258,8 @@ fn collect_estimates(root: &Path, targets: &[String], since: std::time::SystemTi
             let p = e.path();
             if p.is_dir() {
                 stack.push(p);
-            } else if p.file_name().is_some_and(|n| n == "estimates.json") && p.parent().is_some_and(|x| x.ends_with("new"))
+            } else if p.file_name().is_some_and(|n| n == "estimates.json")
+                && p.parent().is_some_and(|x| x.ends_with("new"))
             {
                 let modified = e.metadata().and_then(|m| m.modified()).ok();
                 if modified.is_some_and(|m| m < since) {
@@ -346,10 +347,14 @@ fn write_summary(ws: &Workspace, targets: &[String], since: std::time::SystemTim
     std::fs::create_dir_all(&dir)?;
     let mut md = String::new();
     writeln!(md, "# ikseed benchmark summary\n")?;
-    writeln!(md, "Medians from criterion, this run (`cargo xtask bench{}`).\n", match targets {
-        [one] => format!(" --layer {one}"),
-        _ => String::new(),
-    })?;
+    writeln!(
+        md,
+        "Medians from criterion, this run (`cargo xtask bench{}`).\n",
+        match targets {
+            [one] => format!(" --layer {one}"),
+            _ => String::new(),
+        }
+    )?;
     writeln!(md, "| benchmark | median |\n|---|---|")?;
     for (id, ns) in &est {
         writeln!(md, "| `{id}` | {} |", fmt_ns(*ns))?;

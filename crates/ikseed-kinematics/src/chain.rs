@@ -322,28 +322,26 @@ impl Chain {
             *p += r.z_axis * t.z;
         }
         match j.motion {
-            Motion::Rot(axis) => {
-                match axis {
-                    Axis::X => {
-                        let (y, z) = (r.y_axis, r.z_axis);
-                        r.y_axis = y * c + z * s;
-                        r.z_axis = z * c - y * s;
-                    }
-                    Axis::Y => {
-                        let (xa, z) = (r.x_axis, r.z_axis);
-                        r.x_axis = xa * c - z * s;
-                        r.z_axis = xa * s + z * c;
-                    }
-                    Axis::Z => {
-                        let (xa, y) = (r.x_axis, r.y_axis);
-                        r.x_axis = xa * c + y * s;
-                        r.y_axis = y * c - xa * s;
-                    }
-                    Axis::General(a) => {
-                        *r = *r * rotation_about(a, s, c);
-                    }
+            Motion::Rot(axis) => match axis {
+                Axis::X => {
+                    let (y, z) = (r.y_axis, r.z_axis);
+                    r.y_axis = y * c + z * s;
+                    r.z_axis = z * c - y * s;
                 }
-            }
+                Axis::Y => {
+                    let (xa, z) = (r.x_axis, r.z_axis);
+                    r.x_axis = xa * c - z * s;
+                    r.z_axis = xa * s + z * c;
+                }
+                Axis::Z => {
+                    let (xa, y) = (r.x_axis, r.y_axis);
+                    r.x_axis = xa * c + y * s;
+                    r.y_axis = y * c - xa * s;
+                }
+                Axis::General(a) => {
+                    *r = *r * rotation_about(a, s, c);
+                }
+            },
             Motion::Trans(axis) => {
                 let dir = match axis {
                     Axis::X => r.x_axis,

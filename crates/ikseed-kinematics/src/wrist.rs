@@ -219,7 +219,11 @@ impl SphericalWrist {
         let euler = (u.cross(b3).length() < 1e-12 && u.dot(b2).abs() < 1e-12).then(|| {
             // Rows of C: b2, u x b2, u.
             let c = DMat3::from_cols(b2, u.cross(b2), u).transpose();
-            EulerFrame { a0ct: a0 * c.transpose(), hand: (a1 * a2 * a3).transpose() * c.transpose(), s3: b3.dot(u).signum() }
+            EulerFrame {
+                a0ct: a0 * c.transpose(),
+                hand: (a1 * a2 * a3).transpose() * c.transpose(),
+                s3: b3.dot(u).signum(),
+            }
         });
         Ok(SphericalWrist {
             euler,

@@ -30,11 +30,7 @@ fn malformed_urdfs_give_their_errors() {
     let links = r#"<link name="a"/><link name="b"/><link name="c"/>"#;
     check("<link", |e| matches!(e, ModelError::Parse(_)), &["malformed"]);
     check("", |e| matches!(e, ModelError::NoLinks), &["no links"]);
-    check(
-        &format!(r#"<link name="a"/><link name="a"/>"#),
-        |e| matches!(e, ModelError::DuplicateLink(_)),
-        &["'a'"],
-    );
+    check(&format!(r#"<link name="a"/><link name="a"/>"#), |e| matches!(e, ModelError::DuplicateLink(_)), &["'a'"]);
     check(
         &format!("{links}{}{}", rev("j", "a", "b", ""), rev("j", "b", "c", "")),
         |e| matches!(e, ModelError::DuplicateJoint(_)),
@@ -55,7 +51,11 @@ fn malformed_urdfs_give_their_errors() {
         |e| matches!(e, ModelError::MultipleParents { .. }),
         &["'c'", "'j1'", "'j2'"],
     );
-    check(&format!("{links}{}", rev("j1", "a", "b", "")), |e| matches!(e, ModelError::MultipleRoots(_)), &["'a'", "'c'"]);
+    check(
+        &format!("{links}{}", rev("j1", "a", "b", "")),
+        |e| matches!(e, ModelError::MultipleRoots(_)),
+        &["'a'", "'c'"],
+    );
     check(
         &format!("{links}{}{}{}", rev("j1", "a", "b", ""), rev("j2", "b", "c", ""), rev("j3", "c", "a", "")),
         |e| matches!(e, ModelError::Cycle(_)),
@@ -180,8 +180,12 @@ fn files_and_queries_name_what_is_wrong() {
     assert!(msg.contains("broken.urdf") && msg.contains("'zz'") && msg.contains("'j'"), "{msg}");
     std::fs::remove_dir_all(&dir).unwrap();
 
-    let m = load(&format!(r#"<link name="a"/><link name="b"/><link name="c"/>{}{}"#, rev("j1", "a", "b", ""), rev("j2", "a", "c", "")))
-        .unwrap();
+    let m = load(&format!(
+        r#"<link name="a"/><link name="b"/><link name="c"/>{}{}"#,
+        rev("j1", "a", "b", ""),
+        rev("j2", "a", "c", "")
+    ))
+    .unwrap();
     assert!(matches!(m.link_id("x"), Err(ModelError::UnknownLink(n)) if n == "x"));
     assert!(matches!(m.joint_id("x"), Err(ModelError::UnknownJoint(n)) if n == "x"));
     assert!(matches!(m.variable_id("x"), Err(ModelError::UnknownVariable(n)) if n == "x"));
@@ -203,7 +207,8 @@ fn virtual_base_options() {
     assert!(m.variable(m.variable_id("base_theta_joint").unwrap()).is_unbounded());
     assert_eq!(m.variable(m.variable_id("base_x_joint").unwrap()).upper, 10.0);
     // Clashing names and an empty base are errors.
-    let clash = format!(r#"<robot name="t"><link name="world"/><link name="b"/>{}</robot>"#, rev("j", "world", "b", ""));
+    let clash =
+        format!(r#"<robot name="t"><link name="world"/><link name="b"/>{}</robot>"#, rev("j", "world", "b", ""));
     let e = Model::from_urdf_str(&clash, &LoadOptions { virtual_base: Some(VirtualBase::planar()) }).unwrap_err();
     assert!(matches!(e, ModelError::VirtualBase(ref s) if s.contains("'world'")), "{e}");
     let none = VirtualBase { x: false, y: false, z: false, theta: false, ..VirtualBase::planar() };
@@ -215,7 +220,11 @@ fn virtual_base_options() {
 fn fingerprints_tell_models_apart() {
     let a = load(&format!(r#"<link name="a"/><link name="b"/>{}"#, rev("j", "a", "b", ""))).unwrap();
     let a2 = load(&format!(r#"<link name="a"/><link name="b"/>{}"#, rev("j", "a", "b", ""))).unwrap();
-    let b = load(&format!(r#"<link name="a"/><link name="b"/>{}"#, rev("j", "a", "b", "").replace("upper=\"1\"", "upper=\"1.5\""))).unwrap();
+    let b = load(&format!(
+        r#"<link name="a"/><link name="b"/>{}"#,
+        rev("j", "a", "b", "").replace("upper=\"1\"", "upper=\"1.5\"")
+    ))
+    .unwrap();
     assert_eq!(a.fingerprint(), a2.fingerprint());
     assert_ne!(a.fingerprint(), b.fingerprint());
 }

@@ -64,10 +64,15 @@ fn config_only_arm_with_a_prismatic_joint() {
     let mut v = [0.0; 2];
     for lin in (0..kin.num_samples()).step_by(97) {
         kin.values(lin, &mut v);
-        let q = model.configuration_from_named(&model.zero_configuration(), [("turn_joint", v[0]), ("slide_joint", v[1])]).unwrap();
+        let q = model
+            .configuration_from_named(&model.zero_configuration(), [("turn_joint", v[0]), ("slide_joint", v[1])])
+            .unwrap();
         assert!((kin.centre(lin) - centre.fk(&q).translation).length() < 1e-12);
         let (a, b) = (kin.lower_arm_pose(lin), lower.fk(&q));
-        assert!((a.translation - b.translation).length() < 1e-12 && log3(&(a.matrix3.transpose() * b.matrix3)).length() < 1e-12);
+        assert!(
+            (a.translation - b.translation).length() < 1e-12
+                && log3(&(a.matrix3.transpose() * b.matrix3)).length() < 1e-12
+        );
     }
     // Queries equal a brute-force scan.
     let (mut ws, mut out) = (QueryWorkspace::new(), Vec::new());
@@ -77,7 +82,8 @@ fn config_only_arm_with_a_prismatic_joint() {
             map.query(x, r, &mut ws, &mut out).unwrap();
             let mut got: Vec<u64> = out.iter().map(|c| c.linear).collect();
             got.sort_unstable();
-            let want: Vec<u64> = (0..kin.num_samples()).filter(|&l| (kin.centre(l) - x).length_squared() <= r * r).collect();
+            let want: Vec<u64> =
+                (0..kin.num_samples()).filter(|&l| (kin.centre(l) - x).length_squared() <= r * r).collect();
             assert_eq!(got, want, "sample {lin} r {r}");
         }
     }

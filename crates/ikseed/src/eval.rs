@@ -205,10 +205,14 @@ impl<'a> Evaluator<'a> {
             let mut targets = Vec::new();
             for entry in &spec.online {
                 match entry.strip_prefix("arm:") {
-                    Some(a) => online.extend(ikseed_reach::Arm::new(model, arms.arm(a)?)?.state_variables().iter().copied()),
-                    None => online.push(model.variable_id(entry).map_err(|_| {
-                        invalid(&format!("step[{k}].online"), format!("no variable '{entry}'"))
-                    })?),
+                    Some(a) => {
+                        online.extend(ikseed_reach::Arm::new(model, arms.arm(a)?)?.state_variables().iter().copied())
+                    }
+                    None => online.push(
+                        model
+                            .variable_id(entry)
+                            .map_err(|_| invalid(&format!("step[{k}].online"), format!("no variable '{entry}'")))?,
+                    ),
                 }
             }
             online.sort();
@@ -257,7 +261,13 @@ impl<'a> Evaluator<'a> {
                 let per_trial: Vec<(Vec<Option<bool>>, bool)> = (0..trials as u64)
                     .into_par_iter()
                     .map_init(
-                        || (self.steps.iter().map(|s| s.solver.workspace()).collect::<Vec<_>>(), Vec::new(), Vec::new()),
+                        || {
+                            (
+                                self.steps.iter().map(|s| s.solver.workspace()).collect::<Vec<_>>(),
+                                Vec::new(),
+                                Vec::new(),
+                            )
+                        },
                         |(ws, q, out), trial| self.trial(seed, rng_seed, trial, ws, q, out),
                     )
                     .collect();
@@ -456,7 +466,12 @@ mod tests {
 
     #[test]
     fn perturbations_stay_in_range_and_are_deterministic() {
-        let spec = PerturbationSpec { position: 0.07, rotation: 5f64.to_radians(), mode: PerturbationMode::Object, arms: vec![] };
+        let spec = PerturbationSpec {
+            position: 0.07,
+            rotation: 5f64.to_radians(),
+            mode: PerturbationMode::Object,
+            arms: vec![],
+        };
         let mut seen_big = false;
         for t in 0..2000 {
             let p = sample_perturbation(&spec, 3, t);

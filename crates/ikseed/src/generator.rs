@@ -297,11 +297,7 @@ impl SeedGenerator {
         let invalid = |field: String, message: String| SeedError::Invalid { path: path.clone(), field, message };
         let model = Arc::new(Model::from_urdf_file(&scenario.urdf, &LoadOptions::default())?);
         let arms_file = ArmsFile::read(&scenario.arms)?;
-        let cache = options
-            .cache_dir
-            .clone()
-            .or_else(|| scenario.map_cache.clone())
-            .unwrap_or_else(default_cache_dir);
+        let cache = options.cache_dir.clone().or_else(|| scenario.map_cache.clone()).unwrap_or_else(default_cache_dir);
 
         // Variables by name, with the field that names them.
         let var = |field: &str, name: &str| {
@@ -379,7 +375,10 @@ impl SeedGenerator {
                 if scenario.genes.iter().any(|g| g.joint == spec.knee) || scenario.fixed.contains_key(&spec.knee) {
                     return Err(invalid(
                         "trunk.lifter".into(),
-                        format!("with lifter = \"height-only\" the knee '{}' follows the ankle: it cannot be a gene or fixed", spec.knee),
+                        format!(
+                            "with lifter = \"height-only\" the knee '{}' follows the ankle: it cannot be a gene or fixed",
+                            spec.knee
+                        ),
                     ));
                 }
                 let x0 = lifter.forward(0.0, 0.0).0;
@@ -447,7 +446,10 @@ impl SeedGenerator {
                 let chain = goodness_chain(&model, tip, &online)?;
                 let cols: Vec<VarId> = online.iter().copied().filter(|v| chain.variables().contains(v)).collect();
                 if cols.is_empty() {
-                    return Err(invalid(format!("step[{s}].online"), format!("no online variable moves the target of arm '{}'", t.arm)));
+                    return Err(invalid(
+                        format!("step[{s}].online"),
+                        format!("no online variable moves the target of arm '{}'", t.arm),
+                    ));
                 }
                 let cols = VarSubset::new(&model, &cols)?;
                 let goodness = GoodnessEvaluator::new(
@@ -968,7 +970,11 @@ impl SeedGenerator {
         if n <= 10 {
             for mask in 0..(1u32 << n) {
                 samples.push(
-                    self.genes.iter().enumerate().map(|(i, g)| if mask >> i & 1 == 1 { g.range.1 } else { g.range.0 }).collect(),
+                    self.genes
+                        .iter()
+                        .enumerate()
+                        .map(|(i, g)| if mask >> i & 1 == 1 { g.range.1 } else { g.range.0 })
+                        .collect(),
                 );
             }
         }
@@ -978,14 +984,15 @@ impl SeedGenerator {
             for (t, target) in plan.targets.iter().enumerate() {
                 let slot = &self.arms[target.arm];
                 let reached = samples.iter().any(|genes| {
-                    self.decode(genes, plan.index, &mut s.q)
-                        && {
-                            let base = slot.base_chain.fk(&s.q);
-                            let hand = base.inverse() * target.hand_world;
-                            slot.provider.query(&hand, self.scenario.radius, &mut s.queries[first + t]).unwrap_or(0) > 0
-                                && slot.provider.for_each_candidate(&s.queries[first + t], |_| std::ops::ControlFlow::Break(()))
-                                    > 0
-                        }
+                    self.decode(genes, plan.index, &mut s.q) && {
+                        let base = slot.base_chain.fk(&s.q);
+                        let hand = base.inverse() * target.hand_world;
+                        slot.provider.query(&hand, self.scenario.radius, &mut s.queries[first + t]).unwrap_or(0) > 0
+                            && slot
+                                .provider
+                                .for_each_candidate(&s.queries[first + t], |_| std::ops::ControlFlow::Break(()))
+                                > 0
+                    }
                 });
                 if !reached {
                     return Err(SeedError::Invalid {
@@ -1067,7 +1074,8 @@ impl SeedGenerator {
 
     /// The arm variables the provider chooses, over all arms of the scenario.
     pub fn arm_variables(&self) -> Vec<VarId> {
-        let mut v: Vec<VarId> = self.arms.iter().flat_map(|a| a.provider.arm().state_variables().iter().copied()).collect();
+        let mut v: Vec<VarId> =
+            self.arms.iter().flat_map(|a| a.provider.arm().state_variables().iter().copied()).collect();
         v.sort();
         v.dedup();
         v
@@ -1202,7 +1210,8 @@ fn build_checker(
             acm
         }
         _ => {
-            let plain = CollisionChecker::builder(model.clone()).allowed(AllowedCollisionMatrix::adjacent(model)).build()?;
+            let plain =
+                CollisionChecker::builder(model.clone()).allowed(AllowedCollisionMatrix::adjacent(model)).build()?;
             let options = AcmOptions { samples: 20_000, ..AcmOptions::default() };
             events(SetupEvent::GeneratingAcm { samples: options.samples });
             let generated = ikseed_collision::generate_acm(&plain, &options, &|_| {})?;

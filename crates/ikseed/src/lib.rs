@@ -1,17 +1,17 @@
 #![doc = include_str!("../README.md")]
 
-/// Robot models, FK, Jacobians and analytic sub-solvers (`ikseed-kinematics`).
-pub use ikseed_kinematics as kinematics;
+/// Self and environment collision checking (`ikseed-collision`).
+pub use ikseed_collision as collision;
 /// The generic genetic algorithm (`ikseed-ga`).
 pub use ikseed_ga as ga;
 /// Goodness and other manipulability measures (`ikseed-goodness`).
 pub use ikseed_goodness as goodness;
 /// Numerical IK from a seed (`ikseed-ik`).
 pub use ikseed_ik as ik;
+/// Robot models, FK, Jacobians and analytic sub-solvers (`ikseed-kinematics`).
+pub use ikseed_kinematics as kinematics;
 /// Reachability maps and the arm-initial-guess provider (`ikseed-reach`).
 pub use ikseed_reach as reach;
-/// Self and environment collision checking (`ikseed-collision`).
-pub use ikseed_collision as collision;
 
 pub mod eval;
 pub mod generator;

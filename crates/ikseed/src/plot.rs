@@ -72,13 +72,10 @@ impl Plot {
         let (w, h) = (720.0, 440.0);
         let (ml, mr, mt, mb) = (84.0, 24.0, 40.0, 56.0);
         let pts = self.series.iter().flat_map(|s| {
-            s.points.iter().copied().chain(
-                s.error_bars
-                    .iter()
-                    .flatten()
-                    .zip(&s.points)
-                    .flat_map(|(&(lo, hi), &(x, _))| [(x, lo), (x, hi)]),
-            )
+            s.points
+                .iter()
+                .copied()
+                .chain(s.error_bars.iter().flatten().zip(&s.points).flat_map(|(&(lo, hi), &(x, _))| [(x, lo), (x, hi)]))
         });
         let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
         for (x, y) in pts.filter(|(x, y)| x.is_finite() && y.is_finite()) {
@@ -106,7 +103,12 @@ impl Plot {
             r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
         );
         let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-        let _ = writeln!(s, r#"<text x="{}" y="24" text-anchor="middle" font-size="15">{}</text>"#, w / 2.0, esc(&self.title));
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="24" text-anchor="middle" font-size="15">{}</text>"#,
+            w / 2.0,
+            esc(&self.title)
+        );
         for t in ticks(y0, y1, 6) {
             let y = py(t);
             let _ = writeln!(s, r##"<line x1="{ml}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#e0e0e0"/>"##, w - mr);
@@ -123,7 +125,13 @@ impl Plot {
             w - ml - mr,
             h - mt - mb
         );
-        let _ = writeln!(s, r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#, (ml + w - mr) / 2.0, h - 14.0, esc(&self.x_label));
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
+            (ml + w - mr) / 2.0,
+            h - 14.0,
+            esc(&self.x_label)
+        );
         let _ = writeln!(
             s,
             r#"<text x="18" y="{}" text-anchor="middle" transform="rotate(-90 18 {})">{}</text>"#,
@@ -133,14 +141,28 @@ impl Plot {
         );
         for (x, text) in &self.markers {
             let xp = px(*x);
-            let _ = writeln!(s, r##"<line x1="{xp:.1}" y1="{mt}" x2="{xp:.1}" y2="{}" stroke="#999" stroke-dasharray="4 3"/>"##, h - mb);
-            let _ = writeln!(s, r##"<text x="{:.1}" y="{}" fill="#555" font-size="10">{}</text>"##, xp + 3.0, mt + 12.0, esc(text));
+            let _ = writeln!(
+                s,
+                r##"<line x1="{xp:.1}" y1="{mt}" x2="{xp:.1}" y2="{}" stroke="#999" stroke-dasharray="4 3"/>"##,
+                h - mb
+            );
+            let _ = writeln!(
+                s,
+                r##"<text x="{:.1}" y="{}" fill="#555" font-size="10">{}</text>"##,
+                xp + 3.0,
+                mt + 12.0,
+                esc(text)
+            );
         }
         for (i, series) in self.series.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
             if series.line && series.points.len() > 1 {
                 let d: Vec<String> = series.points.iter().map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y))).collect();
-                let _ = writeln!(s, r#"<polyline fill="none" stroke="{color}" stroke-width="2" points="{}"/>"#, d.join(" "));
+                let _ = writeln!(
+                    s,
+                    r#"<polyline fill="none" stroke="{color}" stroke-width="2" points="{}"/>"#,
+                    d.join(" ")
+                );
             }
             if let Some(bars) = &series.error_bars {
                 for (&(x, _), &(lo, hi)) in series.points.iter().zip(bars) {

@@ -444,7 +444,10 @@ impl Scenario {
             if !(range[0].is_finite() && range[1].is_finite()) || range[0] >= range[1] {
                 return Err(invalid(
                     format!("{field}.range"),
-                    format!("[{}, {}] is empty; a range needs lower < upper (use trunk.fixed for a fixed value)", range[0], range[1]),
+                    format!(
+                        "[{}, {}] is empty; a range needs lower < upper (use trunk.fixed for a fixed value)",
+                        range[0], range[1]
+                    ),
                 ));
             }
             if fixed.contains_key(&g.joint) {
@@ -487,7 +490,10 @@ impl Scenario {
                     return Err(invalid(field, "the orientation is not finite".into()));
                 }
                 if targets.iter().any(|x: &TargetSpec| x.arm == t.arm) {
-                    return Err(invalid(format!("{field}.arm"), format!("arm '{}' has two targets in this step", t.arm)));
+                    return Err(invalid(
+                        format!("{field}.arm"),
+                        format!("arm '{}' has two targets in this step", t.arm),
+                    ));
                 }
                 targets.push(TargetSpec { arm: t.arm.clone(), frame: t.frame, xyz: t.xyz, quat });
             }
@@ -507,7 +513,10 @@ impl Scenario {
         if raw.ga.population < 2 || raw.ga.parents == 0 || raw.ga.parents > raw.ga.population {
             return Err(invalid(
                 "ga".into(),
-                format!("population {} and parents {} (need population >= 2, 1 <= parents <= population)", raw.ga.population, raw.ga.parents),
+                format!(
+                    "population {} and parents {} (need population >= 2, 1 <= parents <= population)",
+                    raw.ga.population, raw.ga.parents
+                ),
             ));
         }
         let perturbation = match &raw.perturbation {
@@ -624,7 +633,11 @@ rpy_deg = [0.0, 90.0, 0.0]
             (MINIMAL.replace("name = \"t\"", "name = \"t\"\nbogus = 1"), "unknown field `bogus`"),
             (MINIMAL.replace("[[step]]", "[ga]\npopulation = 5\nparents = 9\n[[step]]"), "parents 9"),
             (MINIMAL.replace("[[step]]\n", "[[step]]\nseed = false\n"), "nothing to generate"),
-            (MINIMAL.replace("rpy_deg = [0.0, 90.0, 0.0]", "rpy_deg = [0.0, 90.0, 0.0]\nquat = [0.0, 0.0, 0.0, 1.0]"), "at most one"),
+            (
+                MINIMAL
+                    .replace("rpy_deg = [0.0, 90.0, 0.0]", "rpy_deg = [0.0, 90.0, 0.0]\nquat = [0.0, 0.0, 0.0, 1.0]"),
+                "at most one",
+            ),
             (MINIMAL.replace("[[gene]]", "[trunk]\nfixed = { base_y_joint = 0.0 }\n[[gene]]"), "also in trunk.fixed"),
         ];
         for (text, want) in cases {
@@ -642,6 +655,10 @@ rpy_deg = [0.0, 90.0, 0.0]
             "[[collision.object]]\nname = \"table\"\nshape = \"box\"\nsize = [1.0, 1.0, 0.1]\nxyz = [1.0, 0.0, 0.7]\n[[step]]",
         );
         let s = parse(&text).unwrap();
-        assert!(s.environment_toml.contains("[[object]]") && s.environment_toml.contains("table"), "{}", s.environment_toml);
+        assert!(
+            s.environment_toml.contains("[[object]]") && s.environment_toml.contains("table"),
+            "{}",
+            s.environment_toml
+        );
     }
 }

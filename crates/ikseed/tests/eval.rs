@@ -10,7 +10,8 @@ fn generator(generations: usize) -> SeedGenerator {
     let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data");
     let scenario = Scenario::load(data.join("scenarios/front-grasp.toml")).unwrap();
     let cache = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ikseed-maps");
-    let options = GeneratorOptions { cache_dir: Some(cache), generations: Some(generations), ..GeneratorOptions::default() };
+    let options =
+        GeneratorOptions { cache_dir: Some(cache), generations: Some(generations), ..GeneratorOptions::default() };
     SeedGenerator::new(scenario, &options, &|_| {}).unwrap()
 }
 

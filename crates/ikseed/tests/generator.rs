@@ -112,7 +112,11 @@ fn check_seed(g: &SeedGenerator, checker: Option<&CollisionChecker>, step: usize
         )
         .unwrap();
         let f = eval.evaluate(state, &mut eval.workspace()).unwrap();
-        assert!((f - goodness[t]).abs() <= 1e-12 * f.abs().max(1e-30), "step {step} target {t}: {f} vs {}", goodness[t]);
+        assert!(
+            (f - goodness[t]).abs() <= 1e-12 * f.abs().max(1e-30),
+            "step {step} target {t}: {f} vs {}",
+            goodness[t]
+        );
         // The wrist centre is within the map radius of the one the target demands, and the
         // orientation is exact.
         let want = glam_pose(target.xyz, target.quat);
@@ -152,7 +156,12 @@ fn short_runs_are_valid_and_deterministic() {
             let state = step.state.as_ref().unwrap();
             check_seed(&g, g.checker(), step.step, state, &step.goodness);
         }
-        assert!((a.best.fitness - a.best.steps.iter().flat_map(|s| s.goodness.iter().copied()).fold(f64::INFINITY, f64::min)).abs() == 0.0);
+        assert!(
+            (a.best.fitness
+                - a.best.steps.iter().flat_map(|s| s.goodness.iter().copied()).fold(f64::INFINITY, f64::min))
+            .abs()
+                == 0.0
+        );
     }
 }
 
@@ -214,6 +223,9 @@ fn bad_scenarios_are_rejected_before_the_ga() {
     bad(|t| t.replace("waist_r_joint = 0.0 }", "waist_r_joint = 0.5 }"), "outside the joint's limits");
     // A target far out of reach for every gene.
     bad(|t| t.replace("xyz = [0.7, 0.0, 0.85]", "xyz = [3.0, 0.0, 0.85]"), "out of reach");
-    bad(|t| t.replace("online = [\"waist_y_joint\", \"waist_p_joint\", \"arm:right\"]", "online = [\"neck_y_joint\"]"), "no online variable moves");
+    bad(
+        |t| t.replace("online = [\"waist_y_joint\", \"waist_p_joint\", \"arm:right\"]", "online = [\"neck_y_joint\"]"),
+        "no online variable moves",
+    );
     let _ = Path::new("");
 }

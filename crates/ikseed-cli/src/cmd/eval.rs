@@ -81,13 +81,16 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
     for g in &args.generations {
         match g.trim() {
             "best" => want_best = true,
-            x => snaps.push(x.parse::<usize>().with_context(|| format!("--generations: '{x}' is not a number or 'best'"))?),
+            x => snaps
+                .push(x.parse::<usize>().with_context(|| format!("--generations: '{x}' is not a number or 'best'"))?),
         }
     }
     let modes: Vec<IkMode> = match args.mode.as_str() {
         "local" => vec![IkMode::Local { max_iterations: args.local_iters }],
         "full" => vec![IkMode::Full { max_iterations: args.full_iters }],
-        "both" => vec![IkMode::Local { max_iterations: args.local_iters }, IkMode::Full { max_iterations: args.full_iters }],
+        "both" => {
+            vec![IkMode::Local { max_iterations: args.local_iters }, IkMode::Full { max_iterations: args.full_iters }]
+        }
         m => bail!("--mode: '{m}' is not local, full or both"),
     };
     let options = GeneratorOptions {

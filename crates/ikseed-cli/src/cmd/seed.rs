@@ -110,8 +110,7 @@ pub fn compile(scenario: Scenario, options: &GeneratorOptions, quiet: bool) -> R
 fn run_in_pool(args: &SeedArgs) -> Result<()> {
     let scenario = Scenario::load(&args.scenario)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
-    let options =
-        GeneratorOptions {
+    let options = GeneratorOptions {
         cache_dir: args.map_cache.clone(),
         rng_seed: args.rng_seed,
         generations: args.generations,
