@@ -170,7 +170,7 @@ mod tests {
 
     #[test]
     fn numbers_round_trip() {
-        for x in [0.1, 1.0 / 3.0, -2.5e-300, 123456789.123456789] {
+        for x in [0.1, 1.0 / 3.0, -2.5e-300, 123_456_789.123_456_79] {
             assert_eq!(num(x).parse::<f64>().unwrap().to_bits(), x.to_bits());
         }
     }

@@ -131,7 +131,7 @@ fn dot_fixed<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
 
 /// The product of the singular values of the scaled Jacobian `diag(row_scale) J diag(scale)`
 /// (`scale` has one entry per column), by modified Gram-Schmidt on its rows (`n >= 6`) or columns
-/// (`n < 6`), in fully unrolled fixed-size kernels for up to 12 columns and on `vecs` otherwise.
+/// (`n < 6`), in fully unrolled fixed-size kernels for up to 16 columns and on `vecs` otherwise.
 #[inline]
 pub(crate) fn volume(jac: &[[f64; 6]], scale: &[f64], row_scale: &[f64; 6], vecs: &mut [f64]) -> f64 {
     match jac.len() {
@@ -140,13 +140,11 @@ pub(crate) fn volume(jac: &[[f64; 6]], scale: &[f64], row_scale: &[f64; 6], vecs
             let mut r = [[0.0; K_MAX]; K_MAX];
             mgs_columns(jac, Some(scale), row_scale, &mut r)
         }
-        6 => volume_rows::<6>(jac, scale, row_scale),
-        7 => volume_rows::<7>(jac, scale, row_scale),
-        8 => volume_rows::<8>(jac, scale, row_scale),
-        9 => volume_rows::<9>(jac, scale, row_scale),
-        10 => volume_rows::<10>(jac, scale, row_scale),
-        11 => volume_rows::<11>(jac, scale, row_scale),
-        12 => volume_rows::<12>(jac, scale, row_scale),
+        // Rows padded with zeros to a multiple of four entries: the dot products vectorise, and
+        // zeros change no norm or inner product.
+        6..=8 => volume_rows::<8>(jac, scale, row_scale),
+        9..=12 => volume_rows::<12>(jac, scale, row_scale),
+        13..=16 => volume_rows::<16>(jac, scale, row_scale),
         _ => {
             let mut r = [[0.0; K_MAX]; K_MAX];
             let (k, len) = scaled_vectors(jac, Some(scale), row_scale, vecs);
@@ -155,16 +153,14 @@ pub(crate) fn volume(jac: &[[f64; 6]], scale: &[f64], row_scale: &[f64; 6], vecs
     }
 }
 
-/// [`volume`] for `N >= 6` columns: modified Gram-Schmidt on the six rows, on the stack, without
-/// keeping the R factor.
+/// [`volume`] for `6 <= n <= N` columns: modified Gram-Schmidt on the six rows, padded with zeros
+/// to `N` entries, on the stack, without keeping the R factor.
 #[inline(always)]
 fn volume_rows<const N: usize>(jac: &[[f64; 6]], scale: &[f64], row_scale: &[f64; 6]) -> f64 {
-    let jac: &[[f64; 6]; N] = jac.try_into().expect("N columns");
-    let scale: &[f64; N] = scale[..N].try_into().expect("N scales");
     let mut v = [[0.0f64; N]; 6];
-    for c in 0..N {
+    for (c, (col, s)) in jac.iter().zip(scale).take(N).enumerate() {
         for k in 0..6 {
-            v[k][c] = jac[c][k] * (row_scale[k] * scale[c]);
+            v[k][c] = col[k] * (row_scale[k] * s);
         }
     }
     let mut prod = 1.0;
@@ -348,10 +344,15 @@ mod tests {
 
     #[test]
     fn fixed_size_kernels_agree_with_the_slice_kernel() {
-        // A deterministic, well-spread 6 x n Jacobian for every n the dispatch distinguishes.
-        for n in 1..=14 {
-            let jac: Vec<[f64; 6]> =
-                (0..n).map(|c| std::array::from_fn(|k| ((c * 6 + k) as f64 * 0.754_877_666).fract() - 0.5)).collect();
+        // A deterministic 6 x n Jacobian for every n the dispatch distinguishes, its entries from a
+        // 64-bit LCG: generic, so that every size has full rank.
+        for n in 1..=20 {
+            let mut state = 0x9e37_79b9_7f4a_7c15u64 ^ n as u64;
+            let mut next = || {
+                state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+                (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            };
+            let jac: Vec<[f64; 6]> = (0..n).map(|_| std::array::from_fn(|_| next())).collect();
             let scale: Vec<f64> = (0..n).map(|c| 0.05 + 0.2 * ((c as f64 * 0.618).fract())).collect();
             let rows = [1.0, 1.0, 1.0, 0.5, 0.5, 0.5];
             let mut v = vec![0.0; 6 * n.max(6)];

@@ -339,7 +339,7 @@ impl Chain {
                     r.y_axis = y * c - xa * s;
                 }
                 Axis::General(a) => {
-                    *r = *r * rotation_about(a, s, c);
+                    *r *= rotation_about(a, s, c);
                 }
             },
             Motion::Trans(axis) => {

@@ -4,6 +4,9 @@
 //! Everything here is `f64`. The functions are written so that FK and Jacobians never call into
 //! `libm` for the common case of joint angles of moderate size.
 
+// The fdlibm constants below are quoted with every digit of their source.
+#![allow(clippy::excessive_precision)]
+
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 
 /// `1.5 * 2^52`: adding and subtracting it rounds an `f64` of magnitude below `2^51` to the
@@ -60,7 +63,7 @@ fn kernel_cos(x: f64) -> f64 {
 /// ```
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() <= 1e5) {
+    if x.is_nan() || x.abs() > 1e5 {
         return x.sin_cos();
     }
     let kf = (x * FRAC_2_PI + ROUND_MAGIC) - ROUND_MAGIC;
@@ -112,6 +115,9 @@ mod avx2 {
 
     /// Four lanes of [`sin_cos`](super::sin_cos): the same reduction and kernels, with fused
     /// multiply-adds; lanes outside [-1e5, 1e5] or not finite fall back to the scalar path.
+    // Element loops instead of `copy_from_slice`: for at most four elements a `memcpy` call
+    // costs more than the copy.
+    #[allow(clippy::manual_memcpy)]
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn sin_cos_batch(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
         let n = x.len().min(sin.len()).min(cos.len());
@@ -132,7 +138,7 @@ mod avx2 {
             }
             if !all_small {
                 for k in 0..m {
-                    if !(lane[k].abs() <= 1e5) {
+                    if lane[k].is_nan() || lane[k].abs() > 1e5 {
                         (sin[i + k], cos[i + k]) = lane[k].sin_cos();
                     }
                 }

@@ -57,7 +57,7 @@ fn config_only_arm_with_a_prismatic_joint() {
     let (model, arm, map) = setup();
     let kin = map.kinematics();
     assert_eq!(kin.joints()[1].grid.count, 176, "0.35 m at 2 mm");
-    assert_eq!(kin.num_samples(), 259 * 176);
+    assert_eq!(kin.num_samples(), 258 * 176, "4.5 rad at 1 degree");
     // The centre tables agree with the model's FK of the wrist-centre link.
     let centre = Chain::from_names(&model, "base", "centre").unwrap();
     let lower = Chain::from_names(&model, "base", "lower").unwrap();

@@ -13,6 +13,7 @@ use glam::{DAffine3, DQuat, DVec3};
 use ikseed_collision::{AcmOptions, AllowedCollisionMatrix, CollisionChecker, CollisionWorkspace, Environment};
 use ikseed_ga::{Ga, GaConfig, GaResult};
 use ikseed_goodness::{GoodnessEvaluator, GoodnessParams, GoodnessWorkspace, Measure};
+use ikseed_ik::{IkConfig, IkSolver, IkTip, IkWorkspace, Target};
 use ikseed_kinematics::{Chain, Lifter, LinkId, LoadOptions, Model, VarId, VarSubset};
 use ikseed_reach::{
     Arm, ArmInitialGuessProvider, ArmsFile, BuildOptions, MapBuilder, ProviderWorkspace, ReachabilityMap,
@@ -144,6 +145,11 @@ struct TargetPlan {
     /// The arm's state variables, in provider order.
     arm_vars: Vec<VarId>,
     name: String,
+    /// A short local IK over the arm's joints that checks the exact target is reachable from a
+    /// candidate (`None` when the scenario turns the check off).
+    verifier: Option<IkSolver>,
+    /// The target pose of the verifier (the target frame in the world).
+    target_world: Target,
 }
 
 #[derive(Debug)]
@@ -202,7 +208,8 @@ pub struct TargetDiagnosis {
     pub samples: usize,
     /// Genes that give the target at least one candidate.
     pub reached: usize,
-    /// Genes that give it a collision-free candidate (other arms of the step at rest).
+    /// Genes that give it a collision-free candidate (other arms of the step at rest) from which
+    /// the exact target is reachable (when the scenario checks that).
     pub collision_free: usize,
 }
 
@@ -247,12 +254,19 @@ pub struct Scratch {
     chosen: Vec<f64>,
     /// The map samples each target's last query found.
     hits: Vec<usize>,
+    /// The reach check's workspaces, per target, and its output buffer.
+    ik: Vec<Option<IkWorkspace>>,
+    ik_out: Vec<f64>,
     goodness: GoodnessWorkspace,
     collision: Option<CollisionWorkspace>,
 }
 
 /// How many candidates of a target are tried against collisions before giving up on it.
 const MAX_COLLISION_TRIES: usize = 48;
+
+/// The iteration budget of the reach check: from a candidate within the map radius a reachable
+/// target converges in a handful of iterations.
+const VERIFY_ITERATIONS: u32 = 25;
 
 /// The compiled scenario: robot, providers, collision checker, gene layout.
 #[derive(Debug)]
@@ -457,7 +471,25 @@ impl SeedGenerator {
                     Measure::Goodness(GoodnessParams { d_max: scenario.d_max, w: scenario.w }),
                     vec![(chain, cols)],
                 )?;
-                targets.push(TargetPlan { arm: a, hand_world, goodness, arm_vars, name: t.arm.clone() });
+                let verifier = if scenario.verify_reach {
+                    let config = IkConfig { max_iterations: VERIFY_ITERATIONS, restarts: false, ..IkConfig::default() };
+                    let tip_chain = Chain::from_root(&model, tip)?;
+                    Some(
+                        IkSolver::new(&model, vec![IkTip::new(tip_chain)], VarSubset::new(&model, &arm_vars)?, config)
+                            .map_err(|e| invalid(field.clone(), e.to_string()))?,
+                    )
+                } else {
+                    None
+                };
+                targets.push(TargetPlan {
+                    arm: a,
+                    hand_world,
+                    goodness,
+                    arm_vars,
+                    name: t.arm.clone(),
+                    verifier,
+                    target_world: Target::Pose(target),
+                });
             }
             steps.push(StepPlan { index: s, name: spec.name.clone(), targets });
         }
@@ -541,6 +573,12 @@ impl SeedGenerator {
             order: Vec::with_capacity(self.steps.len()),
             chosen: Vec::new(),
             hits: vec![0; targets],
+            ik: self
+                .steps
+                .iter()
+                .flat_map(|s| s.targets.iter().map(|t| t.verifier.as_ref().map(|v| v.workspace())))
+                .collect(),
+            ik_out: self.rest.clone(),
             goodness: self.steps[0].targets[0].goodness.workspace(),
             collision: self.checker.as_ref().map(|c| c.workspace()),
         }
@@ -700,8 +738,24 @@ impl SeedGenerator {
             let checker = self.checker.as_ref();
             let gws = &mut s.goodness;
             let mut cws = s.collision.as_mut();
+            let mut iws = s.ik[first + t].as_mut();
+            let ik_out = &mut s.ik_out;
             let flat = &mut s.states[first + t];
             let scored = &mut s.scored[first + t];
+            // A candidate counts when it is collision-free and the exact target is reachable from
+            // it (the map radius admits samples whose target needs joints beyond their limits).
+            let mut accept = |q: &[f64]| -> bool {
+                let free = match (checker, cws.as_deref_mut()) {
+                    (Some(c), Some(ws)) => !c.in_collision(q, ws).unwrap_or(true),
+                    _ => true,
+                };
+                free && match (&target.verifier, iws.as_deref_mut()) {
+                    (Some(v), Some(ws)) => {
+                        v.solve(q, std::slice::from_ref(&target.target_world), ws, ik_out).is_ok_and(|r| r.converged())
+                    }
+                    _ => true,
+                }
+            };
             flat.clear();
             scored.clear();
             let mut early: Option<f64> = None;
@@ -712,11 +766,7 @@ impl SeedGenerator {
                     return std::ops::ControlFlow::Continue(());
                 }
                 if g >= floor {
-                    let free = match (checker, cws.as_deref_mut()) {
-                        (Some(c), Some(ws)) => !c.in_collision(&q, ws).unwrap_or(true),
-                        _ => true,
-                    };
-                    if free {
+                    if accept(&q) {
                         early = Some(g);
                         chosen[at..at + width].copy_from_slice(values);
                         return std::ops::ControlFlow::Break(());
@@ -735,11 +785,7 @@ impl SeedGenerator {
                     for &(g, c) in scored.iter().take(MAX_COLLISION_TRIES) {
                         let values = row(flat, width, c);
                         apply(&mut q, &target.arm_vars, values);
-                        let free = match (checker, cws.as_deref_mut()) {
-                            (Some(ch), Some(ws)) => !ch.in_collision(&q, ws).unwrap_or(true),
-                            _ => true,
-                        };
-                        if free {
+                        if accept(&q) {
                             found = g;
                             chosen[at..at + width].copy_from_slice(values);
                             break;
@@ -780,7 +826,7 @@ impl SeedGenerator {
                     r.state = Some(q.clone());
                 }
             } else {
-                value = self.score_pairs(plan, first, s, &mut q, floor, record.as_deref_mut());
+                value = self.score_pairs(plan, first, s, &mut q, floor, record);
             }
         }
         s.chosen = chosen;
@@ -836,6 +882,17 @@ impl SeedGenerator {
         self.choose_jointly(plan, first, s, q, floor, record)
     }
 
+    /// True when the target's exact pose is reachable from `q` by the short local IK (or the
+    /// check is off).
+    fn reaches(&self, target: &TargetPlan, q: &[f64], ws: &mut Option<IkWorkspace>, out: &mut [f64]) -> bool {
+        match (&target.verifier, ws.as_mut()) {
+            (Some(v), Some(ws)) => {
+                v.solve(q, std::slice::from_ref(&target.target_world), ws, out).is_ok_and(|r| r.converged())
+            }
+            _ => true,
+        }
+    }
+
     /// Chooses one scored candidate per target of a multi-target step: without collisions the
     /// best of each; with collisions, for two targets a branch and bound over both lists (best
     /// first, at most [`MAX_COLLISION_TRIES`] each), for more the best free one of each target
@@ -866,7 +923,10 @@ impl SeedGenerator {
                             break;
                         }
                         apply(q, &tb.arm_vars, row(&s.states[first + 1], tb.arm_vars.len(), cb));
-                        if !checker.in_collision(q, ws).unwrap_or(true) {
+                        if !checker.in_collision(q, ws).unwrap_or(true)
+                            && self.reaches(ta, q, &mut s.ik[first], &mut s.ik_out)
+                            && self.reaches(tb, q, &mut s.ik[first + 1], &mut s.ik_out)
+                        {
                             best = ga.min(gb);
                             pair = Some(((ga, ca), (gb, cb)));
                             if best >= floor {
@@ -888,7 +948,9 @@ impl SeedGenerator {
                     let mut found = None;
                     for &(g, c) in s.scored[first + t].iter().take(MAX_COLLISION_TRIES) {
                         apply(q, &target.arm_vars, row(&s.states[first + t], target.arm_vars.len(), c));
-                        if !checker.in_collision(q, ws).unwrap_or(true) {
+                        if !checker.in_collision(q, ws).unwrap_or(true)
+                            && self.reaches(target, q, &mut s.ik[first + t], &mut s.ik_out)
+                        {
                             found = Some((g, c));
                             break;
                         }
@@ -912,14 +974,14 @@ impl SeedGenerator {
                 chosen.iter().map(|x| x.0).fold(f64::INFINITY, f64::min)
             }
         };
-        if let Some(r) = record {
-            if chosen.len() == n {
-                for (t, (target, &(g, c))) in plan.targets.iter().zip(&chosen).enumerate() {
-                    apply(q, &target.arm_vars, row(&s.states[first + t], target.arm_vars.len(), c));
-                    r.goodness[t] = g;
-                }
-                r.state = Some(q.to_vec());
+        if let Some(r) = record
+            && chosen.len() == n
+        {
+            for (t, (target, &(g, c))) in plan.targets.iter().zip(&chosen).enumerate() {
+                apply(q, &target.arm_vars, row(&s.states[first + t], target.arm_vars.len(), c));
+                r.goodness[t] = g;
             }
+            r.state = Some(q.to_vec());
         }
         value
     }
@@ -1045,13 +1107,14 @@ impl SeedGenerator {
                         let mut q = s.q.clone();
                         let mut any = false;
                         let mut free = false;
+                        let (ik, ik_out) = (&mut s.ik[g], &mut s.ik_out);
                         slot.provider.for_each_candidate(&s.queries[g], |values| {
                             any = true;
                             apply(&mut q, &target.arm_vars, values);
                             free = match (&self.checker, s.collision.as_mut()) {
                                 (Some(c), Some(ws)) => !c.in_collision(&q, ws).unwrap_or(true),
                                 _ => true,
-                            };
+                            } && self.reaches(target, &q, ik, ik_out);
                             if free { std::ops::ControlFlow::Break(()) } else { std::ops::ControlFlow::Continue(()) }
                         });
                         out[g].reached += any as usize;

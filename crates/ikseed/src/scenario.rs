@@ -161,6 +161,9 @@ pub struct Scenario {
     pub map_cell: f64,
     /// Candidate radius of the arm-initial-guess provider (m).
     pub radius: f64,
+    /// Whether a candidate must reach its exact target by a short local IK over its arm's joints
+    /// (the map radius also admits samples whose target lies just beyond the joint limits).
+    pub verify_reach: bool,
     /// Where maps are cached (`None`: the default cache folder).
     pub map_cache: Option<PathBuf>,
     /// Goodness clipping distance (rad or m).
@@ -235,6 +238,8 @@ struct RawMap {
     cell: f64,
     #[serde(default = "default_radius")]
     radius: f64,
+    #[serde(default = "default_true")]
+    verify_reach: bool,
     cache: Option<PathBuf>,
 }
 
@@ -250,7 +255,13 @@ fn default_radius() -> f64 {
 
 impl Default for RawMap {
     fn default() -> Self {
-        RawMap { step_deg: default_step_deg(), cell: default_cell(), radius: default_radius(), cache: None }
+        RawMap {
+            step_deg: default_step_deg(),
+            cell: default_cell(),
+            radius: default_radius(),
+            verify_reach: true,
+            cache: None,
+        }
     }
 }
 
@@ -554,6 +565,7 @@ impl Scenario {
             map_step: raw.map.step_deg.to_radians(),
             map_cell: raw.map.cell,
             radius: raw.map.radius,
+            verify_reach: raw.map.verify_reach,
             map_cache: raw.map.cache.map(|c| dir.join(c)),
             d_max: raw.goodness.d_max,
             w: raw.goodness.w,

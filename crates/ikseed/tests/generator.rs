@@ -43,7 +43,13 @@ fn fitness_equals_the_exhaustive_search() {
         // hundred generations to become feasible, the best genes of a full `ikseed seed` run
         // (seed 1) as a fixture input.
         let best = if name == "pouring.toml" {
-            vec![0.213245802024568, 0.05821217341906182, -0.021107706217905364, 0.2514267184600659, 0.17238123619913884]
+            vec![
+                0.1894877169953657,
+                0.00511131668471887,
+                -0.03903268858090814,
+                0.07772879862605353,
+                0.20447024965913577,
+            ]
         } else {
             let scenario = Scenario::load(data().join("scenarios").join(name)).unwrap();
             let opts = GeneratorOptions { generations: Some(40), ..options() };
@@ -171,7 +177,7 @@ fn short_runs_are_valid_and_deterministic() {
 fn pouring_seeds_check_out() {
     let g = load("pouring.toml");
     let genes =
-        [0.213245802024568, 0.05821217341906182, -0.021107706217905364, 0.2514267184600659, 0.17238123619913884];
+        [0.1894877169953657, 0.00511131668471887, -0.03903268858090814, 0.07772879862605353, 0.20447024965913577];
     let seeds = g.seeds(&genes, &mut g.scratch());
     assert!(seeds.fitness > 0.0, "the fixture gene is feasible");
     assert_eq!(seeds.steps.len(), 4);

@@ -275,7 +275,7 @@ fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, ou
         for d in generator.diagnose(2000, 7) {
             let _ = writeln!(
                 s,
-                "  step '{}', arm '{}': {:.1}% reached, {:.1}% with a collision-free candidate",
+                "  step '{}', arm '{}': {:.1}% reached, {:.1}% with a collision-free candidate that reaches the target",
                 d.step,
                 d.arm,
                 100.0 * d.reached as f64 / d.samples as f64,

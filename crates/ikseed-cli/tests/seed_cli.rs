@@ -1,0 +1,114 @@
+//! `ikseed seed` and `ikseed eval` on a bundled scenario, as a user runs them: the outputs are
+//! written and well formed, and bad input is named.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn scenario(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios").join(name)
+}
+
+fn cache() -> PathBuf {
+    PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ikseed-cli-maps")
+}
+
+fn ikseed(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_ikseed")).args(args).output().expect("run ikseed");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn seed_writes_seeds_history_and_plot() {
+    let out = tempfile::tempdir().unwrap();
+    let sc = scenario("front-grasp.toml");
+    let (ok, stdout, stderr) = ikseed(&[
+        "seed",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--out",
+        out.path().to_str().unwrap(),
+        "--map-cache",
+        cache().to_str().unwrap(),
+        "--generations",
+        "12",
+        "--threads",
+        "2",
+        "--quiet",
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("scenario 'front-grasp': best fitness"), "{stdout}");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("seeds.json")).unwrap()).unwrap();
+    assert_eq!(doc["format"], "ikseed-seeds-1");
+    assert_eq!(doc["history"].as_array().unwrap().len(), 13);
+    let best = &doc["best"];
+    assert!(best["fitness"].as_f64().unwrap() > 0.0);
+    assert_eq!(best["genes"][0]["name"], "base_y_joint");
+    let steps = best["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 2);
+    let state = steps[1]["state"].as_object().unwrap();
+    assert_eq!(state.len(), doc["variables"].as_array().unwrap().len());
+    assert!(state.contains_key("r_elbow_joint") && state.contains_key("waist_p_joint"));
+    let history = std::fs::read_to_string(out.path().join("history.csv")).unwrap();
+    assert!(history.starts_with("generation,best_fitness\n0,") && history.lines().count() == 14);
+    let svg = std::fs::read_to_string(out.path().join("fitness.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("polyline"));
+    // Same seed, same output (on another thread count too).
+    let out2 = tempfile::tempdir().unwrap();
+    let (ok, _, stderr) = ikseed(&[
+        "seed",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--out",
+        out2.path().to_str().unwrap(),
+        "--map-cache",
+        cache().to_str().unwrap(),
+        "--generations",
+        "12",
+        "--threads",
+        "1",
+        "--quiet",
+    ]);
+    assert!(ok, "{stderr}");
+    assert_eq!(
+        std::fs::read_to_string(out.path().join("seeds.json")).unwrap(),
+        std::fs::read_to_string(out2.path().join("seeds.json")).unwrap()
+    );
+}
+
+#[test]
+fn eval_writes_tables_and_bad_input_is_named() {
+    let out = tempfile::tempdir().unwrap();
+    let sc = scenario("front-grasp.toml");
+    let (ok, stdout, stderr) = ikseed(&[
+        "eval",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--out",
+        out.path().to_str().unwrap(),
+        "--map-cache",
+        cache().to_str().unwrap(),
+        "--trials",
+        "20",
+        "--generations",
+        "3,best",
+        "--mode",
+        "local",
+        "--quiet",
+    ]);
+    // The scenario runs 300 generations; that is the slow part of this test.
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("| **whole trajectory** |") && stdout.contains("gen 3"), "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("results.json")).unwrap()).unwrap();
+    assert_eq!(json[0]["trials"], 20);
+    assert!(out.path().join("success-vs-fitness.svg").exists());
+    let (ok, _, stderr) = ikseed(&["eval", "--scenario", sc.to_str().unwrap(), "--mode", "sideways"]);
+    assert!(!ok && stderr.contains("sideways"), "{stderr}");
+    let (ok, _, stderr) = ikseed(&["seed", "--scenario", "/no/such/scenario.toml"]);
+    assert!(!ok && stderr.contains("/no/such/scenario.toml"), "{stderr}");
+}
