@@ -86,7 +86,7 @@ fn reference_goodness(model: &Model, chain: &Chain, cols: &VarSubset, q: &[f64],
         .collect();
     // The paper's convention: a variable at (or beyond) a limit makes the state worthless, even
     // when the other columns still span six dimensions.
-    if d.iter().any(|&d| d == 0.0) {
+    if d.contains(&0.0) {
         return 0.0;
     }
     faer_singular_values(&jacobian(chain, cols, q), Some(&d), p.w).iter().product()

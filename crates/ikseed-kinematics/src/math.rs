@@ -404,7 +404,7 @@ mod tests {
         }
 
         #[test]
-        fn log_exp_round_trip(x in -1.0f64..1.0, y in -1.0f64..1.0, z in -1.0f64..1.0, a in 0.0f64..3.14159) {
+        fn log_exp_round_trip(x in -1.0f64..1.0, y in -1.0f64..1.0, z in -1.0f64..1.0, a in 0.0f64..(std::f64::consts::PI - 2.7e-6)) {
             let axis = DVec3::new(x, y, z);
             prop_assume!(axis.length() > 1e-3);
             let w = axis.normalize() * a;

@@ -30,7 +30,7 @@ fn malformed_urdfs_give_their_errors() {
     let links = r#"<link name="a"/><link name="b"/><link name="c"/>"#;
     check("<link", |e| matches!(e, ModelError::Parse(_)), &["malformed"]);
     check("", |e| matches!(e, ModelError::NoLinks), &["no links"]);
-    check(&format!(r#"<link name="a"/><link name="a"/>"#), |e| matches!(e, ModelError::DuplicateLink(_)), &["'a'"]);
+    check(r#"<link name="a"/><link name="a"/>"#, |e| matches!(e, ModelError::DuplicateLink(_)), &["'a'"]);
     check(
         &format!("{links}{}{}", rev("j", "a", "b", ""), rev("j", "b", "c", "")),
         |e| matches!(e, ModelError::DuplicateJoint(_)),

@@ -1,6 +1,9 @@
 //! Golden FK numbers of the bundled Seednoid (the zero pose and the reset pose of
 //! `KINEMATICS.md` §4, which come from the upstream URDF) and of the Panda.
 
+// 1.5707 is the limit the Seednoid's URDF writes for its quarter-turn joints, not pi/2.
+#![allow(clippy::approx_constant)]
+
 use ikseed_kinematics::glam::{DMat3, DVec3};
 use ikseed_kinematics::testing::{panda, seednoid};
 use ikseed_kinematics::{Chain, Model};

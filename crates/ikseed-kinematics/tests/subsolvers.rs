@@ -2,6 +2,9 @@
 //! rotation -> both solutions -> the same rotation, near and at the singularity) and the
 //! parallelogram lifter.
 
+// 1.5707 is the limit the Seednoid's URDF writes for its quarter-turn joints, not pi/2.
+#![allow(clippy::approx_constant)]
+
 use ikseed_kinematics::glam::{DMat3, DVec3};
 use ikseed_kinematics::math::log3;
 use ikseed_kinematics::testing::{panda, seednoid};

@@ -222,6 +222,6 @@ mod tests {
         let svg = p.to_svg();
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
         assert!(svg.contains("fitness &lt;best&gt;") && svg.contains("<polyline") && svg.contains("<circle"));
-        assert_eq!(svg.matches("<text").count() >= 6, true);
+        assert!(svg.matches("<text").count() >= 6);
     }
 }
