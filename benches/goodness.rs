@@ -18,26 +18,7 @@ use ikseed_benches::{criterion, panda, random_configurations, seednoid};
 use ikseed_goodness::{GoodnessEvaluator, Measure, limit_distance};
 use ikseed_kinematics::{Chain, JacobianFrame, Model, VarSubset};
 
-const R_ARM: [&str; 8] = [
-    "r_shoulder_p_joint",
-    "r_shoulder_r_joint",
-    "r_shoulder_y_joint",
-    "r_elbow_joint",
-    "r_wrist_y_joint",
-    "r_wrist_p_joint",
-    "r_wrist_r_joint",
-    "r_hand_y_joint",
-];
-const L_ARM: [&str; 8] = [
-    "l_shoulder_p_joint",
-    "l_shoulder_r_joint",
-    "l_shoulder_y_joint",
-    "l_elbow_joint",
-    "l_wrist_y_joint",
-    "l_wrist_p_joint",
-    "l_wrist_r_joint",
-    "l_hand_y_joint",
-];
+use ikseed_kinematics::testing::{SEEDNOID_LEFT_ARM as L_ARM, SEEDNOID_RIGHT_ARM as R_ARM};
 const WAIST: [&str; 3] = ["waist_y_joint", "waist_p_joint", "waist_r_joint"];
 
 /// The paper's goodness through the 6 x 6 Gram matrix and its Cholesky factor (n >= 6 only):

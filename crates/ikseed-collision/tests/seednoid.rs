@@ -198,20 +198,7 @@ fn the_default_pose_and_always_pairs_follow_the_options() {
 fn restricting_to_an_arm_skips_pairs_it_cannot_change() {
     let c = checker(true);
     let m = model();
-    let right = VarSubset::from_names(
-        &m,
-        &[
-            "r_shoulder_p_joint",
-            "r_shoulder_r_joint",
-            "r_shoulder_y_joint",
-            "r_elbow_joint",
-            "r_wrist_y_joint",
-            "r_wrist_p_joint",
-            "r_wrist_r_joint",
-            "r_hand_y_joint",
-        ],
-    )
-    .unwrap();
+    let right = VarSubset::from_names(&m, &ikseed_kinematics::testing::SEEDNOID_RIGHT_ARM).unwrap();
     let moving = moving_links(&m, right.vars());
     let moving_names: Vec<&str> = moving.iter().map(|l| m.link(*l).name.as_str()).collect();
     assert!(moving_names.contains(&"r_upperarm_link") && moving_names.contains(&"r_thumb_tip_link"));

@@ -12,16 +12,7 @@ use proptest::prelude::*;
 /// waist (11), arm + waist + lifter + base (17, from world), the map's 4 arm joints (n < 6), and
 /// the left arm with 5 joints.
 fn seednoid_cases(model: &Model) -> Vec<(Chain, VarSubset, &'static str)> {
-    let arm = [
-        "r_shoulder_p_joint",
-        "r_shoulder_r_joint",
-        "r_shoulder_y_joint",
-        "r_elbow_joint",
-        "r_wrist_y_joint",
-        "r_wrist_p_joint",
-        "r_wrist_r_joint",
-        "r_hand_y_joint",
-    ];
+    let arm = ikseed_kinematics::testing::SEEDNOID_RIGHT_ARM;
     let waist = ["waist_y_joint", "waist_p_joint", "waist_r_joint"];
     let trunk = ["ankle_joint", "knee_joint", "base_x_joint", "base_y_joint", "base_z_joint", "base_theta_joint"];
     let arm_waist: Vec<&str> = arm.iter().chain(&waist).copied().collect();

@@ -12,26 +12,7 @@ use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-const R_ARM: [&str; 8] = [
-    "r_shoulder_p_joint",
-    "r_shoulder_r_joint",
-    "r_shoulder_y_joint",
-    "r_elbow_joint",
-    "r_wrist_y_joint",
-    "r_wrist_p_joint",
-    "r_wrist_r_joint",
-    "r_hand_y_joint",
-];
-const L_ARM: [&str; 8] = [
-    "l_shoulder_p_joint",
-    "l_shoulder_r_joint",
-    "l_shoulder_y_joint",
-    "l_elbow_joint",
-    "l_wrist_y_joint",
-    "l_wrist_p_joint",
-    "l_wrist_r_joint",
-    "l_hand_y_joint",
-];
+use ikseed_kinematics::testing::{SEEDNOID_LEFT_ARM as L_ARM, SEEDNOID_RIGHT_ARM as R_ARM};
 const TRUNK: [&str; 5] = ["waist_y_joint", "waist_p_joint", "waist_r_joint", "ankle_joint", "knee_joint"];
 const BASE: [&str; 3] = ["base_x_joint", "base_y_joint", "base_theta_joint"];
 

@@ -8,6 +8,30 @@ use proptest::prelude::*;
 
 use crate::{LoadOptions, Model};
 
+/// The Seednoid's right-arm joints, shoulder to hand (the order of `arms.toml`).
+pub const SEEDNOID_RIGHT_ARM: [&str; 8] = [
+    "r_shoulder_p_joint",
+    "r_shoulder_r_joint",
+    "r_shoulder_y_joint",
+    "r_elbow_joint",
+    "r_wrist_y_joint",
+    "r_wrist_p_joint",
+    "r_wrist_r_joint",
+    "r_hand_y_joint",
+];
+
+/// The Seednoid's left-arm joints, shoulder to hand.
+pub const SEEDNOID_LEFT_ARM: [&str; 8] = [
+    "l_shoulder_p_joint",
+    "l_shoulder_r_joint",
+    "l_shoulder_y_joint",
+    "l_elbow_joint",
+    "l_wrist_y_joint",
+    "l_wrist_p_joint",
+    "l_wrist_r_joint",
+    "l_hand_y_joint",
+];
+
 /// The workspace's `data/robots` folder.
 pub fn robots_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/robots")

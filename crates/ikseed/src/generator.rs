@@ -1278,7 +1278,8 @@ fn build_checker(
             let options = AcmOptions { samples: 20_000, ..AcmOptions::default() };
             events(SetupEvent::GeneratingAcm { samples: options.samples });
             let generated = ikseed_collision::generate_acm(&plain, &options, &|_| {})?;
-            generated.matrix.write_srdf(&path, model.name())?;
+            // The cache is an optimisation: a failed write (a read-only folder) is not an error.
+            let _ = generated.matrix.write_srdf(&path, model.name());
             generated.matrix
         }
     };

@@ -235,3 +235,32 @@ fn bad_scenarios_are_rejected_before_the_ga() {
     );
     let _ = Path::new("");
 }
+
+/// Two generators filling the same empty cache at once (maps and collision matrix) both succeed:
+/// cache files are written through unique temporary files and renamed into place.
+#[test]
+fn concurrent_generators_share_a_fresh_cache() {
+    let cache = tempfile::tempdir().unwrap();
+    let path = data().join("scenarios/front-grasp.toml");
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..2)
+            .map(|_| {
+                scope.spawn(|| {
+                    let scenario = Scenario::load(&path).unwrap();
+                    let opts =
+                        GeneratorOptions { cache_dir: Some(cache.path().to_path_buf()), ..GeneratorOptions::default() };
+                    SeedGenerator::new(scenario, &opts, &|_| {}).map(|g| g.genes().len())
+                })
+            })
+            .collect();
+        for h in handles {
+            assert_eq!(h.join().unwrap().unwrap(), 6);
+        }
+    });
+    let leftovers: Vec<_> = std::fs::read_dir(cache.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+}
