@@ -69,6 +69,23 @@ impl Table {
         Ok(Table { path: path.to_path_buf(), header, rows })
     }
 
+    /// The model variable of every column (a joints table: one column per URDF joint name), or an
+    /// error naming the file, the column and the robot.
+    pub fn variables(&self, model: &Model) -> Result<Vec<ikseed::kinematics::VarId>> {
+        self.header
+            .iter()
+            .map(|h| {
+                model.variable_id(h).map_err(anyhow::Error::from).with_context(|| {
+                    format!(
+                        "{}: column '{h}' is not a joint variable of the robot '{}'",
+                        self.path.display(),
+                        model.name()
+                    )
+                })
+            })
+            .collect()
+    }
+
     /// The index of a column, or an error naming the file and the column.
     pub fn column(&self, name: &str) -> Result<usize> {
         self.header

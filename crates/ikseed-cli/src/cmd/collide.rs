@@ -221,19 +221,7 @@ pub struct RowResult {
 /// Checks every row of a joints table.
 pub fn check_rows(checker: &CollisionChecker, table: &Table, progress: bool) -> Result<Vec<RowResult>> {
     let model = checker.model();
-    let vars = table
-        .header
-        .iter()
-        .map(|h| {
-            model.variable_id(h).map_err(anyhow::Error::from).with_context(|| {
-                format!(
-                    "{}: column '{h}' is not a joint variable of the robot '{}'",
-                    table.path.display(),
-                    model.name()
-                )
-            })
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let vars = table.variables(model)?;
     let bar = if progress && table.rows.len() >= 1000 {
         ProgressBar::new(table.rows.len() as u64)
     } else {

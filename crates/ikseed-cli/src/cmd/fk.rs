@@ -59,19 +59,7 @@ pub fn fk_csv(model: &Model, links: &[String], table: &Table) -> Result<String> 
             Ok(Chain::from_root(model, id)?)
         })
         .collect::<Result<Vec<_>>>()?;
-    let vars = table
-        .header
-        .iter()
-        .map(|h| {
-            model.variable_id(h).map_err(anyhow::Error::from).with_context(|| {
-                format!(
-                    "{}: column '{h}' is not a joint variable of the robot '{}'",
-                    table.path.display(),
-                    model.name()
-                )
-            })
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let vars = table.variables(model)?;
     let mut out = String::new();
     let cols: Vec<String> =
         links.iter().flat_map(|l| ["x", "y", "z", "qx", "qy", "qz", "qw"].map(|c| format!("{l}_{c}"))).collect();
