@@ -29,6 +29,8 @@ pub struct Plot {
     pub series: Vec<Series>,
     /// Annotated vertical markers `(x, label)`.
     pub markers: Vec<(f64, String)>,
+    /// Start the y axis at 0 (otherwise it fits the data, with a margin).
+    pub y_from_zero: bool,
 }
 
 const COLORS: [&str; 6] = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b"];
@@ -90,11 +92,23 @@ impl Plot {
         if x1 <= x0 {
             x1 = x0 + 1.0;
         }
-        y0 = y0.min(0.0);
+        if !self.y_from_zero {
+            // Scatter-like plots: keep the end points off the frame.
+            let pad = (x1 - x0) * 0.03;
+            x0 -= pad;
+            x1 += pad;
+        }
+        if self.y_from_zero {
+            y0 = y0.min(0.0);
+        }
         if y1 <= y0 {
             y1 = y0 + 1.0;
         }
-        y1 += (y1 - y0) * 0.05;
+        let pad = (y1 - y0) * 0.05;
+        y1 += pad;
+        if !self.y_from_zero {
+            y0 -= pad;
+        }
         let px = |x: f64| ml + (x - x0) / (x1 - x0) * (w - ml - mr);
         let py = |y: f64| h - mb - (y - y0) / (y1 - y0) * (h - mt - mb);
         let mut s = String::new();
@@ -175,7 +189,7 @@ impl Plot {
                     );
                 }
             }
-            if !series.line || series.points.len() <= 1 {
+            if !series.line || series.points.len() <= 1 || series.error_bars.is_some() {
                 for &(x, y) in &series.points {
                     let _ = writeln!(s, r#"<circle cx="{:.1}" cy="{:.1}" r="4" fill="{color}"/>"#, px(x), py(y));
                 }
@@ -218,6 +232,7 @@ mod tests {
                 },
             ],
             markers: vec![(1.0, "gen 1".into())],
+            y_from_zero: true,
         };
         let svg = p.to_svg();
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));

@@ -291,5 +291,6 @@ fn plot(reports: &[EvalReport]) -> Plot {
         y_label: "whole-trajectory success % (95% Wilson)".into(),
         series,
         markers: Vec::new(),
+        y_from_zero: false,
     }
 }

@@ -237,6 +237,7 @@ fn write_outputs(generator: &SeedGenerator, run: &SeedRun, out: &Path) -> Result
             .map(|s| (s.generation as f64, format!("gen {}", s.generation)))
             .chain(std::iter::once((run.best_generation as f64, format!("best (gen {})", run.best_generation))))
             .collect(),
+        y_from_zero: true,
     };
     write_atomic(&out.join("fitness.svg"), plot.to_svg().as_bytes())?;
     Ok(())
