@@ -1,4 +1,4 @@
-//! `ikseed`: the command line of the ikseed workspace.
+#![doc = include_str!("../README.md")]
 
 use clap::{Parser, Subcommand};
 

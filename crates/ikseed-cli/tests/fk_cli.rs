@@ -2,22 +2,15 @@
 //! for unknown joints and links.
 
 use std::path::PathBuf;
-use std::process::Command;
+mod common;
+
+use common::ikseed;
 
 use ikseed::kinematics::math::pose_to_xyz_quat;
 use ikseed::kinematics::{Chain, LoadOptions, Model};
 
 fn seednoid() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/robots/seednoid/seednoid.urdf")
-}
-
-fn ikseed(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ikseed")).args(args).output().expect("run ikseed");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]

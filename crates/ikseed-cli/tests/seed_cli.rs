@@ -2,7 +2,9 @@
 //! written and well formed, and bad input is named.
 
 use std::path::PathBuf;
-use std::process::Command;
+mod common;
+
+use common::ikseed;
 
 fn scenario(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios").join(name)
@@ -10,15 +12,6 @@ fn scenario(name: &str) -> PathBuf {
 
 fn cache() -> PathBuf {
     PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ikseed-cli-maps")
-}
-
-fn ikseed(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ikseed")).args(args).output().expect("run ikseed");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]

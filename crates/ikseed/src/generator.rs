@@ -155,6 +155,8 @@ struct TargetPlan {
 #[derive(Debug)]
 struct StepPlan {
     index: usize,
+    /// The index of this step's first target in the global target order (of the scratch buffers).
+    first: usize,
     name: String,
     targets: Vec<TargetPlan>,
 }
@@ -491,7 +493,8 @@ impl SeedGenerator {
                     target_world: Target::Pose(target),
                 });
             }
-            steps.push(StepPlan { index: s, name: spec.name.clone(), targets });
+            let first = steps.iter().map(|p: &StepPlan| p.targets.len()).sum();
+            steps.push(StepPlan { index: s, first, name: spec.name.clone(), targets });
         }
 
         // Collision checking.
@@ -674,11 +677,6 @@ impl SeedGenerator {
         Seeds { genes: genes.to_vec(), fitness, steps }
     }
 
-    /// The index of the first target of seeded step `k` in the global target order.
-    fn first_target(&self, k: usize) -> usize {
-        self.steps[..k].iter().map(|p| p.targets.len()).sum()
-    }
-
     /// Queries the map of every target for a gene (the wrists are solved later, lazily).
     /// Returns the number of targets with no map sample near their wrist centre (all the targets
     /// of a step whose lifter coupling fails count).
@@ -717,7 +715,7 @@ impl SeedGenerator {
         mut record: Option<&mut StepOutcome>,
     ) -> f64 {
         let plan = &self.steps[k];
-        let first = self.first_target(k);
+        let first = self.steps[k].first;
         if !self.decode(genes, plan.index, &mut s.q) {
             return 0.0;
         }
@@ -1042,7 +1040,7 @@ impl SeedGenerator {
         }
         let mut s = self.scratch();
         for (k, plan) in self.steps.iter().enumerate() {
-            let first = self.first_target(k);
+            let first = self.steps[k].first;
             for (t, target) in plan.targets.iter().enumerate() {
                 let slot = &self.arms[target.arm];
                 let reached = samples.iter().any(|genes| {
