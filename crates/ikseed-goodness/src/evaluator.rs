@@ -4,7 +4,7 @@
 use ikseed_kinematics::{Chain, JacobianFrame, Model, VarSubset};
 
 use crate::error::GoodnessError;
-use crate::measure::{GoodnessWorkspace, Measure};
+use crate::measure::{GoodnessWorkspace, Measure, limit_distance};
 
 /// One tip of a [`GoodnessEvaluator`], compiled: its chain, its columns and their limits.
 #[derive(Clone, Debug)]
@@ -138,10 +138,20 @@ impl GoodnessEvaluator {
     #[inline]
     fn eval_tip(&self, tip: &Tip, q: &[f64], ws: &mut GoodnessWorkspace) -> f64 {
         let n = tip.cols.len();
-        tip.chain.jacobian(q, &tip.cols, JacobianFrame::Base, &mut ws.jac[..n]);
         for (slot, v) in ws.values[..n].iter_mut().zip(tip.cols.vars()) {
             *slot = q[v.index()];
         }
+        // The paper's goodness is 0 with a variable at or beyond a limit (its distance d <= 0),
+        // whatever the Jacobian: skip computing it.
+        if let Measure::Goodness(p) = self.measure
+            && (0..n).any(|i| {
+                let d = limit_distance(ws.values[i], tip.lower[i], tip.upper[i], p.d_max);
+                d.is_nan() || d <= 0.0
+            })
+        {
+            return 0.0;
+        }
+        tip.chain.jacobian(q, &tip.cols, JacobianFrame::Base, &mut ws.jac[..n]);
         self.measure.eval(&ws.jac[..n], &ws.values[..n], &tip.lower, &tip.upper, &mut ws.scratch)
     }
 

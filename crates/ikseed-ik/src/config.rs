@@ -156,6 +156,11 @@ pub struct IkConfig {
     pub attempt_iterations: u32,
     /// An attempt restarts early when its error has not halved in this many iterations in a row.
     pub stall_iterations: u32,
+    /// Without restarts: end the solve (status `Stalled`) once it stalls, as defined by
+    /// [`IkConfig::stall_iterations`], rather than run out the iteration budget. A quick
+    /// reachability test wants this: a target that is reachable from a close seed converges
+    /// fast, and one that is not stops improving within a few steps. Ignored with restarts.
+    pub stop_on_stall: bool,
     /// The seed of the random restarts. A solve's restarts draw from the ChaCha8 stream
     /// `(rng_seed, stream)`, the stream being the index of the job in a batch.
     pub rng_seed: u64,
@@ -182,6 +187,7 @@ impl Default for IkConfig {
             restarts: true,
             attempt_iterations: 60,
             stall_iterations: 4,
+            stop_on_stall: false,
             rng_seed: 0,
             restart_span_revolute: std::f64::consts::PI,
             restart_span_prismatic: 0.5,
@@ -211,7 +217,7 @@ impl IkConfig {
         if self.restarts && self.attempt_iterations == 0 {
             return Err(IkError::InvalidConfig { field: "attempt_iterations", expected: "at least 1", value: 0.0 });
         }
-        if self.restarts && self.stall_iterations == 0 {
+        if (self.restarts || self.stop_on_stall) && self.stall_iterations == 0 {
             return Err(IkError::InvalidConfig { field: "stall_iterations", expected: "at least 1", value: 0.0 });
         }
         let Damping { gain, floor } = self.damping;

@@ -21,15 +21,19 @@ pub enum IkStatus {
     IterationBudget,
     /// The wall-time budget ran out first.
     TimeBudget,
+    /// Without restarts and with [`IkConfig::stop_on_stall`]: the error stopped halving for
+    /// [`IkConfig::stall_iterations`] steps in a row, so the solve gave up.
+    Stalled,
 }
 
 impl IkStatus {
-    /// A short lowercase name: `converged`, `iterations`, `timeout`.
+    /// A short lowercase name: `converged`, `iterations`, `timeout`, `stalled`.
     pub fn as_str(&self) -> &'static str {
         match self {
             IkStatus::Converged => "converged",
             IkStatus::IterationBudget => "iterations",
             IkStatus::TimeBudget => "timeout",
+            IkStatus::Stalled => "stalled",
         }
     }
 }
@@ -87,7 +91,8 @@ struct Tip {
 /// ([`Bounds`], by default an active set); continuous joints are free. When an attempt stalls
 /// (its error has not halved in [`IkConfig::stall_iterations`] steps in a row) or uses up
 /// [`IkConfig::attempt_iterations`], the solve restarts from a random configuration drawn from a
-/// seeded ChaCha8 stream.
+/// seeded ChaCha8 stream. Without restarts, [`IkConfig::stop_on_stall`] makes a stalled solve
+/// give up instead of spending the rest of its budget (a quick reachability test).
 ///
 /// **Success** is TRAC-IK's test, as `ikseed_kinematics::math::pose_error_inf` computes it: for
 /// every tip, every component of `p - p*` within the position tolerance and every component of
@@ -592,6 +597,9 @@ impl IkSolver {
                 }
                 if cfg.restarts && (attempt >= cfg.attempt_iterations || since >= cfg.stall_iterations) {
                     break;
+                }
+                if !cfg.restarts && cfg.stop_on_stall && since >= cfg.stall_iterations {
+                    break 'solve IkStatus::Stalled;
                 }
                 self.step(targets, ws, ev.e);
                 iterations += 1;

@@ -319,6 +319,29 @@ fn unreachable_targets_are_results_with_their_remaining_error() {
     .unwrap();
     let r = solo.solve(&mid, &[far], &mut ws, &mut out).unwrap();
     assert_eq!((r.status, r.iterations, r.restarts), (IkStatus::IterationBudget, 50, 0));
+    // Asked to stop on a stall, the same hopeless solve gives up within a few steps, keeping the
+    // best configuration it found; a reachable target from the same seed still converges.
+    let quick = IkSolver::from_names(
+        &model,
+        "panda_link0",
+        &["panda_link8"],
+        &names,
+        IkConfig { restarts: false, stop_on_stall: true, max_iterations: 50, ..IkConfig::default() },
+    )
+    .unwrap();
+    let r = quick.solve(&mid, &[far], &mut ws, &mut out).unwrap();
+    assert_eq!((r.status, r.restarts), (IkStatus::Stalled, 0));
+    assert!(r.iterations < 20, "{r:?}");
+    assert!(r.position_error > 2.0 && r.position_error < 2.3, "{r:?}");
+    let chain = ikseed_kinematics::Chain::from_names(&model, "panda_link0", "panda_link8").unwrap();
+    let near = Target::Pose(chain.fk(&{
+        let mut q = mid.clone();
+        q[0] += 0.05;
+        q[3] -= 0.05;
+        q
+    }));
+    let r = quick.solve(&mid, &[near], &mut ws, &mut out).unwrap();
+    assert_eq!(r.status, IkStatus::Converged, "{r:?}");
     // A wall-time budget stops a hopeless solve.
     let timed = IkSolver::from_names(
         &model,
@@ -477,7 +500,7 @@ fn random_seeds_are_deterministic_inside_the_limits_and_leave_inactive_variables
     assert!(solver.random_seed(&nan, 1, 0, &mut a).unwrap_err().to_string().contains(&model.variables()[3].name));
     assert!(solver.random_seed(&base[..3], 1, 0, &mut a).is_err());
     assert_eq!(
-        [IkStatus::Converged, IkStatus::IterationBudget, IkStatus::TimeBudget].map(|s| s.as_str()),
-        ["converged", "iterations", "timeout"]
+        [IkStatus::Converged, IkStatus::IterationBudget, IkStatus::TimeBudget, IkStatus::Stalled].map(|s| s.as_str()),
+        ["converged", "iterations", "timeout", "stalled"]
     );
 }

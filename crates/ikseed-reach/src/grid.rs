@@ -146,6 +146,9 @@ pub struct CentreKinematics {
     tail: Vec<DVec3>,
     radix: Vec<u64>,
     total: u64,
+    /// `locals[k][i]`: joint `k`'s transform at grid point `i` (`JointSpec::local` of its
+    /// value), so that a sample's lower-arm pose needs no sines or cosines.
+    locals: Vec<Vec<DAffine3>>,
 }
 
 impl CentreKinematics {
@@ -206,6 +209,7 @@ impl CentreKinematics {
             tail: tail_points,
             radix,
             total,
+            locals: tables,
         })
     }
 
@@ -243,10 +247,19 @@ impl CentreKinematics {
     /// [`num_joints`](Self::num_joints) entries of `idx`.
     #[inline]
     pub fn unpack(&self, linear: u64, idx: &mut [u32; MAX_ARM_JOINTS]) {
-        let n = self.joints.len();
-        for k in 0..n {
-            idx[k] = ((linear / self.radix[k]) % self.joints[k].grid.count as u64) as u32;
-        }
+        // One 64-bit division splits head and tail (each below 2^21 entries); the joints of
+        // each then take 32-bit divisions.
+        let tail_n = self.tail.len() as u64;
+        let (head, tail) = ((linear / tail_n) as u32, (linear % tail_n) as u32);
+        let h = self.head_joints;
+        let split = |mut x: u32, joints: &[JointSpec], out: &mut [u32]| {
+            for (j, o) in joints.iter().zip(out.iter_mut()).rev() {
+                *o = x % j.grid.count;
+                x /= j.grid.count;
+            }
+        };
+        split(head, &self.joints[..h], &mut idx[..h]);
+        split(tail, &self.joints[h..], &mut idx[h..self.joints.len()]);
     }
 
     /// The linear index of grid indices.
@@ -295,9 +308,26 @@ impl CentreKinematics {
     pub fn lower_arm_pose(&self, linear: u64) -> DAffine3 {
         let mut idx = [0u32; MAX_ARM_JOINTS];
         self.unpack(linear, &mut idx);
+        self.lower_arm_pose_of(&idx)
+    }
+
+    /// [`CentreKinematics::lower_arm_pose`] and [`CentreKinematics::values`] at once, from one
+    /// unpacking of the linear index: the joint values go into `out`.
+    #[inline]
+    pub fn values_and_lower_arm_pose(&self, linear: u64, out: &mut [f64]) -> DAffine3 {
+        let mut idx = [0u32; MAX_ARM_JOINTS];
+        self.unpack(linear, &mut idx);
+        for ((o, &i), j) in out.iter_mut().zip(&idx).zip(&self.joints) {
+            *o = j.grid.value(i);
+        }
+        self.lower_arm_pose_of(&idx)
+    }
+
+    #[inline]
+    fn lower_arm_pose_of(&self, idx: &[u32; MAX_ARM_JOINTS]) -> DAffine3 {
         let mut t = DAffine3::IDENTITY;
-        for (k, j) in self.joints.iter().enumerate() {
-            t *= j.local(j.grid.value(idx[k]));
+        for (k, table) in self.locals.iter().enumerate() {
+            t *= table[idx[k] as usize];
         }
         t * self.tail_pose
     }

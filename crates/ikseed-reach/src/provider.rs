@@ -202,8 +202,7 @@ impl ArmInitialGuessProvider {
         let mut state = [0.0; MAX_STATE];
         let mut seen = 0;
         for hit in &ws.hits {
-            self.map.joint_values(hit.linear, &mut state[..n]);
-            let lower: DMat3 = self.map.lower_arm_pose(hit.linear).matrix3;
+            let lower: DMat3 = self.map.kinematics().values_and_lower_arm_pose(hit.linear, &mut state[..n]).matrix3;
             let sols = self.arm.wrist().solve_prepared(&lower, hand, self.hint);
             for sol in sols.as_slice() {
                 let mut t = [0.0; 3];

@@ -145,11 +145,27 @@ struct TargetPlan {
     /// The arm's state variables, in provider order.
     arm_vars: Vec<VarId>,
     name: String,
-    /// A short local IK over the arm's joints that checks the exact target is reachable from a
-    /// candidate (`None` when the scenario turns the check off).
+    /// A short local IK over the arm's joints, on the chain from the arm's base link to the
+    /// target's link, that checks the exact target is reachable from a candidate (`None` when
+    /// the scenario turns the check off).
     verifier: Option<IkSolver>,
     /// The target pose of the verifier (the target frame in the world).
-    target_world: Target,
+    target_world: DAffine3,
+}
+
+impl TargetPlan {
+    /// True when the target's exact pose is reachable from `q` by the verifier's short local
+    /// IK (or the check is off). The trunk is held, so the target is posed in the arm's base
+    /// frame once, from `base` (world -> arm base).
+    fn reaches(&self, base: &Chain, q: &[f64], ws: Option<&mut IkWorkspace>, out: &mut [f64]) -> bool {
+        match (&self.verifier, ws) {
+            (Some(v), Some(ws)) => {
+                let target = Target::Pose(base.fk(q).inverse() * self.target_world);
+                v.solve(q, std::slice::from_ref(&target), ws, out).is_ok_and(|r| r.converged())
+            }
+            _ => true,
+        }
+    }
 }
 
 #[derive(Debug)]
@@ -256,6 +272,11 @@ pub struct Scratch {
     chosen: Vec<f64>,
     /// The map samples each target's last query found.
     hits: Vec<usize>,
+    /// Per target: the hand pose in its arm's base frame, and the target whose query it shares
+    /// (itself, or an earlier target of the same arm with the same pose bit for bit, such as a
+    /// hand that holds still while the other one moves).
+    hands: Vec<DAffine3>,
+    query_of: Vec<usize>,
     /// The reach check's workspaces, per target, and its output buffer.
     ik: Vec<Option<IkWorkspace>>,
     ik_out: Vec<f64>,
@@ -474,8 +495,14 @@ impl SeedGenerator {
                     vec![(chain, cols)],
                 )?;
                 let verifier = if scenario.verify_reach {
-                    let config = IkConfig { max_iterations: VERIFY_ITERATIONS, restarts: false, ..IkConfig::default() };
-                    let tip_chain = Chain::from_root(&model, tip)?;
+                    let config = IkConfig {
+                        max_iterations: VERIFY_ITERATIONS,
+                        restarts: false,
+                        stop_on_stall: true,
+                        stall_iterations: 8,
+                        ..IkConfig::default()
+                    };
+                    let tip_chain = Chain::new(&model, arm.base_link(), tip)?;
                     Some(
                         IkSolver::new(&model, vec![IkTip::new(tip_chain)], VarSubset::new(&model, &arm_vars)?, config)
                             .map_err(|e| invalid(field.clone(), e.to_string()))?,
@@ -490,7 +517,7 @@ impl SeedGenerator {
                     arm_vars,
                     name: t.arm.clone(),
                     verifier,
-                    target_world: Target::Pose(target),
+                    target_world: target,
                 });
             }
             let first = steps.iter().map(|p: &StepPlan| p.targets.len()).sum();
@@ -576,6 +603,8 @@ impl SeedGenerator {
             order: Vec::with_capacity(self.steps.len()),
             chosen: Vec::new(),
             hits: vec![0; targets],
+            hands: vec![DAffine3::IDENTITY; targets],
+            query_of: (0..targets).collect(),
             ik: self
                 .steps
                 .iter()
@@ -642,6 +671,12 @@ impl SeedGenerator {
         if failed > 0 { -(failed as f64) / self.num_targets() as f64 } else { fitness }
     }
 
+    /// Target `g` in the global target order.
+    fn target(&self, g: usize) -> &TargetPlan {
+        let k = self.steps.partition_point(|p| p.first + p.targets.len() <= g);
+        &self.steps[k].targets[g - self.steps[k].first]
+    }
+
     /// The number of targets of all seeded steps.
     pub fn num_targets(&self) -> usize {
         self.steps.iter().map(|p| p.targets.len()).sum()
@@ -686,11 +721,26 @@ impl SeedGenerator {
         for plan in &self.steps {
             let ok = self.decode(genes, plan.index, &mut s.q);
             for target in &plan.targets {
+                s.query_of[g] = g;
                 let n = if ok {
                     let slot = &self.arms[target.arm];
                     let base = slot.base_chain.fk(&s.q);
                     let hand = base.inverse() * target.hand_world;
-                    slot.provider.query(&hand, self.scenario.radius, &mut s.queries[g]).unwrap_or(0)
+                    s.hands[g] = hand;
+                    let bits = |a: &DAffine3| a.to_cols_array().map(f64::to_bits);
+                    let same = (0..g).find(|&e| {
+                        s.query_of[e] == e
+                            && s.hits[e] > 0
+                            && self.target(e).arm == target.arm
+                            && bits(&s.hands[e]) == bits(&hand)
+                    });
+                    match same {
+                        Some(e) => {
+                            s.query_of[g] = e;
+                            s.hits[e]
+                        }
+                        None => slot.provider.query(&hand, self.scenario.radius, &mut s.queries[g]).unwrap_or(0),
+                    }
                 } else {
                     0
                 };
@@ -742,22 +792,18 @@ impl SeedGenerator {
             let scored = &mut s.scored[first + t];
             // A candidate counts when it is collision-free and the exact target is reachable from
             // it (the map radius admits samples whose target needs joints beyond their limits).
+            let base = &self.arms[target.arm].base_chain;
             let mut accept = |q: &[f64]| -> bool {
                 let free = match (checker, cws.as_deref_mut()) {
                     (Some(c), Some(ws)) => !c.in_collision(q, ws).unwrap_or(true),
                     _ => true,
                 };
-                free && match (&target.verifier, iws.as_deref_mut()) {
-                    (Some(v), Some(ws)) => {
-                        v.solve(q, std::slice::from_ref(&target.target_world), ws, ik_out).is_ok_and(|r| r.converged())
-                    }
-                    _ => true,
-                }
+                free && target.reaches(base, q, iws.as_deref_mut(), ik_out)
             };
             flat.clear();
             scored.clear();
             let mut early: Option<f64> = None;
-            let count = provider.for_each_candidate(&s.queries[first + t], |values| {
+            let count = provider.for_each_candidate(&s.queries[s.query_of[first + t]], |values| {
                 apply(&mut q, &target.arm_vars, values);
                 let g = target.goodness.evaluate(&q, gws).unwrap_or(0.0);
                 if g <= 0.0 {
@@ -855,7 +901,7 @@ impl SeedGenerator {
             let provider = &self.arms[target.arm].provider;
             let flat = &mut s.states[first + t];
             flat.clear();
-            provider.for_each_candidate(&s.queries[first + t], |values| {
+            provider.for_each_candidate(&s.queries[s.query_of[first + t]], |values| {
                 flat.extend_from_slice(values);
                 std::ops::ControlFlow::Continue(())
             });
@@ -883,12 +929,7 @@ impl SeedGenerator {
     /// True when the target's exact pose is reachable from `q` by the short local IK (or the
     /// check is off).
     fn reaches(&self, target: &TargetPlan, q: &[f64], ws: &mut Option<IkWorkspace>, out: &mut [f64]) -> bool {
-        match (&target.verifier, ws.as_mut()) {
-            (Some(v), Some(ws)) => {
-                v.solve(q, std::slice::from_ref(&target.target_world), ws, out).is_ok_and(|r| r.converged())
-            }
-            _ => true,
-        }
+        target.reaches(&self.arms[target.arm].base_chain, q, ws.as_mut(), out)
     }
 
     /// Chooses one scored candidate per target of a multi-target step: without collisions the
