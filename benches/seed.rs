@@ -1,7 +1,9 @@
 //! Seed-generator benchmarks: whole GA runs of the bundled front-grasp and pouring scenarios at
 //! the paper's setting (50 solutions x 300 generations), map loading included (the maps are
 //! opened from the cache inside the measured call), map building excluded (the cache is filled
-//! before measuring).
+//! before measuring). A third run shows the trade-off of a smaller map radius: front grasp with
+//! candidates within 5 mm of the wrist centre instead of the paper's 1 cm (fewer candidates per
+//! query; its best fitness is printed beside the 1 cm one).
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -24,7 +26,18 @@ fn scenario(name: &str) -> Scenario {
 fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("seed");
     g.sample_size(10).warm_up_time(Duration::from_millis(100)).measurement_time(Duration::from_secs(20));
-    for (id, file) in [("front_grasp_50x300", "front-grasp.toml"), ("pouring_50x300", "pouring.toml")] {
+    for (id, file, radius) in [
+        ("front_grasp_50x300", "front-grasp.toml", None),
+        ("pouring_50x300", "pouring.toml", None),
+        ("front_grasp_50x300_radius_5mm", "front-grasp.toml", Some(0.005)),
+    ] {
+        let scenario = |file: &str| {
+            let mut s = scenario(file);
+            if let Some(r) = radius {
+                s.radius = r;
+            }
+            s
+        };
         // Fill the cache (map builds are excluded from the measurement).
         let warm = SeedGenerator::new(scenario(file), &options(), &|_| {}).expect("generator");
         let run = warm.run(&mut |_, _| {}).expect("run");

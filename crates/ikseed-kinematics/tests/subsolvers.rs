@@ -115,9 +115,21 @@ proptest! {
             let (x2, z2) = lifter.forward(a2, k2);
             prop_assert!((x2 - x).abs() < 1e-12 && (z2 - z).abs() < 1e-12);
         }
-        // Height only: the knee that keeps x at 0 is -ankle.
+        // Height only: the knee that keeps x at 0 is -ankle. The knee is an arcsine, whose
+        // rounding grows like 1 / cos(a) towards a = pi/2 (1.3e-15 / cos(a) covers it).
         let kn = lifter.knee_for_x(a, 0.0).unwrap();
-        prop_assert!((kn + a).abs() < 1e-12);
+        prop_assert!((kn + a).abs() < 1e-12 + 1.3e-15 / a.cos(), "{a}: {kn}");
+    }
+}
+
+#[test]
+fn lifter_knee_near_the_vertical() {
+    // The case proptest found: the arcsine's rounding near a = pi/2 exceeds 1e-12.
+    let m = seednoid();
+    let lifter = Lifter::from_names(&m, "ankle_joint", "knee_joint", "lifter_base_link", "lifter_top_link").unwrap();
+    for a in [1.570611536226823, 1.5707, 1.5, 0.0] {
+        let kn = lifter.knee_for_x(a, 0.0).unwrap();
+        assert!((kn + a).abs() < 1e-12 + 1.3e-15 / f64::cos(a), "{a}: {kn} ({:e})", kn + a);
     }
 }
 
