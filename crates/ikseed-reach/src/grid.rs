@@ -218,6 +218,11 @@ impl CentreKinematics {
         &self.joints
     }
 
+    /// The lower-arm link's pose in the child frame of the last sampled joint.
+    pub fn tail_pose(&self) -> DAffine3 {
+        self.tail_pose
+    }
+
     /// The number of sampled joints.
     pub fn num_joints(&self) -> usize {
         self.joints.len()
