@@ -181,9 +181,17 @@ fn status(cmd: &mut Command) -> Result<()> {
     Ok(())
 }
 
+/// The proptest seed of `cargo xtask test` when the environment sets none: the same inputs on
+/// every run, so that a red run reproduces and CI does not fail on a rare draw. Set
+/// `PROPTEST_RNG_SEED` to explore other inputs.
+const PROPTEST_SEED: &str = "20261213";
+
 fn test(ws: &Workspace, layer: Option<&str>, extra: &[String]) -> Result<()> {
     let mut cmd = cargo();
     cmd.current_dir(&ws.root).arg("test");
+    if std::env::var_os("PROPTEST_RNG_SEED").is_none() {
+        cmd.env("PROPTEST_RNG_SEED", PROPTEST_SEED);
+    }
     match layer {
         Some(l) => {
             let l = ws.layer(l)?;
