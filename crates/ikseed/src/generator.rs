@@ -298,6 +298,9 @@ pub struct SeedGenerator {
     model: Arc<Model>,
     arms: Vec<ArmSlot>,
     checker: Option<CollisionChecker>,
+    /// Per arm: the checker restricted to the pairs its joints move (`restricted_to_variables`),
+    /// for a target searched alone: the other pairs do not change between its candidates.
+    arm_checkers: Vec<Option<CollisionChecker>>,
     rest: Vec<f64>,
     genes: Vec<GeneSlot>,
     lifter: Option<(Lifter, f64)>,
@@ -535,6 +538,10 @@ impl SeedGenerator {
             None
         };
 
+        let arm_checkers = arms
+            .iter()
+            .map(|a| checker.as_ref().map(|c| c.restricted_to_variables(a.provider.arm().state_variables())))
+            .collect();
         let mut scenario = scenario;
         if let Some(snaps) = &options.snapshots {
             scenario.snapshots = snaps.clone();
@@ -546,6 +553,7 @@ impl SeedGenerator {
             model,
             arms,
             checker,
+            arm_checkers,
             rest,
             genes,
             lifter,
@@ -793,9 +801,19 @@ impl SeedGenerator {
             // A candidate counts when it is collision-free and the exact target is reachable from
             // it (the map radius admits samples whose target needs joints beyond their limits).
             let base = &self.arms[target.arm].base_chain;
+            let arm_checker = self.arm_checkers[target.arm].as_ref();
+            // Only this arm moves between the candidates: the pairs it moves are checked for
+            // each, the others (trunk, environment, the other arms at rest) once, with the first
+            // candidate whose own pairs are free. A candidate is free iff both are, as with the
+            // full check.
+            let mut others_free: Option<bool> = None;
             let mut accept = |q: &[f64]| -> bool {
-                let free = match (checker, cws.as_deref_mut()) {
-                    (Some(c), Some(ws)) => !c.in_collision(q, ws).unwrap_or(true),
+                let free = match (checker, arm_checker, cws.as_deref_mut()) {
+                    (Some(c), Some(a), Some(ws)) => {
+                        others_free != Some(false)
+                            && !a.in_collision(q, ws).unwrap_or(true)
+                            && *others_free.get_or_insert_with(|| !c.in_collision(q, ws).unwrap_or(true))
+                    }
                     _ => true,
                 };
                 free && target.reaches(base, q, iws.as_deref_mut(), ik_out)
