@@ -4,7 +4,7 @@
 use ikseed_kinematics::{Chain, JacobianFrame, Model, VarSubset};
 
 use crate::error::GoodnessError;
-use crate::measure::{GoodnessWorkspace, Measure, limit_distance};
+use crate::measure::{GoodnessWorkspace, Measure};
 
 /// One tip of a [`GoodnessEvaluator`], compiled: its chain, its columns and their limits.
 #[derive(Clone, Debug)]
@@ -141,18 +141,13 @@ impl GoodnessEvaluator {
         for (slot, v) in ws.values[..n].iter_mut().zip(tip.cols.vars()) {
             *slot = q[v.index()];
         }
-        // The paper's goodness is 0 with a variable at or beyond a limit (its distance d <= 0),
-        // whatever the Jacobian: skip computing it.
-        if let Measure::Goodness(p) = self.measure
-            && (0..n).any(|i| {
-                let d = limit_distance(ws.values[i], tip.lower[i], tip.upper[i], p.d_max);
-                d.is_nan() || d <= 0.0
-            })
-        {
+        // The joint-value part first: a measure that is 0 whatever the Jacobian (the paper's
+        // goodness with a variable at a limit) skips computing it.
+        let Some(factor) = self.measure.joint_factor(&ws.values[..n], &tip.lower, &tip.upper, &mut ws.scratch) else {
             return 0.0;
-        }
+        };
         tip.chain.jacobian(q, &tip.cols, JacobianFrame::Base, &mut ws.jac[..n]);
-        self.measure.eval(&ws.jac[..n], &ws.values[..n], &tip.lower, &tip.upper, &mut ws.scratch)
+        self.measure.eval_with(&ws.jac[..n], factor, &mut ws.scratch)
     }
 
     /// The minimum of the measure over the tips at configuration `q` (a full configuration

@@ -144,36 +144,60 @@ impl Measure {
         Ok(self.eval(jac, q, lower, upper, &mut ws.scratch))
     }
 
-    /// [`Measure::of_jacobian`] without the checks: the evaluator's hot path.
+    /// [`Measure::of_jacobian`] without the checks.
     #[inline]
     pub(crate) fn eval(&self, jac: &[[f64; 6]], q: &[f64], lower: &[f64], upper: &[f64], ws: &mut Scratch) -> f64 {
-        let n = jac.len();
+        match self.joint_factor(q, lower, upper, ws) {
+            Some(f) => self.eval_with(jac, f, ws),
+            None => 0.0,
+        }
+    }
+
+    /// The part of the measure that needs only the joint values (the evaluator's hot path calls
+    /// it before the Jacobian): `None` when the measure is 0 whatever the Jacobian (no variable,
+    /// or a variable at or beyond a limit for the limit-aware measures), else the factor that
+    /// [`Measure::eval_with`] takes. For the paper's goodness it leaves the limit distances in
+    /// `ws`.
+    #[inline]
+    pub(crate) fn joint_factor(&self, q: &[f64], lower: &[f64], upper: &[f64], ws: &mut Scratch) -> Option<f64> {
+        let n = q.len();
         if n == 0 {
-            return 0.0;
+            return None;
         }
         match *self {
-            Measure::Goodness(GoodnessParams { d_max, w }) => {
+            Measure::Goodness(GoodnessParams { d_max, .. }) => {
                 let d = &mut ws.d[..n];
                 for i in 0..n {
                     let di = limit_distance(q[i], lower[i], upper[i], d_max);
                     if di.is_nan() || di <= 0.0 {
-                        return 0.0;
+                        return None;
                     }
                     d[i] = di;
                 }
+                Some(1.0)
+            }
+            Measure::Yoshikawa | Measure::InverseCondition => Some(1.0),
+            Measure::TracIkManip1 { k } | Measure::TracIkManip2 { k } => match trac_ik_penalty(q, lower, upper, k) {
+                0.0 => None,
+                p => Some(p),
+            },
+        }
+    }
+
+    /// The measure of `jac` given [`Measure::joint_factor`]'s factor (and, for the paper's
+    /// goodness, the limit distances it left in `ws`).
+    #[inline]
+    pub(crate) fn eval_with(&self, jac: &[[f64; 6]], factor: f64, ws: &mut Scratch) -> f64 {
+        let n = jac.len();
+        match *self {
+            Measure::Goodness(GoodnessParams { w, .. }) => {
                 let iw = 1.0 / w;
                 mgs_volume(jac, &ws.d[..n], &[1.0, 1.0, 1.0, iw, iw, iw], &mut ws.vecs)
             }
             Measure::Yoshikawa => volume(jac, ws),
             Measure::InverseCondition => inverse_condition(jac, ws),
-            Measure::TracIkManip1 { k } => match trac_ik_penalty(q, lower, upper, k) {
-                0.0 => 0.0,
-                p => p * volume(jac, ws),
-            },
-            Measure::TracIkManip2 { k } => match trac_ik_penalty(q, lower, upper, k) {
-                0.0 => 0.0,
-                p => p * inverse_condition(jac, ws),
-            },
+            Measure::TracIkManip1 { .. } => factor * volume(jac, ws),
+            Measure::TracIkManip2 { .. } => factor * inverse_condition(jac, ws),
         }
     }
 }
