@@ -2,14 +2,15 @@
 //! fitness evaluation, stop criteria and the per-generation callback.
 
 use std::ops::ControlFlow;
+use std::sync::Mutex;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::GaError;
-use crate::config::{GaConfig, MutationGenes};
-use crate::operators::{crossover, is_better, mutate, select, sort_best_first, uniform};
+use crate::config::{GaConfig, MutationGenes, Selection};
+use crate::operators::{crossover, fitness_cmp, is_better, mutate, select, sort_best_first, uniform};
 
 /// A validated genetic-algorithm configuration, ready to run any number of times.
 ///
@@ -137,14 +138,79 @@ impl Ga {
     /// The whole run, callback included, stays on the calling thread. Called from outside rayon,
     /// each generation hands its evaluations to the global pool and waits for them; with a very
     /// cheap fitness, call it inside `pool.install(...)` to avoid that.
-    pub fn run_with_callback<S, I, F, C>(&self, init: I, fitness: F, mut callback: C) -> GaResult
+    pub fn run_with_callback<S, I, F, C>(&self, init: I, fitness: F, callback: C) -> GaResult
     where
         S: Send,
         I: Fn() -> S + Sync,
         F: Fn(&mut S, &[f64]) -> f64 + Sync,
         C: FnMut(&GenerationReport<'_>) -> ControlFlow<()>,
     {
+        self.run_inner(&init, &|s: &mut S, genes: &[f64], _| fitness(s, genes), callback, false)
+    }
+
+    /// Runs the algorithm like [`Ga::run_with_callback`] with a fitness that is told, on each
+    /// call, a **cutoff** below which its exact value cannot matter, and may stop early there.
+    ///
+    /// The fitness is called as `fitness(scratch, genes, cutoff)`. When the true fitness is at
+    /// least `cutoff` it must return it exactly; when it is below, it may return any value below
+    /// `cutoff` (for example a bound found part-way). `cutoff` is `-inf` when every value counts.
+    ///
+    /// With [`Selection::SteadyState`] only the best `max(parents, elitism)` individuals of a
+    /// generation are ever used (as parents, elites and in the report), so the cutoff is the
+    /// worst of the best `max(parents, elitism)` fitness values known so far in the generation
+    /// (the elites', then those evaluated). An individual among the generation's true best is
+    /// never below it, so every value the algorithm uses is exact, and the run is the same, to
+    /// the bit, as [`Ga::run_with_callback`] with the exact fitness, for any thread count.
+    /// With the other selections every value counts and the cutoff is always `-inf`.
+    ///
+    /// ```
+    /// use std::ops::ControlFlow;
+    /// use ikseed_ga::{Ga, GaConfig};
+    ///
+    /// // A fitness that is a minimum over terms stops at the first term below the cutoff.
+    /// let terms = |x: &[f64]| [-(x[0] - 1.0).powi(2), -(x[1] + 2.0).powi(2), -x[0].abs().min(9.0) * 1e-3];
+    /// let mut config = GaConfig::pygad_paper(vec![(-5.0, 5.0); 2]);
+    /// config.seed = 3;
+    /// let ga = Ga::new(config)?;
+    /// let exact = ga.run_with_callback(|| (), |_: &mut (), x| terms(x).into_iter().fold(f64::INFINITY, f64::min), |_| ControlFlow::Continue(()));
+    /// let cut = ga.run_with_cutoff(
+    ///     || (),
+    ///     |_: &mut (), x, cutoff| {
+    ///         let mut f = f64::INFINITY;
+    ///         for t in terms(x) {
+    ///             f = f.min(t);
+    ///             if f < cutoff {
+    ///                 break; // below the cutoff: any value below it will do
+    ///             }
+    ///         }
+    ///         f
+    ///     },
+    ///     |_| ControlFlow::Continue(()),
+    /// );
+    /// assert_eq!(exact, cut);
+    /// # Ok::<(), ikseed_ga::GaError>(())
+    /// ```
+    pub fn run_with_cutoff<S, I, F, C>(&self, init: I, fitness: F, callback: C) -> GaResult
+    where
+        S: Send,
+        I: Fn() -> S + Sync,
+        F: Fn(&mut S, &[f64], f64) -> f64 + Sync,
+        C: FnMut(&GenerationReport<'_>) -> ControlFlow<()>,
+    {
+        let cutoff = matches!(self.config.selection, Selection::SteadyState);
+        self.run_inner(&init, &fitness, callback, cutoff)
+    }
+
+    fn run_inner<S, I, F, C>(&self, init: &I, fitness: &F, mut callback: C, use_cutoff: bool) -> GaResult
+    where
+        S: Send,
+        I: Fn() -> S + Sync,
+        F: Fn(&mut S, &[f64], f64) -> f64 + Sync,
+        C: FnMut(&GenerationReport<'_>) -> ControlFlow<()>,
+    {
         let c = &self.config;
+        // The number of best individuals whose values the algorithm uses (with a cutoff).
+        let kept = use_cutoff.then(|| c.parents.max(c.elitism));
         let n = c.genes();
         let population = c.population;
         let elitism = c.elitism;
@@ -166,7 +232,7 @@ impl Ga {
         let mut fitness_of = vec![f64::NAN; population];
         let slot_count = (4 * rayon::current_num_threads()).clamp(1, population);
         let mut slots: Vec<Option<S>> = (0..slot_count).map(|_| None).collect();
-        evaluate(&mut slots, &init, &fitness, n, &genes, &mut fitness_of);
+        evaluate(&mut slots, init, fitness, n, &genes, &mut fitness_of, kept.map(|k| Best::new(k, &[])).as_ref());
         let mut evaluations = population;
 
         // Every buffer of the loop, allocated once.
@@ -227,7 +293,9 @@ impl Ga {
                     child,
                 );
             }
-            evaluate(&mut slots, &init, &fitness, n, &next_genes[elitism * n..], &mut next_fitness[elitism..]);
+            let (elites, children) = next_fitness.split_at_mut(elitism);
+            let best = kept.map(|k| Best::new(k, elites));
+            evaluate(&mut slots, init, fitness, n, &next_genes[elitism * n..], children, best.as_ref());
             evaluations += offspring;
             std::mem::swap(&mut genes, &mut next_genes);
             std::mem::swap(&mut fitness_of, &mut next_fitness);
@@ -273,11 +341,21 @@ fn individual(genes: &[f64], n: usize, i: usize) -> &[f64] {
 /// The individuals are cut into at most `slots.len()` contiguous chunks, each evaluated by one
 /// task with its own scratch slot (created on first use); every fitness lands at its
 /// individual's index, so the result does not depend on the number of threads.
-fn evaluate<S, I, F>(slots: &mut [Option<S>], init: &I, fitness: &F, n: usize, genes: &[f64], out: &mut [f64])
-where
+///
+/// With `best`, each evaluation is given the worst of the best values known so far as its cutoff
+/// (see [`Ga::run_with_cutoff`]), and its value joins them.
+fn evaluate<S, I, F>(
+    slots: &mut [Option<S>],
+    init: &I,
+    fitness: &F,
+    n: usize,
+    genes: &[f64],
+    out: &mut [f64],
+    best: Option<&Best>,
+) where
     S: Send,
     I: Fn() -> S + Sync,
-    F: Fn(&mut S, &[f64]) -> f64 + Sync,
+    F: Fn(&mut S, &[f64], f64) -> f64 + Sync,
 {
     if out.is_empty() {
         return;
@@ -287,8 +365,50 @@ where
         |((out, genes), slot)| {
             let scratch = slot.get_or_insert_with(init);
             for (o, g) in out.iter_mut().zip(genes.chunks_exact(n)) {
-                *o = fitness(scratch, g);
+                *o = match best {
+                    None => fitness(scratch, g, f64::NEG_INFINITY),
+                    Some(best) => {
+                        let f = fitness(scratch, g, best.cutoff());
+                        best.insert(f);
+                        f
+                    }
+                };
             }
         },
     );
+}
+
+/// The best `k` fitness values known so far in a generation, worst last, shared by the
+/// evaluating threads.
+struct Best {
+    k: usize,
+    values: Mutex<Vec<f64>>,
+}
+
+impl Best {
+    fn new(k: usize, known: &[f64]) -> Self {
+        let best = Best { k, values: Mutex::new(Vec::with_capacity(k + 1)) };
+        for &f in known {
+            best.insert(f);
+        }
+        best
+    }
+
+    /// The worst of the best `k` values, or `-inf` while fewer are known (or it is NaN).
+    fn cutoff(&self) -> f64 {
+        let values = self.values.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        match values.get(self.k - 1) {
+            Some(&f) if !f.is_nan() => f,
+            _ => f64::NEG_INFINITY,
+        }
+    }
+
+    fn insert(&self, f: f64) {
+        let mut values = self.values.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let at = values.partition_point(|&v| fitness_cmp(v, f) != std::cmp::Ordering::Less);
+        if at < self.k {
+            values.insert(at, f);
+            values.truncate(self.k);
+        }
+    }
 }
