@@ -652,7 +652,25 @@ impl SeedGenerator {
     /// candidate that reaches the minimum found so far (it cannot lower the minimum). The result
     /// is the same as an exhaustive search, to the bit.
     pub fn fitness(&self, genes: &[f64], s: &mut Scratch) -> f64 {
+        self.fitness_above(genes, s, f64::NEG_INFINITY)
+    }
+
+    /// [`fitness`](Self::fitness) for a caller that only needs it exactly when it is at least
+    /// `cutoff` (the GA's [`Ga::run_with_cutoff`]): below, it returns some value below `cutoff`.
+    ///
+    /// A positive cutoff lets the search skip every candidate whose goodness is below it (no
+    /// collision or reach check: a target whose chosen candidate is below the cutoff makes the
+    /// fitness so) and stop at the first target or step found below it. The candidates at or
+    /// above the cutoff come in the same order as in the exhaustive search, so whenever the
+    /// fitness is at least `cutoff` the same candidates are chosen and the value is the same, to
+    /// the bit. A cutoff of 0 or below changes nothing.
+    pub fn fitness_above(&self, genes: &[f64], s: &mut Scratch, cutoff: f64) -> f64 {
+        let cutoff = if cutoff > 0.0 { cutoff } else { f64::NEG_INFINITY };
         let unreached = self.list_candidates(genes, s);
+        if unreached > 0 && cutoff > 0.0 {
+            // At least `unreached` targets fail: the fitness is at most this, below the cutoff.
+            return -(unreached as f64) / self.num_targets() as f64;
+        }
         let mut order = std::mem::take(&mut s.order);
         order.clear();
         let mut first = 0;
@@ -669,11 +687,14 @@ impl SeedGenerator {
         for &(_, k) in &order {
             // Once a target has failed only feasibility counts: no goodness floor.
             let floor = if failed > 0 { 0.0 } else { fitness };
-            let f = self.score_step(k, genes, s, floor, None);
+            let f = self.score_step(k, genes, s, floor, cutoff, None);
             if f <= 0.0 {
                 failed += 1;
             }
             fitness = fitness.min(f);
+            if fitness < cutoff {
+                break;
+            }
         }
         s.order = order;
         if failed > 0 { -(failed as f64) / self.num_targets() as f64 } else { fitness }
@@ -707,7 +728,11 @@ impl SeedGenerator {
                 candidates: vec![0; plan.targets.len()],
             };
             let reached = s.hits[first..first + plan.targets.len()].iter().all(|&n| n > 0);
-            let f = if reached { self.score_step(k, genes, s, f64::INFINITY, Some(&mut out)) } else { 0.0 };
+            let f = if reached {
+                self.score_step(k, genes, s, f64::INFINITY, f64::NEG_INFINITY, Some(&mut out))
+            } else {
+                0.0
+            };
             if reached && f <= 0.0 {
                 failed += 1;
             }
@@ -763,13 +788,16 @@ impl SeedGenerator {
     /// Scores seeded step `k` (its candidates already listed): the minimum over its targets of
     /// the chosen candidate's goodness. With `floor` finite, a target may stop at any
     /// collision-free candidate whose goodness reaches `floor`. `record` receives the chosen
-    /// state and goodness (and makes the search exhaustive).
+    /// state and goodness (and makes the search exhaustive). Candidates below `cutoff` are
+    /// skipped: the value is exact when it is at least `cutoff`, and below it otherwise
+    /// ([`fitness_above`](Self::fitness_above)).
     fn score_step(
         &self,
         k: usize,
         genes: &[f64],
         s: &mut Scratch,
         floor: f64,
+        cutoff: f64,
         mut record: Option<&mut StepOutcome>,
     ) -> f64 {
         let plan = &self.steps[k];
@@ -824,7 +852,7 @@ impl SeedGenerator {
             let count = provider.for_each_candidate(&s.queries[s.query_of[first + t]], |values| {
                 apply(&mut q, &target.arm_vars, values);
                 let g = target.goodness.evaluate(&q, gws).unwrap_or(0.0);
-                if g <= 0.0 {
+                if g <= 0.0 || g < cutoff {
                     return std::ops::ControlFlow::Continue(());
                 }
                 if g >= floor {
@@ -865,11 +893,11 @@ impl SeedGenerator {
                 r.goodness[t] = best;
             }
             value = value.min(best);
-            if best <= 0.0 {
+            if best <= 0.0 || best < cutoff {
                 break;
             }
         }
-        if value > 0.0 {
+        if value > 0.0 && value >= cutoff {
             // Together: usually the choices do not collide with each other; when they do, search
             // the pairs.
             let mut at = 0;
@@ -888,7 +916,7 @@ impl SeedGenerator {
                     r.state = Some(q.clone());
                 }
             } else {
-                value = self.score_pairs(plan, first, s, &mut q, floor, record);
+                value = self.score_pairs(plan, first, s, &mut q, floor, cutoff, record);
             }
         }
         s.chosen = chosen;
@@ -905,7 +933,9 @@ impl SeedGenerator {
 
     /// The exhaustive joint choice of a multi-target step whose individually best candidates
     /// collide with each other: every candidate of every target scored, then
-    /// [`choose_jointly`](Self::choose_jointly).
+    /// [`choose_jointly`](Self::choose_jointly). Candidates below `cutoff` are left out: the
+    /// lists keep the order of the exhaustive ones, only shorter, so a choice at or above
+    /// `cutoff` is the same.
     fn score_pairs(
         &self,
         plan: &StepPlan,
@@ -913,6 +943,7 @@ impl SeedGenerator {
         s: &mut Scratch,
         q: &mut [f64],
         floor: f64,
+        cutoff: f64,
         mut record: Option<&mut StepOutcome>,
     ) -> f64 {
         for (t, target) in plan.targets.iter().enumerate() {
@@ -929,7 +960,7 @@ impl SeedGenerator {
             for (c, values) in flat.chunks_exact(width).enumerate() {
                 apply(q, &target.arm_vars, values);
                 let g = target.goodness.evaluate(q, &mut s.goodness).unwrap_or(0.0);
-                if g > 0.0 {
+                if g > 0.0 && g >= cutoff {
                     scored.push((g, c as u32));
                 }
             }
@@ -1049,9 +1080,9 @@ impl SeedGenerator {
         let ga = Ga::new(self.ga_config())?;
         let wanted: Vec<usize> = self.scenario.snapshots.clone();
         let mut snapshot_genes: Vec<(usize, Vec<f64>)> = Vec::new();
-        let result = ga.run_with_callback(
+        let result = ga.run_with_cutoff(
             || self.scratch(),
-            |s: &mut Scratch, genes: &[f64]| self.fitness(genes, s),
+            |s: &mut Scratch, genes: &[f64], cutoff| self.fitness_above(genes, s, cutoff),
             |report| {
                 if wanted.contains(&report.generation) {
                     snapshot_genes.push((report.generation, report.best_genes.to_vec()));

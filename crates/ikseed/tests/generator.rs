@@ -31,7 +31,8 @@ fn random_genes(g: &SeedGenerator, rng: &mut impl Rng) -> Vec<f64> {
     g.genes().iter().map(|s| rng.random_range(s.range.0..=s.range.1)).collect()
 }
 
-/// The pruned fitness (steps reordered, early stops) is the exhaustive one, to the bit.
+/// The pruned fitness (steps reordered, early stops) is the exhaustive one, to the bit, and so is
+/// the fitness above a cutoff whenever it reaches the cutoff.
 #[test]
 fn fitness_equals_the_exhaustive_search() {
     for name in ["front-grasp.toml", "pouring.toml"] {
@@ -72,6 +73,15 @@ fn fitness_equals_the_exhaustive_search() {
             let f = g.fitness(&genes, &mut s);
             let seeds = g.seeds(&genes, &mut s);
             assert_eq!(f.to_bits(), seeds.fitness.to_bits(), "{name}: {genes:?}");
+            // With a cutoff: exact at or above it, below it otherwise.
+            for cutoff in [f, 0.5 * f, 1.01 * f + 1e-9, 1e-7, 1e-5, 0.0, -1.0] {
+                let cut = g.fitness_above(&genes, &mut s, cutoff);
+                if f >= cutoff {
+                    assert_eq!(cut.to_bits(), f.to_bits(), "{name}: cutoff {cutoff:e}, {genes:?}");
+                } else {
+                    assert!(cut < cutoff, "{name}: {cut:e} not below the cutoff {cutoff:e} (fitness {f:e})");
+                }
+            }
             if f > 0.0 {
                 feasible += 1;
                 let worst = seeds.steps.iter().flat_map(|st| st.goodness.iter().copied()).fold(f64::INFINITY, f64::min);
@@ -155,6 +165,10 @@ fn short_runs_are_valid_and_deterministic() {
         };
         let (a, b) = (run(1), run(2));
         assert_eq!(a.history, b.history, "{name}");
+        // The run (whose fitness stops below the GA's cutoff) is the exact-fitness run.
+        let exact =
+            ikseed::ga::Ga::new(g.ga_config()).unwrap().run_with_scratch(|| g.scratch(), |s, x| g.fitness(x, s));
+        assert_eq!(a.ga, exact, "{name}: the cutoff changed the run");
         assert_eq!(a.best, b.best, "{name}");
         assert!(a.best.fitness > 0.0, "{name}: no feasible seed in 20 generations");
         assert!(a.history.windows(2).all(|w| w[1] >= w[0]), "{name}: elitism keeps the best");
