@@ -6,8 +6,9 @@
 //! goodness over the step's online variables; drop colliding ones; take the best per target, and
 //! the minimum over all targets as the fitness.
 
+use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use glam::{DAffine3, DQuat, DVec3};
 use ikseed_collision::{AcmOptions, AllowedCollisionMatrix, CollisionChecker, CollisionWorkspace, Environment};
@@ -84,6 +85,9 @@ pub struct GeneratorOptions {
     pub generations: Option<usize>,
     /// Overrides the scenario's snapshot generations.
     pub snapshots: Option<Vec<usize>>,
+    /// The memory of the candidate-list cache, in MiB (`None`: 32 MiB; `Some(0)` turns it off).
+    /// The cache only saves work: results are the same to the bit with any size.
+    pub candidate_cache_mib: Option<usize>,
 }
 
 /// What the generator reports while it sets up (map builds can take a while).
@@ -138,6 +142,9 @@ pub struct GeneSlot {
 #[derive(Debug)]
 struct TargetPlan {
     arm: usize,
+    /// Targets of one class (same arm, goodness tip and online variables) with the same trunk
+    /// state and hand pose have the same candidate list, goodness included.
+    list_class: usize,
     /// The hand link's pose demanded by the target, in the world frame.
     hand_world: DAffine3,
     /// Goodness of this target over its online variables.
@@ -277,6 +284,14 @@ pub struct Scratch {
     /// hand that holds still while the other one moves).
     hands: Vec<DAffine3>,
     query_of: Vec<usize>,
+    /// Per target: the key of its candidate list (class, trunk state and hand pose bits), its
+    /// hash, and the list when it was found in the generator's cache (no query was made then).
+    keys: Vec<Vec<u64>>,
+    hashes: Vec<u64>,
+    lists: Vec<Option<Arc<CandidateList>>>,
+    /// A candidate list being recorded while it streams from the provider.
+    rec_values: Vec<f64>,
+    rec_goodness: Vec<f64>,
     /// The reach check's workspaces, per target, and its output buffer.
     ik: Vec<Option<IkWorkspace>>,
     ik_out: Vec<f64>,
@@ -286,6 +301,68 @@ pub struct Scratch {
 
 /// How many candidates of a target are tried against collisions before giving up on it.
 const MAX_COLLISION_TRIES: usize = 48;
+
+/// The default memory of the candidate-list cache, in MiB.
+const LIST_CACHE_MIB: usize = 32;
+
+/// The complete candidate list of one target for one trunk state, in provider order: each
+/// candidate's arm values and goodness. It is a pure function of its key, so replaying it gives
+/// the same decisions, to the bit, as streaming the provider and computing the goodness again.
+#[derive(Debug)]
+struct CandidateList {
+    key: Vec<u64>,
+    /// The map samples the query found.
+    hits: usize,
+    /// Row after row, `width` values per candidate.
+    values: Vec<f64>,
+    goodness: Vec<f64>,
+}
+
+/// The candidate lists computed recently, shared by the threads, oldest evicted first. GA
+/// children often repeat a parent's trunk state for some steps (a quarter of the front-grasp step
+/// evaluations), and a hand that holds still over several steps repeats its list within a gene.
+#[derive(Debug, Default)]
+struct ListCache {
+    map: HashMap<u64, Arc<CandidateList>>,
+    order: VecDeque<u64>,
+    /// The `f64`s stored, and the most it may store.
+    stored: usize,
+    capacity: usize,
+}
+
+impl ListCache {
+    fn get(&self, hash: u64, key: &[u64]) -> Option<Arc<CandidateList>> {
+        self.map.get(&hash).filter(|l| l.key == key).cloned()
+    }
+
+    fn insert(&mut self, hash: u64, list: CandidateList) {
+        if self.map.contains_key(&hash) {
+            return;
+        }
+        let size = list.values.len() + list.goodness.len();
+        if size > self.capacity {
+            return;
+        }
+        while self.stored + size > self.capacity {
+            let Some(old) = self.order.pop_front() else { return };
+            if let Some(l) = self.map.remove(&old) {
+                self.stored -= l.values.len() + l.goodness.len();
+            }
+        }
+        self.stored += size;
+        self.order.push_back(hash);
+        self.map.insert(hash, Arc::new(list));
+    }
+}
+
+/// A 64-bit hash of a key (FxHash's multiply-rotate, then a final mix).
+fn hash_key(key: &[u64]) -> u64 {
+    let mut h = 0u64;
+    for &k in key {
+        h = (h.rotate_left(5) ^ k).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    h ^ (h >> 29)
+}
 
 /// The iteration budget of the reach check: from a candidate within the map radius a reachable
 /// target converges in a handful of iterations.
@@ -307,6 +384,7 @@ pub struct SeedGenerator {
     steps: Vec<StepPlan>,
     generations: usize,
     rng_seed: u64,
+    lists: Mutex<ListCache>,
 }
 
 /// The default cache folder for maps and collision matrices.
@@ -446,6 +524,7 @@ impl SeedGenerator {
 
         // Steps.
         let mut steps = Vec::new();
+        let mut classes: Vec<(usize, LinkId, Vec<VarId>)> = Vec::new();
         for &s in &seeded {
             let spec = &scenario.steps[s];
             // Online variables.
@@ -491,6 +570,11 @@ impl SeedGenerator {
                         format!("no online variable moves the target of arm '{}'", t.arm),
                     ));
                 }
+                let class = (a, tip, cols.clone());
+                let list_class = classes.iter().position(|c| *c == class).unwrap_or_else(|| {
+                    classes.push(class);
+                    classes.len() - 1
+                });
                 let cols = VarSubset::new(&model, &cols)?;
                 let goodness = GoodnessEvaluator::new(
                     &model,
@@ -515,6 +599,7 @@ impl SeedGenerator {
                 };
                 targets.push(TargetPlan {
                     arm: a,
+                    list_class,
                     hand_world,
                     goodness,
                     arm_vars,
@@ -558,6 +643,10 @@ impl SeedGenerator {
             genes,
             lifter,
             steps,
+            lists: Mutex::new(ListCache {
+                capacity: options.candidate_cache_mib.unwrap_or(LIST_CACHE_MIB).saturating_mul(1 << 17),
+                ..ListCache::default()
+            }),
         };
         generator.check_reachable()?;
         Ok(generator)
@@ -613,6 +702,11 @@ impl SeedGenerator {
             hits: vec![0; targets],
             hands: vec![DAffine3::IDENTITY; targets],
             query_of: (0..targets).collect(),
+            keys: vec![Vec::new(); targets],
+            hashes: vec![0; targets],
+            lists: vec![None; targets],
+            rec_values: Vec::new(),
+            rec_goodness: Vec::new(),
             ik: self
                 .steps
                 .iter()
@@ -669,7 +763,7 @@ impl SeedGenerator {
     /// the bit. A cutoff of 0 or below changes nothing.
     pub fn fitness_above(&self, genes: &[f64], s: &mut Scratch, cutoff: f64) -> f64 {
         let cutoff = if cutoff > 0.0 { cutoff } else { f64::NEG_INFINITY };
-        let unreached = self.list_candidates(genes, s);
+        let unreached = self.list_candidates(genes, s, true);
         if unreached > 0 && cutoff > 0.0 {
             // At least `unreached` targets fail: the fitness is at most this, below the cutoff.
             return -(unreached as f64) / self.num_targets() as f64;
@@ -703,6 +797,11 @@ impl SeedGenerator {
         if failed > 0 { -(failed as f64) / self.num_targets() as f64 } else { fitness }
     }
 
+    /// The cached candidate list with this key, if any.
+    fn cached_list(&self, hash: u64, key: &[u64]) -> Option<Arc<CandidateList>> {
+        self.lists.lock().unwrap_or_else(std::sync::PoisonError::into_inner).get(hash, key)
+    }
+
     /// Target `g` in the global target order.
     fn target(&self, g: usize) -> &TargetPlan {
         let k = self.steps.partition_point(|p| p.first + p.targets.len() <= g);
@@ -717,7 +816,8 @@ impl SeedGenerator {
     /// The seeds of a gene: the chosen state, goodness and candidate count of every seeded step
     /// (an exhaustive search of every target).
     pub fn seeds(&self, genes: &[f64], s: &mut Scratch) -> Seeds {
-        let unreached = self.list_candidates(genes, s);
+        // Every target queried (the outcome reports the provider's candidate counts).
+        let unreached = self.list_candidates(genes, s, false);
         let mut steps = Vec::new();
         let mut fitness = f64::INFINITY;
         let mut failed = 0;
@@ -750,32 +850,48 @@ impl SeedGenerator {
 
     /// Queries the map of every target for a gene (the wrists are solved later, lazily).
     /// Returns the number of targets with no map sample near their wrist centre (all the targets
-    /// of a step whose lifter coupling fails count).
-    fn list_candidates(&self, genes: &[f64], s: &mut Scratch) -> usize {
+    /// of a step whose lifter coupling fails count). With `use_cache`, a target whose candidate
+    /// list is in the generator's cache takes it instead of a query.
+    fn list_candidates(&self, genes: &[f64], s: &mut Scratch, use_cache: bool) -> usize {
         let mut g = 0;
         let mut unreached = 0;
         for plan in &self.steps {
             let ok = self.decode(genes, plan.index, &mut s.q);
             for target in &plan.targets {
                 s.query_of[g] = g;
+                s.lists[g] = None;
                 let n = if ok {
                     let slot = &self.arms[target.arm];
                     let base = slot.base_chain.fk(&s.q);
                     let hand = base.inverse() * target.hand_world;
                     s.hands[g] = hand;
                     let bits = |a: &DAffine3| a.to_cols_array().map(f64::to_bits);
+                    // The list's key: its class, the trunk state (the arms at rest) and the hand.
+                    let key = &mut s.keys[g];
+                    key.clear();
+                    key.push(target.list_class as u64);
+                    key.extend(s.q.iter().map(|x| x.to_bits()));
+                    key.extend(bits(&hand));
+                    s.hashes[g] = hash_key(key);
+                    if use_cache {
+                        s.lists[g] = self.cached_list(s.hashes[g], &s.keys[g]);
+                    }
                     let same = (0..g).find(|&e| {
                         s.query_of[e] == e
                             && s.hits[e] > 0
+                            && s.lists[e].is_none()
                             && self.target(e).arm == target.arm
                             && bits(&s.hands[e]) == bits(&hand)
                     });
-                    match same {
-                        Some(e) => {
+                    match (&s.lists[g], same) {
+                        (Some(list), _) => list.hits,
+                        (None, Some(e)) => {
                             s.query_of[g] = e;
                             s.hits[e]
                         }
-                        None => slot.provider.query(&hand, self.scenario.radius, &mut s.queries[g]).unwrap_or(0),
+                        (None, None) => {
+                            slot.provider.query(&hand, self.scenario.radius, &mut s.queries[g]).unwrap_or(0)
+                        }
                     }
                 } else {
                     0
@@ -822,6 +938,19 @@ impl SeedGenerator {
             let width = target.arm_vars.len();
             let at = chosen.len();
             chosen.resize(at + width, 0.0);
+            let gt = first + t;
+            // The list replayed from the cache (not while recording an outcome: that reports the
+            // provider's counts).
+            let cached = if record.is_none() {
+                s.lists[gt].clone().or_else(|| self.cached_list(s.hashes[gt], &s.keys[gt]))
+            } else {
+                None
+            };
+            let recording = cached.is_none() && record.is_none();
+            let rec_values = &mut s.rec_values;
+            let rec_goodness = &mut s.rec_goodness;
+            rec_values.clear();
+            rec_goodness.clear();
             let checker = self.checker.as_ref();
             let gws = &mut s.goodness;
             let mut cws = s.collision.as_mut();
@@ -852,9 +981,19 @@ impl SeedGenerator {
             flat.clear();
             scored.clear();
             let mut early: Option<f64> = None;
-            let count = provider.for_each_candidate(&s.queries[s.query_of[first + t]], |values| {
+            let mut visit = |values: &[f64], known: Option<f64>| {
                 apply(&mut q, &target.arm_vars, values);
-                let g = target.goodness.evaluate(&q, gws).unwrap_or(0.0);
+                let g = match known {
+                    Some(g) => g,
+                    None => {
+                        let g = target.goodness.evaluate(&q, gws).unwrap_or(0.0);
+                        if recording {
+                            rec_values.extend_from_slice(values);
+                            rec_goodness.push(g);
+                        }
+                        g
+                    }
+                };
                 if g <= 0.0 || g < cutoff {
                     return std::ops::ControlFlow::Continue(());
                 }
@@ -869,7 +1008,33 @@ impl SeedGenerator {
                 scored.push((g, (flat.len() / width) as u32));
                 flat.extend_from_slice(values);
                 std::ops::ControlFlow::Continue(())
-            });
+            };
+            let mut complete = true;
+            let count = match &cached {
+                Some(list) => {
+                    for (values, &g) in list.values.chunks_exact(width).zip(&list.goodness) {
+                        if visit(values, Some(g)).is_break() {
+                            complete = false;
+                            break;
+                        }
+                    }
+                    list.goodness.len()
+                }
+                None => provider.for_each_candidate(&s.queries[s.query_of[gt]], |values| {
+                    let flow = visit(values, None);
+                    complete &= flow.is_continue();
+                    flow
+                }),
+            };
+            if recording && complete {
+                let list = CandidateList {
+                    key: s.keys[gt].clone(),
+                    hits: s.hits[gt],
+                    values: std::mem::replace(&mut s.rec_values, Vec::with_capacity(count * width)),
+                    goodness: std::mem::replace(&mut s.rec_goodness, Vec::with_capacity(count)),
+                };
+                self.lists.lock().unwrap_or_else(std::sync::PoisonError::into_inner).insert(s.hashes[gt], list);
+            }
             let best = match early {
                 Some(g) => g,
                 None => {
@@ -950,21 +1115,36 @@ impl SeedGenerator {
         mut record: Option<&mut StepOutcome>,
     ) -> f64 {
         for (t, target) in plan.targets.iter().enumerate() {
+            let gt = first + t;
             let provider = &self.arms[target.arm].provider;
-            let flat = &mut s.states[first + t];
+            let flat = &mut s.states[gt];
             flat.clear();
-            provider.for_each_candidate(&s.queries[s.query_of[first + t]], |values| {
-                flat.extend_from_slice(values);
-                std::ops::ControlFlow::Continue(())
-            });
             let width = target.arm_vars.len();
-            let scored = &mut s.scored[first + t];
+            let scored = &mut s.scored[gt];
             scored.clear();
-            for (c, values) in flat.chunks_exact(width).enumerate() {
-                apply(q, &target.arm_vars, values);
-                let g = target.goodness.evaluate(q, &mut s.goodness).unwrap_or(0.0);
-                if g > 0.0 && g >= cutoff {
-                    scored.push((g, c as u32));
+            let cached = match record {
+                None => s.lists[gt].clone().or_else(|| self.cached_list(s.hashes[gt], &s.keys[gt])),
+                Some(_) => None,
+            };
+            if let Some(list) = cached {
+                // The same candidates in the same order, with their goodness.
+                flat.extend_from_slice(&list.values);
+                for (c, &g) in list.goodness.iter().enumerate() {
+                    if g > 0.0 && g >= cutoff {
+                        scored.push((g, c as u32));
+                    }
+                }
+            } else {
+                provider.for_each_candidate(&s.queries[s.query_of[gt]], |values| {
+                    flat.extend_from_slice(values);
+                    std::ops::ControlFlow::Continue(())
+                });
+                for (c, values) in flat.chunks_exact(width).enumerate() {
+                    apply(q, &target.arm_vars, values);
+                    let g = target.goodness.evaluate(q, &mut s.goodness).unwrap_or(0.0);
+                    if g > 0.0 && g >= cutoff {
+                        scored.push((g, c as u32));
+                    }
                 }
             }
             if scored.is_empty() {

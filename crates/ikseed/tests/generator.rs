@@ -71,6 +71,8 @@ fn fitness_equals_the_exhaustive_search() {
                     .collect()
             };
             let f = g.fitness(&genes, &mut s);
+            // Again, now with the candidate lists in the cache.
+            assert_eq!(g.fitness(&genes, &mut s).to_bits(), f.to_bits(), "{name}: cached {genes:?}");
             let seeds = g.seeds(&genes, &mut s);
             assert_eq!(f.to_bits(), seeds.fitness.to_bits(), "{name}: {genes:?}");
             // With a cutoff: exact at or above it, below it otherwise.
@@ -152,10 +154,11 @@ fn glam_pose(xyz: [f64; 3], q: [f64; 4]) -> ikseed::kinematics::glam::DAffine3 {
     DAffine3::from_rotation_translation(DQuat::from_xyzw(q[0], q[1], q[2], q[3]), DVec3::from_array(xyz))
 }
 
-/// A short GA run: the returned seeds check out independently, and 1 and 2 threads agree.
+/// A short GA run: the returned seeds check out independently, and 1 and 2 threads, the exact
+/// fitness and a generator without the candidate-list cache all give the same run.
 #[test]
 fn short_runs_are_valid_and_deterministic() {
-    for name in ["front-grasp.toml", "can-front.toml"] {
+    for name in ["front-grasp.toml", "can-front.toml", "pouring.toml"] {
         let scenario = Scenario::load(data().join("scenarios").join(name)).unwrap();
         let opts = GeneratorOptions { generations: Some(20), ..options() };
         let g = SeedGenerator::new(scenario, &opts, &|_| {}).unwrap();
@@ -165,11 +168,21 @@ fn short_runs_are_valid_and_deterministic() {
         };
         let (a, b) = (run(1), run(2));
         assert_eq!(a.history, b.history, "{name}");
+        // Without the candidate-list cache (and so without its hits) the run is the same.
+        let uncached = GeneratorOptions { candidate_cache_mib: Some(0), ..opts.clone() };
+        let scenario = Scenario::load(data().join("scenarios").join(name)).unwrap();
+        let plain = SeedGenerator::new(scenario, &uncached, &|_| {}).unwrap().run(&mut |_, _| {}).unwrap();
+        assert_eq!(plain.ga, a.ga, "{name}: the candidate-list cache changed the run");
         // The run (whose fitness stops below the GA's cutoff) is the exact-fitness run.
         let exact =
             ikseed::ga::Ga::new(g.ga_config()).unwrap().run_with_scratch(|| g.scratch(), |s, x| g.fitness(x, s));
         assert_eq!(a.ga, exact, "{name}: the cutoff changed the run");
         assert_eq!(a.best, b.best, "{name}");
+        if name == "pouring.toml" {
+            // Pouring needs about a hundred generations to become feasible: it is here for its
+            // cup hand, whose candidate list repeats over the steps of a gene.
+            continue;
+        }
         assert!(a.best.fitness > 0.0, "{name}: no feasible seed in 20 generations");
         assert!(a.history.windows(2).all(|w| w[1] >= w[0]), "{name}: elitism keeps the best");
         for step in &a.best.steps {

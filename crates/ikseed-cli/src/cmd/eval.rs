@@ -98,6 +98,7 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         rng_seed: Some(args.rng_seed),
         generations: None,
         snapshots: Some(snaps.clone()),
+        candidate_cache_mib: None,
     };
     let generator = compile(scenario, &options, args.quiet)?;
     if !args.quiet {

@@ -115,6 +115,7 @@ fn run_in_pool(args: &SeedArgs) -> Result<()> {
         rng_seed: args.rng_seed,
         generations: args.generations,
         snapshots: None,
+        candidate_cache_mib: None,
     };
     let t0 = Instant::now();
     let generator = compile(scenario, &options, args.quiet)?;
