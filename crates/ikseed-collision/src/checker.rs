@@ -556,7 +556,9 @@ impl CollisionChecker {
                 q[i]
             )));
         }
-        self.model.fk_all(q, &mut ws.fk);
+        // Only the links below a variable that changed since the last check are moved (a search
+        // over one arm recomputes that arm); the poses are those of a full FK, to the bit.
+        self.model.fk_all_update(q, &mut ws.fk);
         ws.generation = ws.generation.wrapping_add(1).max(1);
         let s = &self.shared;
         for b in ws.cluster.iter_mut() {

@@ -2,7 +2,7 @@
 
 use glam::DAffine3;
 
-use crate::model::{LinkId, Model, node_local};
+use crate::model::{LinkId, Model, Motion, node_local};
 
 /// Caller-owned storage for the poses of every link (and of the model's internal nodes), filled
 /// by [`Model::fk_all`]. Create one per thread with [`Model::fk_buffer`] and reuse it.
@@ -11,6 +11,10 @@ pub struct FkBuffer {
     nodes: Vec<DAffine3>,
     link_node: Vec<u32>,
     fingerprint: u64,
+    /// The configuration the poses are for (empty before the first FK), for
+    /// [`Model::fk_all_update`], and its per-node scratch.
+    q: Vec<f64>,
+    dirty: Vec<bool>,
 }
 
 impl FkBuffer {
@@ -33,6 +37,8 @@ impl Model {
             nodes: vec![DAffine3::IDENTITY; self.nodes.len()],
             link_node: self.link_node.clone(),
             fingerprint: self.fingerprint(),
+            q: Vec::new(),
+            dirty: vec![false; self.nodes.len()],
         }
     }
 
@@ -51,6 +57,56 @@ impl Model {
             let local = node_local(node, q);
             buf.nodes[i] = buf.nodes[parent] * local;
         }
+        buf.q.clear();
+        buf.q.extend_from_slice(q);
+    }
+
+    /// [`Model::fk_all`] for a buffer that already holds the poses of an earlier configuration:
+    /// only the links below a variable whose value changed (bit for bit) are recomputed, by the
+    /// same expression, so the poses are the same to the bit as a full [`Model::fk_all`]. A
+    /// search that moves one arm of a whole robot recomputes that arm only. Allocates nothing.
+    ///
+    /// ```
+    /// use ikseed_kinematics::testing::seednoid;
+    /// let model = seednoid();
+    /// let mut q = model.mid_configuration();
+    /// let (mut full, mut incremental) = (model.fk_buffer(), model.fk_buffer());
+    /// model.fk_all_update(&q, &mut incremental); // the first call computes everything
+    /// q[model.variable_id("r_elbow_joint")?.index()] = -0.7;
+    /// model.fk_all_update(&q, &mut incremental);
+    /// model.fk_all(&q, &mut full);
+    /// let hand = model.link_id("r_hand_link")?;
+    /// assert_eq!(full.link(hand), incremental.link(hand));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    ///
+    /// # Panics
+    /// As [`Model::fk_all`].
+    pub fn fk_all_update(&self, q: &[f64], buf: &mut FkBuffer) {
+        assert_eq!(q.len(), self.num_variables(), "configuration length");
+        assert_eq!(buf.fingerprint, self.fingerprint(), "FkBuffer made for another model");
+        if buf.q.len() != q.len() {
+            return self.fk_all(q, buf);
+        }
+        buf.dirty[0] = false;
+        for i in 1..self.nodes.len() {
+            let node = &self.nodes[i];
+            let parent = node.parent.expect("only the root has no parent") as usize;
+            let moved = match node.motion {
+                Motion::Fixed => false,
+                _ => {
+                    let v = node.coord.var as usize;
+                    q[v].to_bits() != buf.q[v].to_bits()
+                }
+            };
+            let dirty = moved || buf.dirty[parent];
+            buf.dirty[i] = dirty;
+            if dirty {
+                let local = node_local(node, q);
+                buf.nodes[i] = buf.nodes[parent] * local;
+            }
+        }
+        buf.q.copy_from_slice(q);
     }
 
     /// The pose of one link in the root frame: walks from the link up to the root, touching only

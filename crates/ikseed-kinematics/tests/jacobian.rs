@@ -149,6 +149,38 @@ proptest! {
     }
 
     #[test]
+    fn fk_all_update_equals_fk_all_to_the_bit(
+        q0 in configuration_with_margin(&seednoid(), 0.0),
+        q1 in configuration_with_margin(&seednoid(), 0.0),
+        masks in proptest::collection::vec(any::<u64>(), 1..6),
+    ) {
+        // A buffer updated through a sequence of configurations, each taking the values of q1
+        // for a random subset of the variables (nothing, one arm, everything ...), has the poses
+        // of a fresh full FK after every step.
+        let m = seednoid();
+        let (mut inc, mut full) = (m.fk_buffer(), m.fk_buffer());
+        let mut q = q0.clone();
+        m.fk_all_update(&q, &mut inc);
+        for mask in masks {
+            for (i, x) in q.iter_mut().enumerate() {
+                if mask >> (i % 64) & 1 == 1 {
+                    *x = if *x == q1[i] { q0[i] } else { q1[i] };
+                }
+            }
+            m.fk_all_update(&q, &mut inc);
+            m.fk_all(&q, &mut full);
+            for link in m.links() {
+                let id = m.link_id(&link.name).unwrap();
+                let (a, b) = (inc.link(id), full.link(id));
+                prop_assert!(
+                    a.to_cols_array().map(f64::to_bits) == b.to_cols_array().map(f64::to_bits),
+                    "link {}", link.name
+                );
+            }
+        }
+    }
+
+    #[test]
     fn fk_all_agrees_with_chains_and_link_pose(q in configuration_with_margin(&seednoid(), 0.0)) {
         let m = seednoid();
         let mut buf = m.fk_buffer();
