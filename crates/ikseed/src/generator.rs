@@ -763,7 +763,7 @@ impl SeedGenerator {
     /// the bit. A cutoff of 0 or below changes nothing.
     pub fn fitness_above(&self, genes: &[f64], s: &mut Scratch, cutoff: f64) -> f64 {
         let cutoff = if cutoff > 0.0 { cutoff } else { f64::NEG_INFINITY };
-        let unreached = self.list_candidates(genes, s, true);
+        let unreached = self.list_candidates(genes, s, true, cutoff > 0.0);
         if unreached > 0 && cutoff > 0.0 {
             // At least `unreached` targets fail: the fitness is at most this, below the cutoff.
             return -(unreached as f64) / self.num_targets() as f64;
@@ -817,7 +817,7 @@ impl SeedGenerator {
     /// (an exhaustive search of every target).
     pub fn seeds(&self, genes: &[f64], s: &mut Scratch) -> Seeds {
         // Every target queried (the outcome reports the provider's candidate counts).
-        let unreached = self.list_candidates(genes, s, false);
+        let unreached = self.list_candidates(genes, s, false, false);
         let mut steps = Vec::new();
         let mut fitness = f64::INFINITY;
         let mut failed = 0;
@@ -851,8 +851,9 @@ impl SeedGenerator {
     /// Queries the map of every target for a gene (the wrists are solved later, lazily).
     /// Returns the number of targets with no map sample near their wrist centre (all the targets
     /// of a step whose lifter coupling fails count). With `use_cache`, a target whose candidate
-    /// list is in the generator's cache takes it instead of a query.
-    fn list_candidates(&self, genes: &[f64], s: &mut Scratch, use_cache: bool) -> usize {
+    /// list is in the generator's cache takes it instead of a query. With `stop_unreached`, it
+    /// returns 1 at the first unreached target (the caller only needs to know there is one).
+    fn list_candidates(&self, genes: &[f64], s: &mut Scratch, use_cache: bool, stop_unreached: bool) -> usize {
         let mut g = 0;
         let mut unreached = 0;
         for plan in &self.steps {
@@ -898,6 +899,9 @@ impl SeedGenerator {
                 };
                 s.hits[g] = n;
                 unreached += (n == 0) as usize;
+                if stop_unreached && n == 0 {
+                    return unreached;
+                }
                 g += 1;
             }
         }
