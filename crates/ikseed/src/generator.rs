@@ -8,6 +8,7 @@
 
 use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 
 use glam::{DAffine3, DQuat, DVec3};
@@ -292,6 +293,10 @@ pub struct Scratch {
     /// A candidate list being recorded while it streams from the provider.
     rec_values: Vec<f64>,
     rec_goodness: Vec<f64>,
+    /// The check outcomes of the list being recorded (1 yes, 2 no, 0 not asked), and the list
+    /// position of each row of a target's kept candidates.
+    rec_accepted: Vec<u8>,
+    row_index: Vec<u32>,
     /// The reach check's workspaces, per target, and its output buffer.
     ik: Vec<Option<IkWorkspace>>,
     ik_out: Vec<f64>,
@@ -316,6 +321,10 @@ struct CandidateList {
     /// Row after row, `width` values per candidate.
     values: Vec<f64>,
     goodness: Vec<f64>,
+    /// Per candidate, whether it passed the collision and reach checks, once some search asked:
+    /// 0 not yet, 1 yes, 2 no. The checks are pure functions of the key and the candidate (the
+    /// other arms are at rest), so any thread may fill them in.
+    accepted: Vec<AtomicU8>,
 }
 
 /// The candidate lists computed recently, shared by the threads, oldest evicted first. GA
@@ -330,6 +339,13 @@ struct ListCache {
     capacity: usize,
 }
 
+impl CandidateList {
+    /// Its size in `f64`s (the check outcomes rounded up to whole `f64`s).
+    fn size(&self) -> usize {
+        self.values.len() + self.goodness.len() + self.accepted.len().div_ceil(8)
+    }
+}
+
 impl ListCache {
     fn get(&self, hash: u64, key: &[u64]) -> Option<Arc<CandidateList>> {
         self.map.get(&hash).filter(|l| l.key == key).cloned()
@@ -339,14 +355,14 @@ impl ListCache {
         if self.map.contains_key(&hash) {
             return;
         }
-        let size = list.values.len() + list.goodness.len();
+        let size = list.size();
         if size > self.capacity {
             return;
         }
         while self.stored + size > self.capacity {
             let Some(old) = self.order.pop_front() else { return };
             if let Some(l) = self.map.remove(&old) {
-                self.stored -= l.values.len() + l.goodness.len();
+                self.stored -= l.size();
             }
         }
         self.stored += size;
@@ -707,6 +723,8 @@ impl SeedGenerator {
             lists: vec![None; targets],
             rec_values: Vec::new(),
             rec_goodness: Vec::new(),
+            rec_accepted: Vec::new(),
+            row_index: Vec::new(),
             ik: self
                 .steps
                 .iter()
@@ -953,8 +971,12 @@ impl SeedGenerator {
             let recording = cached.is_none() && record.is_none();
             let rec_values = &mut s.rec_values;
             let rec_goodness = &mut s.rec_goodness;
+            let rec_accepted = &mut s.rec_accepted;
+            let row_index = &mut s.row_index;
             rec_values.clear();
             rec_goodness.clear();
+            rec_accepted.clear();
+            row_index.clear();
             let checker = self.checker.as_ref();
             let gws = &mut s.goodness;
             let mut cws = s.collision.as_mut();
@@ -982,10 +1004,35 @@ impl SeedGenerator {
                 };
                 free && target.reaches(base, q, iws.as_deref_mut(), ik_out)
             };
+            // The checks of candidate `i` of the list: from the replayed list's outcomes when
+            // known, else computed (and kept, in the replayed list or in the recording).
+            let memo = cached.as_deref().map(|l| l.accepted.as_slice());
+            let mut accept_at = |q: &[f64], i: usize| -> bool {
+                if let Some(m) = memo {
+                    match m[i].load(Ordering::Relaxed) {
+                        1 => return true,
+                        2 => return false,
+                        _ => {}
+                    }
+                }
+                let ok = accept(q);
+                let code = if ok { 1 } else { 2 };
+                match memo {
+                    Some(m) => m[i].store(code, Ordering::Relaxed),
+                    None if recording => {
+                        if rec_accepted.len() <= i {
+                            rec_accepted.resize(i + 1, 0);
+                        }
+                        rec_accepted[i] = code;
+                    }
+                    None => {}
+                }
+                ok
+            };
             flat.clear();
             scored.clear();
             let mut early: Option<f64> = None;
-            let mut visit = |values: &[f64], known: Option<f64>| {
+            let mut visit = |i: usize, values: &[f64], known: Option<f64>| {
                 apply(&mut q, &target.arm_vars, values);
                 let g = match known {
                     Some(g) => g,
@@ -1002,7 +1049,7 @@ impl SeedGenerator {
                     return std::ops::ControlFlow::Continue(());
                 }
                 if g >= floor {
-                    if accept(&q) {
+                    if accept_at(&q, i) {
                         early = Some(g);
                         chosen[at..at + width].copy_from_slice(values);
                         return std::ops::ControlFlow::Break(());
@@ -1011,34 +1058,30 @@ impl SeedGenerator {
                 }
                 scored.push((g, (flat.len() / width) as u32));
                 flat.extend_from_slice(values);
+                row_index.push(i as u32);
                 std::ops::ControlFlow::Continue(())
             };
             let mut complete = true;
             let count = match &cached {
                 Some(list) => {
-                    for (values, &g) in list.values.chunks_exact(width).zip(&list.goodness) {
-                        if visit(values, Some(g)).is_break() {
+                    for (i, (values, &g)) in list.values.chunks_exact(width).zip(&list.goodness).enumerate() {
+                        if visit(i, values, Some(g)).is_break() {
                             complete = false;
                             break;
                         }
                     }
                     list.goodness.len()
                 }
-                None => provider.for_each_candidate(&s.queries[s.query_of[gt]], |values| {
-                    let flow = visit(values, None);
-                    complete &= flow.is_continue();
-                    flow
-                }),
+                None => {
+                    let mut i = 0;
+                    provider.for_each_candidate(&s.queries[s.query_of[gt]], |values| {
+                        let flow = visit(i, values, None);
+                        i += 1;
+                        complete &= flow.is_continue();
+                        flow
+                    })
+                }
             };
-            if recording && complete {
-                let list = CandidateList {
-                    key: s.keys[gt].clone(),
-                    hits: s.hits[gt],
-                    values: std::mem::replace(&mut s.rec_values, Vec::with_capacity(count * width)),
-                    goodness: std::mem::replace(&mut s.rec_goodness, Vec::with_capacity(count)),
-                };
-                self.lists.lock().unwrap_or_else(std::sync::PoisonError::into_inner).insert(s.hashes[gt], list);
-            }
             let best = match early {
                 Some(g) => g,
                 None => {
@@ -1047,7 +1090,7 @@ impl SeedGenerator {
                     for &(g, c) in scored.iter().take(MAX_COLLISION_TRIES) {
                         let values = row(flat, width, c);
                         apply(&mut q, &target.arm_vars, values);
-                        if accept(&q) {
+                        if accept_at(&q, row_index[c as usize] as usize) {
                             found = g;
                             chosen[at..at + width].copy_from_slice(values);
                             break;
@@ -1056,6 +1099,20 @@ impl SeedGenerator {
                     found
                 }
             };
+            if recording && complete {
+                let mut accepted: Vec<AtomicU8> = (0..count).map(|_| AtomicU8::new(0)).collect();
+                for (a, &code) in accepted.iter_mut().zip(&s.rec_accepted) {
+                    *a.get_mut() = code;
+                }
+                let list = CandidateList {
+                    key: s.keys[gt].clone(),
+                    hits: s.hits[gt],
+                    values: std::mem::replace(&mut s.rec_values, Vec::with_capacity(count * width)),
+                    goodness: std::mem::replace(&mut s.rec_goodness, Vec::with_capacity(count)),
+                    accepted,
+                };
+                self.lists.lock().unwrap_or_else(std::sync::PoisonError::into_inner).insert(s.hashes[gt], list);
+            }
             // Back to rest for the next target's search.
             for v in &target.arm_vars {
                 q[v.index()] = self.rest[v.index()];
