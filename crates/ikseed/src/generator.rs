@@ -763,9 +763,10 @@ impl SeedGenerator {
     /// the fewest candidates up, and a target stops searching at the first collision-free
     /// candidate that reaches the minimum found so far (it cannot lower the minimum). The result
     /// is the same as an exhaustive search ([`seeds`](Self::seeds)), to the bit, except in one
-    /// corner: the exhaustive search tries at most 48 candidates per target, best first, so a
-    /// target whose 48 best candidates all fail is unreached there, while the early stop may
-    /// accept a later candidate above the minimum.
+    /// corner: the exhaustive search tries at most 48 candidates per target, best first, while
+    /// the early stop checks every candidate above the minimum found so far, in map order, then
+    /// at most 48 below it; when candidates above the minimum fail their checks the two may try
+    /// different candidates.
     pub fn fitness(&self, genes: &[f64], s: &mut Scratch) -> f64 {
         self.fitness_above(genes, s, f64::NEG_INFINITY)
     }
