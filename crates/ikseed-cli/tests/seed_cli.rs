@@ -50,7 +50,7 @@ fn seed_writes_seeds_history_and_plot() {
     assert!(history.starts_with("generation,best_fitness\n0,") && history.lines().count() == 14);
     let svg = std::fs::read_to_string(out.path().join("fitness.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("polyline"));
-    // Same seed, same output (on another thread count too).
+    // Same seed, same output (on another thread count, and without the candidate-list cache).
     let out2 = tempfile::tempdir().unwrap();
     let (ok, _, stderr) = ikseed(&[
         "seed",
@@ -64,6 +64,8 @@ fn seed_writes_seeds_history_and_plot() {
         "12",
         "--threads",
         "1",
+        "--candidate-cache-mib",
+        "0",
         "--quiet",
     ]);
     assert!(ok, "{stderr}");

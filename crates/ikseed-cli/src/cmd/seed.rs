@@ -43,6 +43,10 @@ pub struct SeedArgs {
     /// else $XDG_CACHE_HOME/ikseed, else ~/.cache/ikseed].
     #[arg(long, value_name = "DIR")]
     pub map_cache: Option<PathBuf>,
+    /// Memory for the cache of recent candidate lists, in MiB [default: 32]; 0 turns it off.
+    /// Results do not depend on it.
+    #[arg(long, value_name = "MIB")]
+    pub candidate_cache_mib: Option<usize>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -115,7 +119,7 @@ fn run_in_pool(args: &SeedArgs) -> Result<()> {
         rng_seed: args.rng_seed,
         generations: args.generations,
         snapshots: None,
-        candidate_cache_mib: None,
+        candidate_cache_mib: args.candidate_cache_mib,
     };
     let t0 = Instant::now();
     let generator = compile(scenario, &options, args.quiet)?;
