@@ -210,7 +210,7 @@ impl Ga {
     {
         let c = &self.config;
         // The number of best individuals whose values the algorithm uses (with a cutoff).
-        let kept = use_cutoff.then(|| c.parents.max(c.elitism));
+        let best = use_cutoff.then(|| Best::new(c.parents.max(c.elitism)));
         let n = c.genes();
         let population = c.population;
         let elitism = c.elitism;
@@ -232,7 +232,7 @@ impl Ga {
         let mut fitness_of = vec![f64::NAN; population];
         let slot_count = (4 * rayon::current_num_threads()).clamp(1, population);
         let mut slots: Vec<Option<S>> = (0..slot_count).map(|_| None).collect();
-        evaluate(&mut slots, init, fitness, n, &genes, &mut fitness_of, kept.map(|k| Best::new(k, &[])).as_ref());
+        evaluate(&mut slots, init, fitness, n, &genes, &mut fitness_of, best.as_ref().map(|b| b.reset(&[])));
         let mut evaluations = population;
 
         // Every buffer of the loop, allocated once.
@@ -294,8 +294,8 @@ impl Ga {
                 );
             }
             let (elites, children) = next_fitness.split_at_mut(elitism);
-            let best = kept.map(|k| Best::new(k, elites));
-            evaluate(&mut slots, init, fitness, n, &next_genes[elitism * n..], children, best.as_ref());
+            let known = best.as_ref().map(|b| b.reset(elites));
+            evaluate(&mut slots, init, fitness, n, &next_genes[elitism * n..], children, known);
             evaluations += offspring;
             std::mem::swap(&mut genes, &mut next_genes);
             std::mem::swap(&mut fitness_of, &mut next_fitness);
@@ -386,12 +386,17 @@ struct Best {
 }
 
 impl Best {
-    fn new(k: usize, known: &[f64]) -> Self {
-        let best = Best { k, values: Mutex::new(Vec::with_capacity(k + 1)) };
+    fn new(k: usize) -> Self {
+        Best { k, values: Mutex::new(Vec::with_capacity(k + 1)) }
+    }
+
+    /// Starts a generation whose `known` values (the elites') are already known.
+    fn reset(&self, known: &[f64]) -> &Self {
+        self.values.lock().unwrap_or_else(std::sync::PoisonError::into_inner).clear();
         for &f in known {
-            best.insert(f);
+            self.insert(f);
         }
-        best
+        self
     }
 
     /// The worst of the best `k` values, or `-inf` while fewer are known (or it is NaN).

@@ -277,7 +277,12 @@ impl CentreKinematics {
     pub fn values(&self, linear: u64, out: &mut [f64]) {
         let mut idx = [0u32; MAX_ARM_JOINTS];
         self.unpack(linear, &mut idx);
-        for ((o, &i), j) in out.iter_mut().zip(&idx).zip(&self.joints) {
+        self.values_of(&idx, out);
+    }
+
+    #[inline]
+    fn values_of(&self, idx: &[u32; MAX_ARM_JOINTS], out: &mut [f64]) {
+        for ((o, &i), j) in out.iter_mut().zip(idx).zip(&self.joints) {
             *o = j.grid.value(i);
         }
     }
@@ -322,9 +327,7 @@ impl CentreKinematics {
     pub fn values_and_lower_arm_pose(&self, linear: u64, out: &mut [f64]) -> DAffine3 {
         let mut idx = [0u32; MAX_ARM_JOINTS];
         self.unpack(linear, &mut idx);
-        for ((o, &i), j) in out.iter_mut().zip(&idx).zip(&self.joints) {
-            *o = j.grid.value(i);
-        }
+        self.values_of(&idx, out);
         self.lower_arm_pose_of(&idx)
     }
 

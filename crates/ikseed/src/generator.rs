@@ -285,10 +285,9 @@ pub struct Scratch {
     /// hand that holds still while the other one moves).
     hands: Vec<DAffine3>,
     query_of: Vec<usize>,
-    /// Per target: the key of its candidate list (class, trunk state and hand pose bits), its
-    /// hash, and the list when it was found in the generator's cache (no query was made then).
+    /// Per target: the key of its candidate list (class, trunk state and hand pose bits), and the
+    /// list when it was found in the generator's cache (no query was made then).
     keys: Vec<Vec<u64>>,
-    hashes: Vec<u64>,
     lists: Vec<Option<Arc<CandidateList>>>,
     /// A candidate list being recorded while it streams from the provider.
     rec_values: Vec<f64>,
@@ -315,7 +314,6 @@ const LIST_CACHE_MIB: usize = 32;
 /// the same decisions, to the bit, as streaming the provider and computing the goodness again.
 #[derive(Debug)]
 struct CandidateList {
-    key: Vec<u64>,
     /// The map samples the query found.
     hits: usize,
     /// Row after row, `width` values per candidate.
@@ -332,8 +330,8 @@ struct CandidateList {
 /// evaluations), and a hand that holds still over several steps repeats its list within a gene.
 #[derive(Debug, Default)]
 struct ListCache {
-    map: HashMap<u64, Arc<CandidateList>>,
-    order: VecDeque<u64>,
+    map: HashMap<Vec<u64>, Arc<CandidateList>>,
+    order: VecDeque<Vec<u64>>,
     /// The `f64`s stored, and the most it may store.
     stored: usize,
     capacity: usize,
@@ -347,12 +345,12 @@ impl CandidateList {
 }
 
 impl ListCache {
-    fn get(&self, hash: u64, key: &[u64]) -> Option<Arc<CandidateList>> {
-        self.map.get(&hash).filter(|l| l.key == key).cloned()
+    fn get(&self, key: &[u64]) -> Option<Arc<CandidateList>> {
+        self.map.get(key).cloned()
     }
 
-    fn insert(&mut self, hash: u64, list: CandidateList) {
-        if self.map.contains_key(&hash) {
+    fn insert(&mut self, key: &[u64], list: CandidateList) {
+        if self.map.contains_key(key) {
             return;
         }
         let size = list.size();
@@ -366,18 +364,9 @@ impl ListCache {
             }
         }
         self.stored += size;
-        self.order.push_back(hash);
-        self.map.insert(hash, Arc::new(list));
+        self.order.push_back(key.to_vec());
+        self.map.insert(key.to_vec(), Arc::new(list));
     }
-}
-
-/// A 64-bit hash of a key (FxHash's multiply-rotate, then a final mix).
-fn hash_key(key: &[u64]) -> u64 {
-    let mut h = 0u64;
-    for &k in key {
-        h = (h.rotate_left(5) ^ k).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-    h ^ (h >> 29)
 }
 
 /// The iteration budget of the reach check: from a candidate within the map radius a reachable
@@ -719,7 +708,6 @@ impl SeedGenerator {
             hands: vec![DAffine3::IDENTITY; targets],
             query_of: (0..targets).collect(),
             keys: vec![Vec::new(); targets],
-            hashes: vec![0; targets],
             lists: vec![None; targets],
             rec_values: Vec::new(),
             rec_goodness: Vec::new(),
@@ -817,8 +805,14 @@ impl SeedGenerator {
     }
 
     /// The cached candidate list with this key, if any.
-    fn cached_list(&self, hash: u64, key: &[u64]) -> Option<Arc<CandidateList>> {
-        self.lists.lock().unwrap_or_else(std::sync::PoisonError::into_inner).get(hash, key)
+    fn cached_list(&self, key: &[u64]) -> Option<Arc<CandidateList>> {
+        self.lists.lock().unwrap_or_else(std::sync::PoisonError::into_inner).get(key)
+    }
+
+    /// The candidate list of target `g` to replay, if there is one: found when its candidates
+    /// were listed, or cached since (by another target of this gene or another thread).
+    fn replay_list(&self, s: &Scratch, g: usize) -> Option<Arc<CandidateList>> {
+        s.lists[g].clone().or_else(|| self.cached_list(&s.keys[g]))
     }
 
     /// Target `g` in the global target order.
@@ -892,9 +886,8 @@ impl SeedGenerator {
                     key.push(target.list_class as u64);
                     key.extend(s.q.iter().map(|x| x.to_bits()));
                     key.extend(bits(&hand));
-                    s.hashes[g] = hash_key(key);
                     if use_cache {
-                        s.lists[g] = self.cached_list(s.hashes[g], &s.keys[g]);
+                        s.lists[g] = self.cached_list(&s.keys[g]);
                     }
                     let same = (0..g).find(|&e| {
                         s.query_of[e] == e
@@ -964,11 +957,7 @@ impl SeedGenerator {
             let gt = first + t;
             // The list replayed from the cache (not while recording an outcome: that reports the
             // provider's counts).
-            let cached = if record.is_none() {
-                s.lists[gt].clone().or_else(|| self.cached_list(s.hashes[gt], &s.keys[gt]))
-            } else {
-                None
-            };
+            let cached = if record.is_none() { self.replay_list(s, gt) } else { None };
             let recording = cached.is_none() && record.is_none();
             let rec_values = &mut s.rec_values;
             let rec_goodness = &mut s.rec_goodness;
@@ -1106,13 +1095,12 @@ impl SeedGenerator {
                     *a.get_mut() = code;
                 }
                 let list = CandidateList {
-                    key: s.keys[gt].clone(),
                     hits: s.hits[gt],
                     values: std::mem::replace(&mut s.rec_values, Vec::with_capacity(count * width)),
                     goodness: std::mem::replace(&mut s.rec_goodness, Vec::with_capacity(count)),
                     accepted,
                 };
-                self.lists.lock().unwrap_or_else(std::sync::PoisonError::into_inner).insert(s.hashes[gt], list);
+                self.lists.lock().unwrap_or_else(std::sync::PoisonError::into_inner).insert(&s.keys[gt], list);
             }
             // Back to rest for the next target's search.
             for v in &target.arm_vars {
@@ -1178,16 +1166,13 @@ impl SeedGenerator {
     ) -> f64 {
         for (t, target) in plan.targets.iter().enumerate() {
             let gt = first + t;
+            let cached = if record.is_none() { self.replay_list(s, gt) } else { None };
             let provider = &self.arms[target.arm].provider;
             let flat = &mut s.states[gt];
             flat.clear();
             let width = target.arm_vars.len();
             let scored = &mut s.scored[gt];
             scored.clear();
-            let cached = match record {
-                None => s.lists[gt].clone().or_else(|| self.cached_list(s.hashes[gt], &s.keys[gt])),
-                Some(_) => None,
-            };
             if let Some(list) = cached {
                 // The same candidates in the same order, with their goodness.
                 flat.extend_from_slice(&list.values);
