@@ -174,6 +174,41 @@ fn a_damaged_block_fails_queries_that_touch_it_and_only_those() {
 }
 
 #[test]
+fn checksum_verification_finds_damage_in_any_block_up_front() {
+    let bytes = coarse_bytes();
+    let good = ReachabilityMap::from_bytes(bytes.clone()).unwrap();
+    good.verify_checksums().unwrap();
+    let h = good.header().clone();
+    let cells: Vec<_> = good.cells().collect();
+    // A flipped bit in the first, a middle and the last block (its last byte) names that block's cell.
+    let mut offset = h.data_offset;
+    let mut starts = Vec::new();
+    for c in &cells {
+        starts.push((offset, c.bytes as u64, c.index));
+        offset += c.bytes as u64;
+    }
+    for &(start, len, index) in [starts[0], starts[starts.len() / 2], starts[starts.len() - 1]].iter() {
+        for at in [start, start + len - 1] {
+            let mut b = bytes.clone();
+            b[at as usize] ^= 0x01;
+            let map = ReachabilityMap::from_bytes(b).unwrap();
+            let e = map.verify_checksums().unwrap_err();
+            assert!(
+                matches!(e, MapError::Checksum { section: Section::Block, cell: Some(i) } if i == index),
+                "byte {at}: {e}"
+            );
+        }
+    }
+    // With several damaged blocks, the first in directory order is named.
+    let mut b = bytes.clone();
+    let (mid, last) = (starts[starts.len() / 2], starts[starts.len() - 1]);
+    b[last.0 as usize] ^= 0x80;
+    b[mid.0 as usize] ^= 0x80;
+    let e = ReachabilityMap::from_bytes(b).unwrap().verify_checksums().unwrap_err();
+    assert!(matches!(e, MapError::Checksum { cell: Some(i), .. } if i == mid.2), "{e}");
+}
+
+#[test]
 fn builds_are_byte_identical_for_any_thread_count_and_memory_budget() {
     let arm = common::arm("right");
     let dir = tempfile::tempdir().unwrap();

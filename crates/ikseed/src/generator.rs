@@ -18,7 +18,7 @@ use ikseed_goodness::{GoodnessEvaluator, GoodnessParams, GoodnessWorkspace, Meas
 use ikseed_ik::{IkConfig, IkSolver, IkTip, IkWorkspace, Target};
 use ikseed_kinematics::{Chain, Lifter, LinkId, LoadOptions, Model, VarId, VarSubset};
 use ikseed_reach::{
-    Arm, ArmInitialGuessProvider, ArmsFile, BuildOptions, MapBuilder, ProviderWorkspace, ReachabilityMap,
+    Arm, ArmInitialGuessProvider, ArmsFile, BuildOptions, MapBuilder, MapError, ProviderWorkspace, ReachabilityMap,
 };
 
 use crate::scenario::{GeneScope, LifterMode, Scenario, TargetFrame};
@@ -118,6 +118,16 @@ pub enum SetupEvent {
         done: u64,
         /// Samples in the stage.
         total: u64,
+    },
+    /// A cached file is damaged or unreadable and is made again (the new one replaces it
+    /// atomically).
+    Rebuilding {
+        /// What it is.
+        what: String,
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
     },
     /// The collision matrix is being generated from random states.
     GeneratingAcm {
@@ -390,6 +400,9 @@ pub struct SeedGenerator {
     generations: usize,
     rng_seed: u64,
     lists: Mutex<ListCache>,
+    /// The first map error a query met (a block damaged behind a valid checksum): the target
+    /// counted as unreached, and [`run`](Self::run) reports it.
+    map_error: Mutex<Option<MapError>>,
 }
 
 /// The default cache folder for maps and collision matrices.
@@ -652,6 +665,7 @@ impl SeedGenerator {
                 capacity: options.candidate_cache_mib.unwrap_or(LIST_CACHE_MIB).saturating_mul(1 << 17),
                 ..ListCache::default()
             }),
+            map_error: Mutex::new(None),
         };
         generator.check_reachable()?;
         Ok(generator)
@@ -826,6 +840,24 @@ impl SeedGenerator {
         self.steps.iter().map(|p| p.targets.len()).sum()
     }
 
+    /// The number of map samples near the wrist centre of `hand` (in the arm's base frame). A
+    /// map error counts as none and is kept for [`take_map_error`](Self::take_map_error).
+    fn query(&self, slot: &ArmSlot, hand: &DAffine3, ws: &mut ProviderWorkspace) -> usize {
+        slot.provider.query(hand, self.scenario.radius, ws).unwrap_or_else(|e| {
+            self.map_error.lock().unwrap_or_else(std::sync::PoisonError::into_inner).get_or_insert(e);
+            0
+        })
+    }
+
+    /// The first error a map query met since the last call, if any. Maps are opened with every
+    /// block's checksum verified, so this only happens for a block damaged behind a valid
+    /// checksum (a faulty writer): its queries count as finding no sample, so
+    /// [`fitness`](Self::fitness) and [`seeds`](Self::seeds) go on, and [`run`](Self::run)
+    /// returns the error instead of a result.
+    pub fn take_map_error(&self) -> Option<MapError> {
+        self.map_error.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take()
+    }
+
     /// The seeds of a gene: the chosen state, goodness and candidate count of every seeded step
     /// (an exhaustive search of every target).
     pub fn seeds(&self, genes: &[f64], s: &mut Scratch) -> Seeds {
@@ -902,9 +934,7 @@ impl SeedGenerator {
                             s.query_of[g] = e;
                             s.hits[e]
                         }
-                        (None, None) => {
-                            slot.provider.query(&hand, self.scenario.radius, &mut s.queries[g]).unwrap_or(0)
-                        }
+                        (None, None) => self.query(slot, &hand, &mut s.queries[g]),
                     }
                 } else {
                     0
@@ -1318,6 +1348,9 @@ impl SeedGenerator {
                     snapshot_genes.push((report.generation, report.best_genes.to_vec()));
                 }
                 progress(report.generation, report.best_fitness);
+                if self.map_error.lock().unwrap_or_else(std::sync::PoisonError::into_inner).is_some() {
+                    return std::ops::ControlFlow::Break(());
+                }
                 std::ops::ControlFlow::Continue(())
             },
         );
@@ -1327,6 +1360,9 @@ impl SeedGenerator {
             .into_iter()
             .map(|(generation, genes)| Snapshot { generation, seeds: self.seeds(&genes, &mut s) })
             .collect();
+        if let Some(e) = self.take_map_error() {
+            return Err(e.into());
+        }
         Ok(SeedRun {
             best,
             best_generation: result.best_generation,
@@ -1363,17 +1399,21 @@ impl SeedGenerator {
             let first = self.steps[k].first;
             for (t, target) in plan.targets.iter().enumerate() {
                 let slot = &self.arms[target.arm];
-                let reached = samples.iter().any(|genes| {
-                    self.decode(genes, plan.index, &mut s.q) && {
-                        let base = slot.base_chain.fk(&s.q);
-                        let hand = base.inverse() * target.hand_world;
-                        slot.provider.query(&hand, self.scenario.radius, &mut s.queries[first + t]).unwrap_or(0) > 0
-                            && slot
-                                .provider
-                                .for_each_candidate(&s.queries[first + t], |_| std::ops::ControlFlow::Break(()))
-                                > 0
+                let mut reached = false;
+                for genes in &samples {
+                    if !self.decode(genes, plan.index, &mut s.q) {
+                        continue;
                     }
-                });
+                    let base = slot.base_chain.fk(&s.q);
+                    let hand = base.inverse() * target.hand_world;
+                    let ws = &mut s.queries[first + t];
+                    if slot.provider.query(&hand, self.scenario.radius, ws)? > 0
+                        && slot.provider.for_each_candidate(ws, |_| std::ops::ControlFlow::Break(())) > 0
+                    {
+                        reached = true;
+                        break;
+                    }
+                }
                 if !reached {
                     return Err(SeedError::Invalid {
                         path: self.scenario.path.clone(),
@@ -1421,7 +1461,7 @@ impl SeedGenerator {
                         let slot = &self.arms[target.arm];
                         let base = slot.base_chain.fk(&s.q);
                         let hand = base.inverse() * target.hand_world;
-                        let _ = slot.provider.query(&hand, self.scenario.radius, &mut s.queries[g]);
+                        self.query(slot, &hand, &mut s.queries[g]);
                         let mut q = s.q.clone();
                         let mut any = false;
                         let mut free = false;
@@ -1549,14 +1589,18 @@ fn open_or_build_map(
         scenario.map_cell * 1000.0
     );
     let path = cache.join(name);
+    let what = format!("reachability map of arm '{}'", arm.name());
     if path.exists() {
-        match ReachabilityMap::open(&path) {
+        // Every block's checksum up front (a few milliseconds): damage found here is rebuilt,
+        // where a query would only meet it in the middle of the GA.
+        match ReachabilityMap::open(&path).and_then(|map| map.verify_checksums().map(|()| map)) {
             Ok(map) => {
-                events(SetupEvent::Cached { what: format!("reachability map of arm '{}'", arm.name()), path });
+                events(SetupEvent::Cached { what, path });
                 return Ok(map);
             }
-            Err(_) => {
+            Err(e) => {
                 // A damaged cache file is rebuilt (the build replaces it atomically).
+                events(SetupEvent::Rebuilding { what, path: path.clone(), reason: e.to_string() });
             }
         }
     }
@@ -1590,7 +1634,14 @@ fn build_checker(
             events(SetupEvent::Cached { what: "collision matrix".into(), path });
             acm
         }
-        _ => {
+        read => {
+            if let (Err(e), true) = (read, path.exists()) {
+                events(SetupEvent::Rebuilding {
+                    what: "collision matrix".into(),
+                    path: path.clone(),
+                    reason: e.to_string(),
+                });
+            }
             let plain =
                 CollisionChecker::builder(model.clone()).allowed(AllowedCollisionMatrix::adjacent(model)).build()?;
             let options = AcmOptions { samples: 20_000, ..AcmOptions::default() };

@@ -291,3 +291,92 @@ fn concurrent_generators_share_a_fresh_cache() {
         .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
 }
+
+/// A copy of the test cache (maps and collision matrix) in a fresh folder, and the right arm's
+/// map in it.
+fn copied_cache() -> (tempfile::TempDir, PathBuf) {
+    load("front-grasp.toml"); // fills the test cache
+    let from = options().cache_dir.unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut right = None;
+    for e in std::fs::read_dir(&from).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        if name.contains(".tmp") || !(name.ends_with(".ikmap") || name.ends_with(".srdf")) {
+            continue;
+        }
+        std::fs::copy(&p, dir.path().join(&name)).unwrap();
+        if name.contains("-right-") && name.ends_with("2.0000deg-50mm.ikmap") {
+            right = Some(dir.path().join(&name));
+        }
+    }
+    let right = right.expect("the right arm's map in the test cache");
+    (dir, right)
+}
+
+/// A cached map with flipped bits (what storage can do to a file) is found at setup, reported
+/// and made again; the run is the one from the intact cache.
+#[test]
+fn a_damaged_cached_map_is_rebuilt_at_setup() {
+    let (dir, right) = copied_cache();
+    let mut bytes = std::fs::read(&right).unwrap();
+    let n = bytes.len();
+    bytes[n / 2] ^= 0x10; // inside some cell block
+    std::fs::write(&right, &bytes).unwrap();
+    let scenario = Scenario::load(data().join("scenarios/front-grasp.toml")).unwrap();
+    let opts = GeneratorOptions { cache_dir: Some(dir.path().to_path_buf()), generations: Some(3), ..options() };
+    let events = std::sync::Mutex::new(Vec::new());
+    let g = SeedGenerator::new(scenario.clone(), &opts, &|e| events.lock().unwrap().push(e)).unwrap();
+    let events = events.into_inner().unwrap();
+    let rebuilt = events.iter().any(
+        |e| matches!(e, SetupEvent::Rebuilding { path, reason, .. } if *path == right && reason.contains("checksum")),
+    );
+    assert!(rebuilt, "no rebuild reported: {events:?}");
+    assert!(events.iter().any(|e| matches!(e, SetupEvent::BuildingMap { path, .. } if *path == right)));
+    ikseed::reach::ReachabilityMap::open(&right).unwrap().verify().unwrap();
+    let intact = GeneratorOptions { generations: Some(3), ..options() };
+    let want = SeedGenerator::new(scenario, &intact, &|_| {}).unwrap().run(&mut |_, _| {}).unwrap();
+    assert_eq!(g.run(&mut |_, _| {}).unwrap().ga, want.ga);
+}
+
+/// Recomputes a map's checksums (block, directory, header) after an edit, as a faulty writer
+/// would leave them: the damage then reaches the structural checks behind the checksums.
+fn fix_checksums(b: &mut [u8]) {
+    let u32_at = |b: &[u8], i: usize| u32::from_le_bytes(b[i..i + 4].try_into().unwrap()) as usize;
+    let u64_at = |b: &[u8], i: usize| u64::from_le_bytes(b[i..i + 8].try_into().unwrap()) as usize;
+    let (h, dir, data) = (u32_at(b, 12), u64_at(b, 48), u64_at(b, 56));
+    for e in (dir..data).step_by(32) {
+        let (off, len) = (u64_at(b, e + 8), u32_at(b, e + 16));
+        let crc = crc32fast::hash(&b[off..off + len]);
+        b[e + 24..e + 28].copy_from_slice(&crc.to_le_bytes());
+    }
+    let crc = crc32fast::hash(&b[dir..data]);
+    b[64..68].copy_from_slice(&crc.to_le_bytes());
+    let crc = crc32fast::hash(&b[..h - 4]);
+    b[h - 4..h].copy_from_slice(&crc.to_le_bytes());
+}
+
+/// Blocks that do not decode behind valid checksums (a faulty writer, not storage) are met by the
+/// queries; the generator reports the map error, naming the file and the cell, instead of
+/// taking the damaged cells for empty ones (which would read as "out of reach").
+#[test]
+fn a_map_that_does_not_decode_is_an_error_naming_the_file() {
+    let (dir, right) = copied_cache();
+    let mut bytes = std::fs::read(&right).unwrap();
+    let u64_at = |b: &[u8], i: usize| u64::from_le_bytes(b[i..i + 8].try_into().unwrap()) as usize;
+    let (dir_at, data_at) = (u64_at(&bytes, 48), u64_at(&bytes, 56));
+    for e in (dir_at..data_at).step_by(32) {
+        // The first sub-cell length becomes a varint that never ends within the table.
+        let off = u64_at(&bytes, e + 8);
+        bytes[off] = 0xff;
+    }
+    fix_checksums(&mut bytes);
+    std::fs::write(&right, &bytes).unwrap();
+    ikseed::reach::ReachabilityMap::open(&right).unwrap().verify_checksums().unwrap();
+    let scenario = Scenario::load(data().join("scenarios/front-grasp.toml")).unwrap();
+    let opts = GeneratorOptions { cache_dir: Some(dir.path().to_path_buf()), ..options() };
+    let err = SeedGenerator::new(scenario, &opts, &|_| {}).expect_err("a map error");
+    let text = err.to_string();
+    assert!(matches!(err, ikseed::SeedError::Map(_)), "{text}");
+    assert!(text.contains(&right.display().to_string()) && text.contains("cell"), "{text}");
+}

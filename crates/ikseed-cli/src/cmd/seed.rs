@@ -99,6 +99,9 @@ pub fn compile(scenario: Scenario, options: &GeneratorOptions, quiet: bool) -> R
                     }
                 }
             }
+            SetupEvent::Rebuilding { what, path, reason } => {
+                eprintln!("the cached {what} is damaged, making it again ({}): {reason}", path.display())
+            }
             SetupEvent::GeneratingAcm { samples } => {
                 eprintln!("generating the allowed-collision matrix from {samples} random states (cached afterwards)")
             }
