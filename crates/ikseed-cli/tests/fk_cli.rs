@@ -101,4 +101,17 @@ fn fk_names_unknown_joints_links_and_files() {
         ragged.to_str().unwrap(),
     ]);
     assert!(!ok && stderr.contains("line 2"), "{stderr}");
+    // A value that is not finite is named, not turned into a row of NaN poses.
+    let nan = dir.path().join("nan.csv");
+    std::fs::write(&nan, "ankle_joint,r_elbow_joint\n0,0\n0,nan\n").unwrap();
+    let (ok, _, stderr) = ikseed(&[
+        "fk",
+        "--robot",
+        robot.to_str().unwrap(),
+        "--links",
+        "r_hand_link",
+        "--joints",
+        nan.to_str().unwrap(),
+    ]);
+    assert!(!ok && stderr.contains("nan.csv: row 2: variable 'r_elbow_joint' is NaN"), "{stderr}");
 }

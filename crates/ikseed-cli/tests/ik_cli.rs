@@ -437,5 +437,8 @@ fn bad_files_and_arguments_are_errors_naming_the_file_line_column_or_link() {
     // An unknown active joint, a bad timeout, and a missing file.
     check(run(&good, &["--seed", "csv", "--active", "panda_joint1,elbow"]), &["--active", "'elbow'"]);
     check(run(&good, &["--seed", "csv", "--timeout-ms", "0"]), &["--timeout-ms"]);
+    // Beyond what a duration holds: an error, not a panic.
+    check(run(&good, &["--seed", "csv", "--timeout-ms", "1e30"]), &["--timeout-ms", "too large"]);
+    check(run(&good, &["--seed", "csv", "--threads", "100000"]), &["--threads", "1024"]);
     check(run(&dir.path().join("none.csv").display().to_string(), &[]), &["none.csv"]);
 }

@@ -106,4 +106,44 @@ fn eval_writes_tables_and_bad_input_is_named() {
     assert!(!ok && stderr.contains("sideways"), "{stderr}");
     let (ok, _, stderr) = ikseed(&["seed", "--scenario", "/no/such/scenario.toml"]);
     assert!(!ok && stderr.contains("/no/such/scenario.toml"), "{stderr}");
+    // Flags checked before any work, naming the flag.
+    let (ok, _, stderr) = ikseed(&["eval", "--scenario", sc.to_str().unwrap(), "--generations", "5000"]);
+    assert!(!ok && stderr.contains("generation 5000 is past"), "{stderr}");
+    let (ok, _, stderr) = ikseed(&["eval", "--scenario", sc.to_str().unwrap(), "--local-iters", "0"]);
+    assert!(!ok && stderr.contains("--local-iters"), "{stderr}");
+}
+
+/// The outputs of a run are written all together or not at all: with one of them blocked (a
+/// folder in its place), the others of an earlier run stay as they were.
+#[test]
+fn a_failed_write_leaves_the_earlier_outputs_alone() {
+    let out = tempfile::tempdir().unwrap();
+    let sc = scenario("front-grasp.toml");
+    let run = || {
+        ikseed(&[
+            "seed",
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--out",
+            out.path().to_str().unwrap(),
+            "--map-cache",
+            cache().to_str().unwrap(),
+            "--generations",
+            "2",
+            "--quiet",
+        ])
+    };
+    std::fs::write(out.path().join("seeds.json"), "earlier").unwrap();
+    std::fs::create_dir(out.path().join("fitness.svg")).unwrap();
+    let (ok, _, stderr) = run();
+    assert!(!ok && stderr.contains("fitness.svg") && stderr.contains("folder"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(out.path().join("seeds.json")).unwrap(), "earlier");
+    assert!(!out.path().join("history.csv").exists());
+    let names: Vec<String> =
+        std::fs::read_dir(out.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert!(names.iter().all(|n| !n.contains(".tmp")), "temporary files left: {names:?}");
+    std::fs::remove_dir(out.path().join("fitness.svg")).unwrap();
+    let (ok, _, stderr) = run();
+    assert!(ok, "{stderr}");
+    assert!(std::fs::read_to_string(out.path().join("seeds.json")).unwrap().contains("ikseed-seeds-1"));
 }

@@ -161,19 +161,37 @@ struct RawFile {
     object: Vec<toml::Spanned<RawObject>>,
 }
 
+/// A serde field helper: a list of exactly `N` numbers (`toml` itself accepts a longer list for a
+/// fixed-size array and drops the rest, so `xyz = [1, 2, 3, 4]` would pass unnoticed). Use it as
+/// `#[serde(deserialize_with = "exact")]`.
+pub fn exact<'de, D: serde::Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    let n = v.len();
+    v.try_into().map_err(|_| serde::de::Error::invalid_length(n, &format!("an array of length {N}").as_str()))
+}
+
+/// [`exact`] for an optional field: `#[serde(default, deserialize_with = "exact_opt")]`.
+pub fn exact_opt<'de, D: serde::Deserializer<'de>, const N: usize>(d: D) -> Result<Option<[f64; N]>, D::Error> {
+    exact(d).map(Some)
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawObject {
     name: String,
     shape: String,
+    #[serde(default, deserialize_with = "exact_opt")]
     size: Option<[f64; 3]>,
     radius: Option<f64>,
     length: Option<f64>,
     file: Option<String>,
+    #[serde(default, deserialize_with = "exact_opt")]
     scale: Option<[f64; 3]>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     xyz: [f64; 3],
+    #[serde(default, deserialize_with = "exact_opt")]
     rpy: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact_opt")]
     quat: Option<[f64; 4]>,
 }
 

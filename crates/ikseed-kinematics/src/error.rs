@@ -82,6 +82,12 @@ pub enum ModelError {
     /// A mimic joint is itself planar, floating or fixed.
     #[error("joint '{0}' has a <mimic> but is not a revolute, continuous or prismatic joint")]
     MimicNotSingleDof(String),
+    /// A revolute or prismatic joint without a `<limit>` element (URDF requires one for them; a
+    /// reader that filled in zeros would lock the joint at 0).
+    #[error(
+        "joint '{0}' is revolute or prismatic but has no <limit> (URDF requires one with lower, upper, effort and velocity; use type=\"continuous\" for a joint without limits)"
+    )]
+    MissingLimit(String),
     /// A joint limit is NaN or its lower bound exceeds its upper bound (after intersecting with
     /// the limits a mimic joint implies).
     #[error("joint '{joint}' has invalid limits [{lower}, {upper}]")]

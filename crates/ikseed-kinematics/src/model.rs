@@ -669,6 +669,13 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
         } else {
             DVec3::X
         };
+        if matches!(kind, JointKind::Revolute | JointKind::Prismatic) {
+            // urdf-rs fills a missing <limit> with zeros; an all-zero one is as good as missing.
+            let l = &j.limit;
+            if l.lower == 0.0 && l.upper == 0.0 && l.effort == 0.0 && l.velocity == 0.0 {
+                return Err(ModelError::MissingLimit(j.name.clone()));
+            }
+        }
         let (lower, upper) = match kind {
             JointKind::Revolute | JointKind::Prismatic => (j.limit.lower, j.limit.upper),
             _ => (f64::NEG_INFINITY, f64::INFINITY),

@@ -73,6 +73,14 @@ fn malformed_urdfs_give_their_errors() {
         |e| matches!(e, ModelError::Cycle(_)),
         &["cycle"],
     );
+    // URDF requires <limit> on revolute and prismatic joints; without one the joint would be
+    // locked at 0.
+    for kind in ["revolute", "prismatic"] {
+        let body = format!(
+            r#"<link name="a"/><link name="b"/><joint name="nolimit" type="{kind}"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/></joint>"#
+        );
+        check(&body, |e| matches!(e, ModelError::MissingLimit(_)), &["'nolimit'", "<limit>"]);
+    }
     check(
         &format!("{links}{}{}", rev("j1", "a", "b", ""), rev("j2", "b", "c", r#"<mimic joint="nope"/>"#)),
         |e| matches!(e, ModelError::MimicUnknownJoint { .. }),

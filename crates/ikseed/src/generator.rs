@@ -641,6 +641,33 @@ impl SeedGenerator {
             None
         };
 
+        // An arm's joints come from its provider: a gene or a fixed value on one would be
+        // overwritten by every candidate.
+        for slot in &arms {
+            let owned = slot.provider.arm().state_variables();
+            for (i, g) in scenario.genes.iter().enumerate() {
+                if model.variable_id(&g.joint).is_ok_and(|v| owned.contains(&v)) {
+                    return Err(invalid(
+                        format!("gene[{i}] ({})", g.joint),
+                        format!(
+                            "'{}' is a joint of arm '{}', whose joints the arm-initial-guess provider chooses; genes are trunk and base variables",
+                            g.joint, slot.name
+                        ),
+                    ));
+                }
+            }
+            for name in scenario.fixed.keys() {
+                if model.variable_id(name).is_ok_and(|v| owned.contains(&v)) {
+                    return Err(invalid(
+                        format!("trunk.fixed.{name}"),
+                        format!(
+                            "'{name}' is a joint of arm '{}', whose joints the arm-initial-guess provider chooses",
+                            slot.name
+                        ),
+                    ));
+                }
+            }
+        }
         let arm_checkers = arms
             .iter()
             .map(|a| checker.as_ref().map(|c| c.restricted_to_variables(a.provider.arm().state_variables())))

@@ -11,6 +11,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use ikseed_collision::env::{exact, exact_opt};
 use serde::Deserialize;
 
 /// Errors of reading a scenario file (the semantic checks against the robot are
@@ -128,6 +129,12 @@ pub struct StepSpec {
     /// The hand targets.
     pub targets: Vec<TargetSpec>,
 }
+
+/// The largest map radius a scenario may ask for (m): the candidates within it are all scored.
+pub const MAX_RADIUS: f64 = 0.5;
+
+/// The largest GA population a scenario may ask for.
+pub const MAX_POPULATION: usize = 1_000_000;
 
 /// The perturbation of the evaluation.
 #[derive(Clone, Debug, PartialEq)]
@@ -344,7 +351,9 @@ struct RawTrunk {
 #[serde(deny_unknown_fields)]
 struct RawGene {
     joint: String,
+    #[serde(default, deserialize_with = "exact_opt")]
     range: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "exact_opt")]
     range_deg: Option<[f64; 2]>,
     #[serde(default)]
     scope: GeneScope,
@@ -386,9 +395,13 @@ struct RawTarget {
     arm: String,
     #[serde(default = "default_frame")]
     frame: TargetFrame,
+    #[serde(deserialize_with = "exact")]
     xyz: [f64; 3],
+    #[serde(default, deserialize_with = "exact_opt")]
     rpy: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact_opt")]
     rpy_deg: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact_opt")]
     quat: Option<[f64; 4]>,
 }
 
@@ -428,9 +441,23 @@ impl Scenario {
         let positive = |field: &str, x: f64| -> Result<f64, ScenarioError> {
             if x.is_finite() && x > 0.0 { Ok(x) } else { Err(invalid(field.into(), format!("{x} must be positive"))) }
         };
+        // The name becomes the default output folder (`out/<name>`): one plain path component.
+        let name = raw.name.as_str();
+        if name.is_empty() || name == "." || name == ".." || name.contains(['/', '\\', '\0']) {
+            return Err(invalid(
+                "name".into(),
+                format!("{name:?} cannot name an output folder (no path separators, not empty, '.' or '..')"),
+            ));
+        }
         positive("map.step_deg", raw.map.step_deg)?;
         positive("map.cell", raw.map.cell)?;
         positive("map.radius", raw.map.radius)?;
+        if raw.map.radius > MAX_RADIUS {
+            return Err(invalid(
+                "map.radius".into(),
+                format!("{} m is beyond {MAX_RADIUS} m (every sample within it is scored)", raw.map.radius),
+            ));
+        }
         positive("goodness.d_max", raw.goodness.d_max)?;
         positive("goodness.w", raw.goodness.w)?;
 
@@ -452,7 +479,10 @@ impl Scenario {
                 (None, Some(r)) => [r[0].to_radians(), r[1].to_radians()],
                 _ => return Err(invalid(field, "give exactly one of `range` (rad or m) and `range_deg`".into())),
             };
-            if !(range[0].is_finite() && range[1].is_finite()) || range[0] >= range[1] {
+            if !(range[0].is_finite() && range[1].is_finite()) {
+                return Err(invalid(format!("{field}.range"), format!("[{}, {}] is not finite", range[0], range[1])));
+            }
+            if range[0] >= range[1] {
                 return Err(invalid(
                     format!("{field}.range"),
                     format!(
@@ -511,12 +541,14 @@ impl Scenario {
             if s.online.is_empty() {
                 return Err(invalid(format!("step[{i}].online"), "name the variables IK may move online".into()));
             }
-            steps.push(StepSpec {
-                name: s.name.clone().unwrap_or_else(|| format!("step {i}")),
-                seed: s.seed,
-                online: s.online.clone(),
-                targets,
-            });
+            let name = s.name.clone().unwrap_or_else(|| format!("step {i}"));
+            if let Some(other) = steps.iter().position(|x: &StepSpec| x.name == name) {
+                return Err(invalid(
+                    format!("step[{i}].name"),
+                    format!("'{name}' is the name of step[{other}] too (genes and outputs are named after steps)"),
+                ));
+            }
+            steps.push(StepSpec { name, seed: s.seed, online: s.online.clone(), targets });
         }
         if !steps.iter().any(|s| s.seed) {
             return Err(invalid("step".into(), "no step has seed = true: there is nothing to generate".into()));
@@ -530,6 +562,18 @@ impl Scenario {
                 ),
             ));
         }
+        if raw.ga.population > MAX_POPULATION {
+            return Err(invalid(
+                "ga.population".into(),
+                format!("{} is beyond the largest population, {MAX_POPULATION}", raw.ga.population),
+            ));
+        }
+        if raw.ga.stall_generations == Some(0) {
+            return Err(invalid(
+                "ga.stall_generations".into(),
+                "must be at least 1 (leave it out to run every generation)".into(),
+            ));
+        }
         let perturbation = match &raw.perturbation {
             None => None,
             Some(p) => {
@@ -538,6 +582,18 @@ impl Scenario {
                 }
                 if !(p.rotation_deg.is_finite() && p.rotation_deg >= 0.0) {
                     return Err(invalid("perturbation.rotation_deg".into(), "must be >= 0".into()));
+                }
+                for (i, arm) in p.arms.iter().enumerate() {
+                    if !steps.iter().any(|s| s.targets.iter().any(|t| t.arm == *arm)) {
+                        let mut arms: Vec<&str> =
+                            steps.iter().flat_map(|s| s.targets.iter().map(|t| t.arm.as_str())).collect();
+                        arms.sort_unstable();
+                        arms.dedup();
+                        return Err(invalid(
+                            format!("perturbation.arms[{i}]"),
+                            format!("no target is for arm '{arm}' (the targets' arms: {arms:?})"),
+                        ));
+                    }
                 }
                 Some(PerturbationSpec {
                     position: p.position,
@@ -651,6 +707,23 @@ rpy_deg = [0.0, 90.0, 0.0]
                 "at most one",
             ),
             (MINIMAL.replace("[[gene]]", "[trunk]\nfixed = { base_y_joint = 0.0 }\n[[gene]]"), "also in trunk.fixed"),
+            // Extra elements of a fixed-size list are an error, not dropped.
+            (MINIMAL.replace("xyz = [0.5, 0.0, 0.8]", "xyz = [0.5, 0.0, 0.8, 9.0]"), "invalid length 4"),
+            (MINIMAL.replace("range = [-1.0, 1.0]", "range = [-1.0, 0.0, 1.0]"), "invalid length 3"),
+            (MINIMAL.replace("rpy_deg = [0.0, 90.0, 0.0]", "rpy_deg = [0.0, 90.0, 0.0, 90.0]"), "invalid length 4"),
+            (MINIMAL.replace("range = [-1.0, 1.0]", "range = [-inf, 1.0]"), "is not finite"),
+            (MINIMAL.replace("name = \"t\"", "name = \"../../evil\""), "cannot name an output folder"),
+            (MINIMAL.replace("name = \"t\"", "name = \"\""), "cannot name an output folder"),
+            (MINIMAL.replace("[[step]]", "[map]\nradius = 1000.0\n[[step]]"), "map.radius"),
+            (MINIMAL.replace("[[step]]", "[ga]\npopulation = 1000000000000\n[[step]]"), "ga.population"),
+            (MINIMAL.replace("[[step]]", "[ga]\nstall_generations = 0\n[[step]]"), "ga.stall_generations"),
+            (
+                format!(
+                    "{MINIMAL}[[step]]\nname = \"step 0\"\nonline = [\"arm:right\"]\n[[step.target]]\narm = \"right\"\nxyz = [0.5, 0.0, 0.8]\n"
+                ),
+                "step[1].name",
+            ),
+            (format!("{MINIMAL}[perturbation]\nposition = 0.01\narms = [\"lefty\"]\n"), "perturbation.arms[0]"),
         ];
         for (text, want) in cases {
             let e = parse(&text).unwrap_err().to_string();

@@ -260,6 +260,20 @@ fn bad_scenarios_are_rejected_before_the_ga() {
         |t| t.replace("online = [\"waist_y_joint\", \"waist_p_joint\", \"arm:right\"]", "online = [\"neck_y_joint\"]"),
         "no online variable moves",
     );
+    // The provider chooses the arm's joints: a gene or a fixed value on one would be overwritten.
+    bad(
+        |t| {
+            t.replace(
+                "joint = \"base_y_joint\"\nrange = [-1.0, 1.0]",
+                "joint = \"r_elbow_joint\"\nrange = [-1.0, -0.5]",
+            )
+        },
+        "is a joint of arm 'right'",
+    );
+    bad(
+        |t| t.replace("waist_r_joint = 0.0 }", "waist_r_joint = 0.0, r_elbow_joint = -1.0 }"),
+        "trunk.fixed.r_elbow_joint",
+    );
     let _ = Path::new("");
 }
 

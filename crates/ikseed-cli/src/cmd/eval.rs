@@ -11,8 +11,9 @@ use ikseed::plot::{Plot, Series};
 use ikseed::{GeneratorOptions, Scenario};
 use indicatif::ProgressBar;
 
-use crate::cmd::seed::{compile, rayon_pool};
-use crate::io::write_atomic;
+use crate::cmd::rayon_pool;
+use crate::cmd::seed::compile;
+use crate::io::write_all_atomic;
 
 /// Evaluate seeds as the paper does: perturb the scenario's targets, solve IK step by step from
 /// each seed, and report the success ratio per time step, in total and for whole trajectories,
@@ -85,6 +86,16 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
                 .push(x.parse::<usize>().with_context(|| format!("--generations: '{x}' is not a number or 'best'"))?),
         }
     }
+    for g in &snaps {
+        anyhow::ensure!(
+            *g <= scenario.generations,
+            "--generations: generation {g} is past the scenario's last, {} (ga.generations in {})",
+            scenario.generations,
+            args.scenario.display()
+        );
+    }
+    anyhow::ensure!(args.local_iters >= 1, "--local-iters must be at least 1");
+    anyhow::ensure!(args.full_iters >= 1, "--full-iters must be at least 1");
     let modes: Vec<IkMode> = match args.mode.as_str() {
         "local" => vec![IkMode::Local { max_iterations: args.local_iters }],
         "full" => vec![IkMode::Full { max_iterations: args.full_iters }],
@@ -139,9 +150,12 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         reports.push(report);
     }
     let md = markdown(&reports, ga_s, args);
-    write_atomic(&out.join("results.md"), md.as_bytes())?;
-    write_atomic(&out.join("results.json"), serde_json::to_string_pretty(&json(&reports))?.as_bytes())?;
-    write_atomic(&out.join("success-vs-fitness.svg"), plot(&reports).to_svg().as_bytes())?;
+    // All three or none: a failure leaves an earlier evaluation's outputs as they were.
+    write_all_atomic(&[
+        (out.join("results.md"), md.clone().into_bytes()),
+        (out.join("results.json"), serde_json::to_string_pretty(&json(&reports))?.into_bytes()),
+        (out.join("success-vs-fitness.svg"), plot(&reports).to_svg().into_bytes()),
+    ])?;
     print!("{md}");
     println!("wrote {}/results.md, results.json, success-vs-fitness.svg", out.display());
     Ok(())

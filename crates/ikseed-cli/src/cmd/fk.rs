@@ -3,7 +3,7 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use ikseed::kinematics::math::pose_to_xyz_quat;
 use ikseed::kinematics::{Chain, Model};
@@ -66,8 +66,16 @@ pub fn fk_csv(model: &Model, links: &[String], table: &Table) -> Result<String> 
     out.push_str(&cols.join(","));
     out.push('\n');
     let mut q = model.zero_configuration();
-    for row in &table.rows {
+    for (r, row) in table.rows.iter().enumerate() {
         for (v, &x) in vars.iter().zip(row) {
+            if !x.is_finite() {
+                bail!(
+                    "{}: row {}: variable '{}' is {x} (every value must be finite)",
+                    table.path.display(),
+                    r + 1,
+                    model.variable(*v).name
+                );
+            }
             q[v.index()] = x;
         }
         let cells: Vec<String> = chains.iter().flat_map(|c| pose_to_xyz_quat(&c.fk(&q)).into_iter().map(num)).collect();

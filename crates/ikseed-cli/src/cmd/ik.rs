@@ -186,12 +186,7 @@ fn run_batch(args: BatchArgs) -> Result<()> {
     let lines = data_lines(&text);
     let batch = prepare(&model, &args, &table, &lines)?;
 
-    let mut pool = ikseed::ik::rayon::ThreadPoolBuilder::new();
-    if let Some(n) = args.threads {
-        anyhow::ensure!(n >= 1, "--threads must be at least 1");
-        pool = pool.num_threads(n);
-    }
-    let pool = pool.build().context("cannot start the worker threads")?;
+    let pool = crate::cmd::rayon_pool(args.threads)?;
     let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(batch.seeds.len() as u64) };
     bar.set_style(
         ProgressStyle::with_template("{spinner} ik batch [{bar:40}] {pos}/{len} targets, {elapsed} (eta {eta})")
@@ -272,7 +267,10 @@ fn prepare(model: &Model, args: &BatchArgs, table: &Table, lines: &[usize]) -> R
         max_iterations: args.max_iters,
         timeout: match args.timeout_ms {
             None => None,
-            Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t * 1e-3)),
+            Some(t) if t.is_finite() && t > 0.0 => match Duration::try_from_secs_f64(t * 1e-3) {
+                Ok(d) => Some(d),
+                Err(_) => bail!("--timeout-ms {t} is too large (leave it out for no time limit)"),
+            },
             Some(t) => bail!("--timeout-ms must be a positive number of milliseconds, got {t}"),
         },
         restarts: args.restarts == Switch::On,

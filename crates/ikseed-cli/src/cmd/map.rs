@@ -183,6 +183,11 @@ fn build(a: BuildArgs) -> Result<()> {
     if !(a.memory_gib.is_finite() && a.memory_gib > 0.0) {
         bail!("--memory-gib {} is not a positive size", a.memory_gib);
     }
+    for (flag, v) in [("--step-deg", a.step_deg), ("--step-mm", a.step_mm), ("--cell", a.cell)] {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("{flag} must be a positive number, got {v}");
+        }
+    }
     let model = load_robot(&a.robot, a.virtual_base)?;
     let desc = resolve_arm(&a.robot, &a.arm, a.arms.as_deref(), a.arm_name.as_deref())?;
     let arm = Arm::new(&model, &desc)?;
@@ -216,11 +221,7 @@ fn build(a: BuildArgs) -> Result<()> {
         })
     };
     let report = match a.threads {
-        Some(n) => ikseed::reach::rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .context("cannot start the worker threads")?
-            .install(run),
+        Some(_) => crate::cmd::rayon_pool(a.threads)?.install(run),
         None => run(),
     }?;
     bar.finish_and_clear();
@@ -311,6 +312,10 @@ pub fn info(file: &Path, verify: bool) -> Result<String> {
 
 /// The CSV of `ikseed map query`.
 pub fn query(a: &QueryArgs) -> Result<String> {
+    let max = ikseed::scenario::MAX_RADIUS;
+    if !(a.radius.is_finite() && (0.0..=max).contains(&a.radius)) {
+        bail!("--radius must be from 0 to {max} m, got {}", a.radius);
+    }
     let model: Model = load_robot(&a.robot, a.virtual_base)?;
     let map = ReachabilityMap::open(&a.file)?;
     let desc = ArmDescription::from_toml(&map.header().arm_toml)
@@ -412,6 +417,11 @@ mod tests {
         let panda = seednoid_dir().join("../panda/panda.urdf");
         let e = query(&QueryArgs { robot: panda, ..args.clone() }).unwrap_err();
         assert!(format!("{e:#}").contains("no link 'body_link'"), "{e:#}");
+        // A radius that is negative, not a number or absurd is an error, not an empty answer.
+        for radius in [-1.0, f64::NAN, f64::INFINITY, 1e20] {
+            let e = query(&QueryArgs { radius, ..args.clone() }).unwrap_err();
+            assert!(format!("{e:#}").contains("--radius"), "{radius}: {e:#}");
+        }
     }
 
     #[test]

@@ -6,3 +6,17 @@ pub mod fk;
 pub mod ik;
 pub mod map;
 pub mod seed;
+
+/// The most worker threads a command accepts: far beyond any machine's cores, far below what
+/// would take the system down.
+pub const MAX_THREADS: usize = 1024;
+
+/// A rayon pool with `threads` workers (all cores when `None`), for `--threads`.
+pub fn rayon_pool(threads: Option<usize>) -> anyhow::Result<ikseed::ga::rayon::ThreadPool> {
+    let mut b = ikseed::ga::rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        anyhow::ensure!((1..=MAX_THREADS).contains(&n), "--threads must be from 1 to {MAX_THREADS}, got {n}");
+        b = b.num_threads(n);
+    }
+    anyhow::Context::context(b.build(), "cannot start the worker threads")
+}

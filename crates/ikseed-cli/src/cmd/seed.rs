@@ -5,14 +5,14 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use ikseed::generator::{SetupEvent, StepOutcome};
 use ikseed::plot::{Plot, Series};
 use ikseed::{GeneratorOptions, Scenario, SeedGenerator, SeedRun, Seeds};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::io::write_atomic;
+use crate::io::write_all_atomic;
 
 /// Generate IK seeds for a scenario: a genetic algorithm over the trunk and mobile-base joints
 /// that maximises the minimum goodness over all targets, avoiding collisions.
@@ -54,18 +54,8 @@ pub struct SeedArgs {
 
 /// Runs `ikseed seed`.
 pub fn run(args: SeedArgs) -> Result<()> {
-    let pool = rayon_pool(args.threads)?;
+    let pool = crate::cmd::rayon_pool(args.threads)?;
     pool.install(|| run_in_pool(&args))
-}
-
-/// A rayon pool with `threads` workers (all cores when `None`).
-pub fn rayon_pool(threads: Option<usize>) -> Result<ikseed::ga::rayon::ThreadPool> {
-    let mut b = ikseed::ga::rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        anyhow::ensure!(n >= 1, "--threads must be at least 1");
-        b = b.num_threads(n);
-    }
-    b.build().context("cannot start the worker threads")
 }
 
 /// Compiles a scenario with progress reporting on stderr (map builds can take a while).
@@ -223,12 +213,11 @@ pub fn seeds_document(generator: &SeedGenerator, run: &SeedRun) -> serde_json::V
 
 fn write_outputs(generator: &SeedGenerator, run: &SeedRun, out: &Path) -> Result<()> {
     let doc = seeds_document(generator, run);
-    write_atomic(&out.join("seeds.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    let seeds = serde_json::to_string_pretty(&doc)?;
     let mut csv = String::from("generation,best_fitness\n");
     for (g, f) in run.history.iter().enumerate() {
         writeln!(csv, "{g},{f:?}").expect("String");
     }
-    write_atomic(&out.join("history.csv"), csv.as_bytes())?;
     let plot = Plot {
         title: format!("{}: best fitness per generation", generator.scenario().name),
         x_label: "generation".into(),
@@ -247,8 +236,12 @@ fn write_outputs(generator: &SeedGenerator, run: &SeedRun, out: &Path) -> Result
             .collect(),
         y_from_zero: true,
     };
-    write_atomic(&out.join("fitness.svg"), plot.to_svg().as_bytes())?;
-    Ok(())
+    // All three or none: a failure leaves an earlier run's outputs as they were.
+    write_all_atomic(&[
+        (out.join("seeds.json"), seeds.into_bytes()),
+        (out.join("history.csv"), csv.into_bytes()),
+        (out.join("fitness.svg"), plot.to_svg().into_bytes()),
+    ])
 }
 
 fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, out: &Path) -> String {
