@@ -146,6 +146,16 @@ impl Environment {
     }
 }
 
+impl EnvObject {
+    /// One object from its TOML table (the keys of an `[[object]]` entry of an environment
+    /// file), for formats that embed objects, such as scenarios. The error says what is wrong
+    /// with it, for the caller to place.
+    pub fn from_toml_table(table: &toml::Table) -> Result<EnvObject, String> {
+        let raw: RawObject = table.clone().try_into().map_err(|e: toml::de::Error| e.message().to_string())?;
+        raw.to_object().map_err(|m| format!("object '{}': {m}", raw.name))
+    }
+}
+
 /// `line L, column C: ` of a byte offset.
 fn position(text: &str, offset: usize) -> String {
     let before = &text[..offset.min(text.len())];
@@ -236,6 +246,20 @@ impl RawObject {
         let finite = |v: &[f64], key: &str| {
             if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(format!("'{key}' is not finite")) }
         };
+        // Sizes as the shape layer needs them, named here by their key.
+        let sizes = [
+            ("size", o.size.map(|v| v.to_vec())),
+            ("radius", o.radius.map(|r| vec![r])),
+            ("length", o.length.map(|l| vec![l])),
+            ("scale", o.scale.map(|v| v.to_vec())),
+        ];
+        for (key, v) in sizes {
+            if let Some(v) = v
+                && !v.iter().all(|x| x.is_finite() && *x >= 0.0)
+            {
+                return Err(format!("'{key}' = {v:?} must be finite and not negative"));
+            }
+        }
         finite(&o.xyz, "xyz")?;
         let pose = match (o.rpy, o.quat) {
             (Some(_), Some(_)) => return Err("give 'rpy' or 'quat', not both".into()),

@@ -532,7 +532,8 @@ impl SeedGenerator {
                 let known: Vec<&str> = arms_file.arms.iter().map(|a| a.name.as_str()).collect();
                 invalid(field.to_string(), format!("no arm '{name}' in {} (arms: {known:?})", scenario.arms.display()))
             })?;
-            let arm = Arm::new(&model, desc)?;
+            let arm = Arm::new(&model, desc)
+                .map_err(|e| invalid(format!("robot.arms ({})", scenario.arms.display()), e.to_string()))?;
             let map = open_or_build_map(&arm, &scenario, &cache, events)?;
             let base_chain = Chain::new(&model, model.root(), arm.base_link())?;
             let provider = ArmInitialGuessProvider::new(arm, map)?;

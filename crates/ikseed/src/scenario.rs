@@ -365,7 +365,7 @@ struct RawCollision {
     #[serde(default = "default_true")]
     enabled: bool,
     #[serde(default, rename = "object")]
-    objects: Vec<toml::Table>,
+    objects: Vec<toml::Spanned<toml::Table>>,
 }
 
 impl Default for RawCollision {
@@ -604,11 +604,25 @@ impl Scenario {
             }
         };
         let mut environment_toml = String::new();
+        // Each object checked here, where its place in the file is known.
+        let mut names: Vec<String> = Vec::new();
+        for (i, o) in raw.collision.objects.iter().enumerate() {
+            let line = text[..o.span().start.min(text.len())].matches('\n').count() + 1;
+            let field = format!("collision.object[{i}]");
+            let obj = ikseed_collision::env::EnvObject::from_toml_table(o.get_ref())
+                .map_err(|m| invalid(field.clone(), format!("line {line}: {m}")))?;
+            if names.contains(&obj.name) {
+                return Err(invalid(field, format!("line {line}: the object name '{}' is used twice", obj.name)));
+            }
+            names.push(obj.name);
+        }
         if !raw.collision.objects.is_empty() {
             let mut t = toml::Table::new();
             t.insert(
                 "object".into(),
-                toml::Value::Array(raw.collision.objects.iter().cloned().map(toml::Value::Table).collect()),
+                toml::Value::Array(
+                    raw.collision.objects.iter().map(|o| toml::Value::Table(o.get_ref().clone())).collect(),
+                ),
             );
             environment_toml = toml::to_string(&t).map_err(|e| invalid("collision.object".into(), e.to_string()))?;
         }
@@ -724,6 +738,28 @@ rpy_deg = [0.0, 90.0, 0.0]
                 "step[1].name",
             ),
             (format!("{MINIMAL}[perturbation]\nposition = 0.01\narms = [\"lefty\"]\n"), "perturbation.arms[0]"),
+            // Collision objects are checked where they are written.
+            (
+                MINIMAL.replace(
+                    "[[step]]",
+                    "[[collision.object]]\nname = \"t\"\nshape = \"box\"\nsize = [-1.0, 1.0, 1.0]\n[[step]]",
+                ),
+                "collision.object[0]: line 9: object 't': 'size'",
+            ),
+            (
+                MINIMAL.replace(
+                    "[[step]]",
+                    "[[collision.object]]\nname = \"t\"\nshape = \"ball\"\n[[collision.object]]\nname = \"t\"\nshape = \"box\"\nsize = [1.0, 1.0, 1.0]\n[[step]]",
+                ),
+                "unknown shape 'ball'",
+            ),
+            (
+                MINIMAL.replace(
+                    "[[step]]",
+                    "[[collision.object]]\nname = \"t\"\nshape = \"sphere\"\nradius = 0.1\n[[collision.object]]\nname = \"t\"\nshape = \"sphere\"\nradius = 0.2\n[[step]]",
+                ),
+                "collision.object[1]: line 13: the object name 't' is used twice",
+            ),
         ];
         for (text, want) in cases {
             let e = parse(&text).unwrap_err().to_string();

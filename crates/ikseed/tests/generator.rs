@@ -274,6 +274,13 @@ fn bad_scenarios_are_rejected_before_the_ga() {
         |t| t.replace("waist_r_joint = 0.0 }", "waist_r_joint = 0.0, r_elbow_joint = -1.0 }"),
         "trunk.fixed.r_elbow_joint",
     );
+    // An arms file that does not fit the robot: the error names that file.
+    let dir = tempfile::tempdir().unwrap();
+    let arms = dir.path().join("my-arms.toml");
+    let text = std::fs::read_to_string(data().join("robots/seednoid/arms.toml")).unwrap();
+    std::fs::write(&arms, text.replacen("base_link = \"body_link\"", "base_link = \"bdy_link\"", 1)).unwrap();
+    let arms_line = format!("arms = \"{}\"", arms.display());
+    bad(move |t| t.replace("arms = \"../robots/seednoid/arms.toml\"", &arms_line), "my-arms.toml");
     let _ = Path::new("");
 }
 

@@ -190,7 +190,14 @@ fn build(a: BuildArgs) -> Result<()> {
     }
     let model = load_robot(&a.robot, a.virtual_base)?;
     let desc = resolve_arm(&a.robot, &a.arm, a.arms.as_deref(), a.arm_name.as_deref())?;
-    let arm = Arm::new(&model, &desc)?;
+    let arm = Arm::new(&model, &desc).with_context(|| {
+        let file = match (&a.arms, Path::new(&a.arm).is_file()) {
+            (_, true) => PathBuf::from(&a.arm),
+            (Some(f), _) => f.clone(),
+            (None, _) => a.robot.parent().unwrap_or(Path::new("")).join("arms.toml"),
+        };
+        format!("the arm '{}' of {} does not fit {}", desc.name, file.display(), a.robot.display())
+    })?;
     let options = BuildOptions {
         step_rad: a.step_deg.to_radians(),
         step_m: a.step_mm / 1000.0,
