@@ -257,7 +257,8 @@ impl RawObject {
             if let Some(v) = v
                 && !v.iter().all(|x| x.is_finite() && *x >= 0.0)
             {
-                return Err(format!("'{key}' = {v:?} must be finite and not negative"));
+                let shown = if v.len() == 1 { format!("{}", v[0]) } else { format!("{v:?}") };
+                return Err(format!("'{key}' = {shown} must be finite and not negative"));
             }
         }
         finite(&o.xyz, "xyz")?;
