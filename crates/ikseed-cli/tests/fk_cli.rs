@@ -1,7 +1,7 @@
 //! `ikseed fk`: full-precision output that matches the library's FK to the bit, and clear errors
 //! for unknown joints and links.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 mod common;
 
 use common::ikseed;
@@ -11,6 +11,11 @@ use ikseed::kinematics::{Chain, LoadOptions, Model};
 
 fn seednoid() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/robots/seednoid/seednoid.urdf")
+}
+
+/// `ikseed fk --robot ROBOT --links LINKS --joints JOINTS`: (success, stdout, stderr).
+fn fk(robot: &Path, links: &str, joints: &Path) -> (bool, String, String) {
+    ikseed(&["fk", "--robot", robot.to_str().unwrap(), "--links", links, "--joints", joints.to_str().unwrap()])
 }
 
 #[test]
@@ -23,15 +28,7 @@ fn fk_prints_every_link_at_full_precision() {
     )
     .unwrap();
     let robot = seednoid();
-    let (ok, stdout, stderr) = ikseed(&[
-        "fk",
-        "--robot",
-        robot.to_str().unwrap(),
-        "--links",
-        "r_hand_link,body_link,l_eef_grasp_link",
-        "--joints",
-        joints.to_str().unwrap(),
-    ]);
+    let (ok, stdout, stderr) = fk(&robot, "r_hand_link,body_link,l_eef_grasp_link", &joints);
     assert!(ok, "{stderr}");
     let lines: Vec<&str> = stdout.lines().collect();
     assert_eq!(lines.len(), 4);
@@ -59,59 +56,25 @@ fn fk_names_unknown_joints_links_and_files() {
     let robot = seednoid();
     let bad_joint = dir.path().join("bad.csv");
     std::fs::write(&bad_joint, "r_elbow,ankle_joint\n0,0\n").unwrap();
-    let (ok, _, stderr) = ikseed(&[
-        "fk",
-        "--robot",
-        robot.to_str().unwrap(),
-        "--links",
-        "r_hand_link",
-        "--joints",
-        bad_joint.to_str().unwrap(),
-    ]);
+    let (ok, _, stderr) = fk(&robot, "r_hand_link", &bad_joint);
     assert!(!ok && stderr.contains("'r_elbow'") && stderr.contains("bad.csv"), "{stderr}");
     let mimic = dir.path().join("mimic.csv");
     std::fs::write(&mimic, "ankle_joint_mimic\n0\n").unwrap();
-    let (ok, _, stderr) = ikseed(&[
-        "fk",
-        "--robot",
-        robot.to_str().unwrap(),
-        "--links",
-        "r_hand_link",
-        "--joints",
-        mimic.to_str().unwrap(),
-    ]);
+    let (ok, _, stderr) = fk(&robot, "r_hand_link", &mimic);
     assert!(!ok && stderr.contains("mimic"), "{stderr}");
     let good = dir.path().join("good.csv");
     std::fs::write(&good, "ankle_joint\n0\n").unwrap();
-    let (ok, _, stderr) =
-        ikseed(&["fk", "--robot", robot.to_str().unwrap(), "--links", "r_hand", "--joints", good.to_str().unwrap()]);
+    let (ok, _, stderr) = fk(&robot, "r_hand", &good);
     assert!(!ok && stderr.contains("no link 'r_hand'"), "{stderr}");
-    let (ok, _, stderr) =
-        ikseed(&["fk", "--robot", "/no/robot.urdf", "--links", "r_hand_link", "--joints", good.to_str().unwrap()]);
+    let (ok, _, stderr) = fk(Path::new("/no/robot.urdf"), "r_hand_link", &good);
     assert!(!ok && stderr.contains("/no/robot.urdf"), "{stderr}");
     let ragged = dir.path().join("ragged.csv");
     std::fs::write(&ragged, "ankle_joint,knee_joint\n0\n").unwrap();
-    let (ok, _, stderr) = ikseed(&[
-        "fk",
-        "--robot",
-        robot.to_str().unwrap(),
-        "--links",
-        "r_hand_link",
-        "--joints",
-        ragged.to_str().unwrap(),
-    ]);
+    let (ok, _, stderr) = fk(&robot, "r_hand_link", &ragged);
     assert!(!ok && stderr.contains("line 2"), "{stderr}");
     // A value that is not finite is named, not turned into a row of NaN poses.
     let nan = dir.path().join("nan.csv");
     std::fs::write(&nan, "ankle_joint,r_elbow_joint\n0,0\n0,nan\n").unwrap();
-    let (ok, _, stderr) = ikseed(&[
-        "fk",
-        "--robot",
-        robot.to_str().unwrap(),
-        "--links",
-        "r_hand_link",
-        "--joints",
-        nan.to_str().unwrap(),
-    ]);
+    let (ok, _, stderr) = fk(&robot, "r_hand_link", &nan);
     assert!(!ok && stderr.contains("nan.csv: row 2: variable 'r_elbow_joint' is NaN"), "{stderr}");
 }

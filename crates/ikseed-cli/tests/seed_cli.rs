@@ -1,7 +1,7 @@
 //! `ikseed seed` and `ikseed eval` on a bundled scenario, as a user runs them: the outputs are
 //! written and well formed, and bad input is named.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 mod common;
 
 use common::ikseed;
@@ -14,24 +14,21 @@ fn cache() -> PathBuf {
     PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ikseed-cli-maps")
 }
 
+/// `ikseed seed` on a bundled scenario into `out` with this test suite's map cache, quietly, for
+/// `generations` generations and any `extra` flags: (success, stdout, stderr).
+fn seed(name: &str, out: &Path, generations: &str, extra: &[&str]) -> (bool, String, String) {
+    let sc = scenario(name);
+    let mut args = vec!["seed", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    let cache = cache();
+    args.extend(["--map-cache", cache.to_str().unwrap(), "--generations", generations, "--quiet"]);
+    args.extend(extra);
+    ikseed(&args)
+}
+
 #[test]
 fn seed_writes_seeds_history_and_plot() {
     let out = tempfile::tempdir().unwrap();
-    let sc = scenario("front-grasp.toml");
-    let (ok, stdout, stderr) = ikseed(&[
-        "seed",
-        "--scenario",
-        sc.to_str().unwrap(),
-        "--out",
-        out.path().to_str().unwrap(),
-        "--map-cache",
-        cache().to_str().unwrap(),
-        "--generations",
-        "12",
-        "--threads",
-        "2",
-        "--quiet",
-    ]);
+    let (ok, stdout, stderr) = seed("front-grasp.toml", out.path(), "12", &["--threads", "2"]);
     assert!(ok, "{stderr}");
     assert!(stdout.contains("scenario 'front-grasp': best fitness"), "{stdout}");
     let doc: serde_json::Value =
@@ -52,22 +49,8 @@ fn seed_writes_seeds_history_and_plot() {
     assert!(svg.starts_with("<svg") && svg.contains("polyline"));
     // Same seed, same output (on another thread count, and without the candidate-list cache).
     let out2 = tempfile::tempdir().unwrap();
-    let (ok, _, stderr) = ikseed(&[
-        "seed",
-        "--scenario",
-        sc.to_str().unwrap(),
-        "--out",
-        out2.path().to_str().unwrap(),
-        "--map-cache",
-        cache().to_str().unwrap(),
-        "--generations",
-        "12",
-        "--threads",
-        "1",
-        "--candidate-cache-mib",
-        "0",
-        "--quiet",
-    ]);
+    let (ok, _, stderr) =
+        seed("front-grasp.toml", out2.path(), "12", &["--threads", "1", "--candidate-cache-mib", "0"]);
     assert!(ok, "{stderr}");
     assert_eq!(
         std::fs::read_to_string(out.path().join("seeds.json")).unwrap(),
@@ -118,21 +101,7 @@ fn eval_writes_tables_and_bad_input_is_named() {
 #[test]
 fn a_failed_write_leaves_the_earlier_outputs_alone() {
     let out = tempfile::tempdir().unwrap();
-    let sc = scenario("front-grasp.toml");
-    let run = || {
-        ikseed(&[
-            "seed",
-            "--scenario",
-            sc.to_str().unwrap(),
-            "--out",
-            out.path().to_str().unwrap(),
-            "--map-cache",
-            cache().to_str().unwrap(),
-            "--generations",
-            "2",
-            "--quiet",
-        ])
-    };
+    let run = || seed("front-grasp.toml", out.path(), "2", &[]);
     std::fs::write(out.path().join("seeds.json"), "earlier").unwrap();
     std::fs::create_dir(out.path().join("fitness.svg")).unwrap();
     let (ok, _, stderr) = run();

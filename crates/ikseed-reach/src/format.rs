@@ -47,6 +47,37 @@ pub fn cell_key(c: [i64; 3]) -> Option<u64> {
     Some((b(c[2]) << 42) | (b(c[1]) << 21) | b(c[0]))
 }
 
+/// Recomputes, in place, every checksum of a map file's bytes that its offsets allow: each
+/// block's CRC in the directory, the directory CRC and the header CRC. For tests of damage
+/// behind valid checksums (what a faulty writer, not storage, would leave): after an edit the
+/// file then passes the checksums and meets the structural checks behind them. Offsets that do
+/// not fit the bytes are left alone, and so is everything else.
+pub fn recompute_checksums(b: &mut [u8]) {
+    let u32_at =
+        |b: &[u8], i: usize| b.get(i..i + 4).map(|s| u32::from_le_bytes(s.try_into().expect("4 bytes")) as usize);
+    let u64_at = |b: &[u8], i: usize| {
+        b.get(i..i + 8).and_then(|s| usize::try_from(u64::from_le_bytes(s.try_into().expect("8 bytes"))).ok())
+    };
+    let Some(h) = u32_at(b, 12).filter(|&h| (268..=b.len()).contains(&h)) else { return };
+    if let (Some(dir), Some(data)) = (u64_at(b, 48), u64_at(b, 56))
+        && dir <= data
+        && data <= b.len()
+        && (data - dir) % DIR_ENTRY == 0
+    {
+        for e in (dir..data).step_by(DIR_ENTRY) {
+            let (Some(off), Some(len)) = (u64_at(b, e + 8), u32_at(b, e + 16)) else { continue };
+            if off.checked_add(len).is_some_and(|end| end <= b.len()) {
+                let crc = crc32fast::hash(&b[off..off + len]);
+                b[e + 24..e + 28].copy_from_slice(&crc.to_le_bytes());
+            }
+        }
+        let crc = crc32fast::hash(&b[dir..data]);
+        b[64..68].copy_from_slice(&crc.to_le_bytes());
+    }
+    let crc = crc32fast::hash(&b[..h - 4]);
+    b[h - 4..h].copy_from_slice(&crc.to_le_bytes());
+}
+
 /// The cell coordinates of a directory key (`None` for a key with bits above bit 62).
 #[inline]
 pub fn key_cell(key: u64) -> Option<[i32; 3]> {

@@ -269,31 +269,6 @@ fn open_reads_only_the_header_and_directory() {
     assert!(matches!(map.verify().unwrap_err(), MapError::Checksum { section: Section::Block, .. }));
 }
 
-/// Recomputes every checksum of a (damaged) map where its offsets allow, so that the damage
-/// reaches the structural checks behind them.
-fn fix_checksums(b: &mut [u8]) {
-    let u32_at = |b: &[u8], i: usize| u32::from_le_bytes(b[i..i + 4].try_into().unwrap()) as usize;
-    let u64_at = |b: &[u8], i: usize| u64::from_le_bytes(b[i..i + 8].try_into().unwrap()) as usize;
-    let h = u32_at(b, 12);
-    if h < 268 || h > b.len() {
-        return;
-    }
-    let (dir, data) = (u64_at(b, 48), u64_at(b, 56));
-    if dir <= data && data <= b.len() && (data - dir) % DIR_ENTRY == 0 {
-        for e in (dir..data).step_by(DIR_ENTRY) {
-            let (off, len) = (u64_at(b, e + 8), u32_at(b, e + 16));
-            if off.checked_add(len).is_some_and(|end| end <= b.len()) {
-                let crc = crc32fast::hash(&b[off..off + len]);
-                b[e + 24..e + 28].copy_from_slice(&crc.to_le_bytes());
-            }
-        }
-        let crc = crc32fast::hash(&b[dir..data]);
-        b[64..68].copy_from_slice(&crc.to_le_bytes());
-    }
-    let crc = crc32fast::hash(&b[..h - 4]);
-    b[h - 4..h].copy_from_slice(&crc.to_le_bytes());
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(512))]
 
@@ -312,7 +287,7 @@ proptest! {
             let i = 12 + pos % (span - 12);
             b[i] = val;
         }
-        fix_checksums(&mut b);
+        ikseed_reach::format::recompute_checksums(&mut b);
         if let Ok(map) = ReachabilityMap::from_bytes(b) {
             let _ = map.verify();
             let kin = map.kinematics();

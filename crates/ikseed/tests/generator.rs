@@ -360,23 +360,6 @@ fn a_damaged_cached_map_is_rebuilt_at_setup() {
     assert_eq!(g.run(&mut |_, _| {}).unwrap().ga, want.ga);
 }
 
-/// Recomputes a map's checksums (block, directory, header) after an edit, as a faulty writer
-/// would leave them: the damage then reaches the structural checks behind the checksums.
-fn fix_checksums(b: &mut [u8]) {
-    let u32_at = |b: &[u8], i: usize| u32::from_le_bytes(b[i..i + 4].try_into().unwrap()) as usize;
-    let u64_at = |b: &[u8], i: usize| u64::from_le_bytes(b[i..i + 8].try_into().unwrap()) as usize;
-    let (h, dir, data) = (u32_at(b, 12), u64_at(b, 48), u64_at(b, 56));
-    for e in (dir..data).step_by(32) {
-        let (off, len) = (u64_at(b, e + 8), u32_at(b, e + 16));
-        let crc = crc32fast::hash(&b[off..off + len]);
-        b[e + 24..e + 28].copy_from_slice(&crc.to_le_bytes());
-    }
-    let crc = crc32fast::hash(&b[dir..data]);
-    b[64..68].copy_from_slice(&crc.to_le_bytes());
-    let crc = crc32fast::hash(&b[..h - 4]);
-    b[h - 4..h].copy_from_slice(&crc.to_le_bytes());
-}
-
 /// Blocks that do not decode behind valid checksums (a faulty writer, not storage) are met by the
 /// queries; the generator reports the map error, naming the file and the cell, instead of
 /// taking the damaged cells for empty ones (which would read as "out of reach").
@@ -391,7 +374,7 @@ fn a_map_that_does_not_decode_is_an_error_naming_the_file() {
         let off = u64_at(&bytes, e + 8);
         bytes[off] = 0xff;
     }
-    fix_checksums(&mut bytes);
+    ikseed::reach::format::recompute_checksums(&mut bytes);
     std::fs::write(&right, &bytes).unwrap();
     ikseed::reach::ReachabilityMap::open(&right).unwrap().verify_checksums().unwrap();
     let scenario = Scenario::load(data().join("scenarios/front-grasp.toml")).unwrap();
