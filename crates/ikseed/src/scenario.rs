@@ -707,13 +707,15 @@ rpy_deg = [0.0, 90.0, 0.0]
 
     #[test]
     fn bad_scenarios_name_the_field() {
+        // The minimal scenario with `tables` (TOML) before its step.
+        let before_step = |tables: &str| MINIMAL.replace("[[step]]", &format!("{tables}[[step]]"));
         let cases: Vec<(String, &str)> = vec![
             (MINIMAL.replace("range = [-1.0, 1.0]", "range = [1.0, 1.0]"), "gene[0] (base_y_joint).range"),
             (MINIMAL.replace("range = [-1.0, 1.0]", "range = [1.0, 1.0]\nrange_deg = [0.0, 1.0]"), "exactly one"),
             (MINIMAL.replace("online = [\"arm:right\"]", "online = []"), "step[0].online"),
             (MINIMAL.replace("xyz = [0.5, 0.0, 0.8]", "xyz = [0.5, nan, 0.8]"), "step[0].target[0].xyz[1]"),
             (MINIMAL.replace("name = \"t\"", "name = \"t\"\nbogus = 1"), "unknown field `bogus`"),
-            (MINIMAL.replace("[[step]]", "[ga]\npopulation = 5\nparents = 9\n[[step]]"), "parents 9"),
+            (before_step("[ga]\npopulation = 5\nparents = 9\n"), "parents 9"),
             (MINIMAL.replace("[[step]]\n", "[[step]]\nseed = false\n"), "nothing to generate"),
             (
                 MINIMAL
@@ -728,9 +730,9 @@ rpy_deg = [0.0, 90.0, 0.0]
             (MINIMAL.replace("range = [-1.0, 1.0]", "range = [-inf, 1.0]"), "is not finite"),
             (MINIMAL.replace("name = \"t\"", "name = \"../../evil\""), "cannot name an output folder"),
             (MINIMAL.replace("name = \"t\"", "name = \"\""), "cannot name an output folder"),
-            (MINIMAL.replace("[[step]]", "[map]\nradius = 1000.0\n[[step]]"), "map.radius"),
-            (MINIMAL.replace("[[step]]", "[ga]\npopulation = 1000000000000\n[[step]]"), "ga.population"),
-            (MINIMAL.replace("[[step]]", "[ga]\nstall_generations = 0\n[[step]]"), "ga.stall_generations"),
+            (before_step("[map]\nradius = 1000.0\n"), "map.radius"),
+            (before_step("[ga]\npopulation = 1000000000000\n"), "ga.population"),
+            (before_step("[ga]\nstall_generations = 0\n"), "ga.stall_generations"),
             (
                 format!(
                     "{MINIMAL}[[step]]\nname = \"step 0\"\nonline = [\"arm:right\"]\n[[step.target]]\narm = \"right\"\nxyz = [0.5, 0.0, 0.8]\n"
@@ -740,23 +742,18 @@ rpy_deg = [0.0, 90.0, 0.0]
             (format!("{MINIMAL}[perturbation]\nposition = 0.01\narms = [\"lefty\"]\n"), "perturbation.arms[0]"),
             // Collision objects are checked where they are written.
             (
-                MINIMAL.replace(
-                    "[[step]]",
-                    "[[collision.object]]\nname = \"t\"\nshape = \"box\"\nsize = [-1.0, 1.0, 1.0]\n[[step]]",
-                ),
+                before_step("[[collision.object]]\nname = \"t\"\nshape = \"box\"\nsize = [-1.0, 1.0, 1.0]\n"),
                 "collision.object[0]: line 9: object 't': 'size'",
             ),
             (
-                MINIMAL.replace(
-                    "[[step]]",
-                    "[[collision.object]]\nname = \"t\"\nshape = \"ball\"\n[[collision.object]]\nname = \"t\"\nshape = \"box\"\nsize = [1.0, 1.0, 1.0]\n[[step]]",
+                before_step(
+                    "[[collision.object]]\nname = \"t\"\nshape = \"ball\"\n[[collision.object]]\nname = \"t\"\nshape = \"box\"\nsize = [1.0, 1.0, 1.0]\n",
                 ),
                 "unknown shape 'ball'",
             ),
             (
-                MINIMAL.replace(
-                    "[[step]]",
-                    "[[collision.object]]\nname = \"t\"\nshape = \"sphere\"\nradius = 0.1\n[[collision.object]]\nname = \"t\"\nshape = \"sphere\"\nradius = 0.2\n[[step]]",
+                before_step(
+                    "[[collision.object]]\nname = \"t\"\nshape = \"sphere\"\nradius = 0.1\n[[collision.object]]\nname = \"t\"\nshape = \"sphere\"\nradius = 0.2\n",
                 ),
                 "collision.object[1]: line 13: the object name 't' is used twice",
             ),
