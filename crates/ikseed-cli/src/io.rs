@@ -29,6 +29,8 @@ impl Table {
 
     /// Parses CSV text (see [`Table::read`]); `path` names the source in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Table> {
+        // A byte-order mark (spreadsheets write one) is not part of the first column's name.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut lines =
             text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
         let Some((_, head)) = lines.next() else {
@@ -196,6 +198,9 @@ mod tests {
         assert_eq!(t.column("b").unwrap(), 1);
         let e = t.column("c").unwrap_err().to_string();
         assert!(e.contains("t.csv") && e.contains("'c'"), "{e}");
+        // A spreadsheet's byte-order mark and Windows line ends are not part of the names or values.
+        let t = parse("\u{feff}a,b\r\n1,2\r\n").unwrap();
+        assert_eq!((t.header.clone(), t.rows.clone()), (vec!["a".to_string(), "b".to_string()], vec![vec![1.0, 2.0]]));
         for (text, want) in [
             ("", "empty"),
             ("a,a\n1,2\n", "twice"),

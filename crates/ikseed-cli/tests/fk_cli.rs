@@ -64,6 +64,8 @@ fn fk_names_unknown_joints_links_and_files() {
     assert!(!ok && stderr.contains("mimic"), "{stderr}");
     let good = dir.path().join("good.csv");
     std::fs::write(&good, "ankle_joint\n0\n").unwrap();
+    let (ok, _, stderr) = fk(&robot, "r_hand_link,body_link,r_hand_link", &good);
+    assert!(!ok && stderr.contains("'r_hand_link' is given twice"), "{stderr}");
     let (ok, _, stderr) = fk(&robot, "r_hand", &good);
     assert!(!ok && stderr.contains("no link 'r_hand'"), "{stderr}");
     let (ok, _, stderr) = fk(Path::new("/no/robot.urdf"), "r_hand_link", &good);

@@ -440,5 +440,6 @@ fn bad_files_and_arguments_are_errors_naming_the_file_line_column_or_link() {
     // Beyond what a duration holds: an error, not a panic.
     check(run(&good, &["--seed", "csv", "--timeout-ms", "1e30"]), &["--timeout-ms", "too large"]);
     check(run(&good, &["--seed", "csv", "--threads", "100000"]), &["--threads", "1024"]);
+    check(run(&good, &["--seed", "csv", "--tip", "panda_link8"]), &["--tip panda_link8 is given twice"]);
     check(run(&dir.path().join("none.csv").display().to_string(), &[]), &["none.csv"]);
 }

@@ -113,7 +113,11 @@ impl ReachabilityMap {
         let path = path.as_ref();
         let wrap = |e: MapError| e.in_file(path);
         let file = std::fs::File::open(path).map_err(|e| wrap(MapError::Io(e)))?;
-        let len = file.metadata().map_err(|e| wrap(MapError::Io(e)))?.len();
+        let meta = file.metadata().map_err(|e| wrap(MapError::Io(e)))?;
+        if !meta.is_file() {
+            return Err(wrap(MapError::Io(std::io::Error::other("not a file (a map is one file)"))));
+        }
+        let len = meta.len();
         let storage = if len < FIXED_HEADER as u64 {
             // Too short to be a map; read it to report what is missing.
             Storage::Owned(std::fs::read(path).map_err(|e| wrap(MapError::Io(e)))?)

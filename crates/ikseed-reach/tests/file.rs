@@ -255,6 +255,13 @@ fn writes_are_atomic_and_leave_no_temporary_file() {
 }
 
 #[test]
+fn a_folder_is_not_a_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let e = ReachabilityMap::open(dir.path()).unwrap_err().to_string();
+    assert!(e.contains("not a file") && e.contains(&dir.path().display().to_string()), "{e}");
+}
+
+#[test]
 fn open_reads_only_the_header_and_directory() {
     let path = common::right_map(8.0);
     let map = ReachabilityMap::open(&path).unwrap();

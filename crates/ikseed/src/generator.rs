@@ -1596,7 +1596,14 @@ fn goodness_chain(model: &Model, tip: LinkId, online: &[VarId]) -> Result<Chain,
 }
 
 fn ensure_dir(dir: &Path) -> Result<(), SeedError> {
-    std::fs::create_dir_all(dir).map_err(|error| SeedError::Io { path: dir.to_path_buf(), error })
+    std::fs::create_dir_all(dir).map_err(|error| {
+        let error = if dir.exists() && !dir.is_dir() {
+            std::io::Error::other("it is a file, not a folder (the map cache is a folder)")
+        } else {
+            error
+        };
+        SeedError::Io { path: dir.to_path_buf(), error }
+    })
 }
 
 /// Opens the cached map of an arm, or builds it (atomically) on first use.

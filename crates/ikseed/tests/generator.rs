@@ -279,6 +279,13 @@ fn bad_scenarios_are_rejected_before_the_ga() {
     let arms = dir.path().join("my-arms.toml");
     let text = std::fs::read_to_string(data().join("robots/seednoid/arms.toml")).unwrap();
     std::fs::write(&arms, text.replacen("base_link = \"body_link\"", "base_link = \"bdy_link\"", 1)).unwrap();
+    // A cache "folder" that is a file.
+    let not_a_folder = dir.path().join("cache-file");
+    std::fs::write(&not_a_folder, "x").unwrap();
+    let scenario = Scenario::load(data().join("scenarios/front-grasp.toml")).unwrap();
+    let opts = GeneratorOptions { cache_dir: Some(not_a_folder.clone()), ..options() };
+    let e = SeedGenerator::new(scenario, &opts, &|_| {}).expect_err("a file as the cache").to_string();
+    assert!(e.contains("cache-file") && e.contains("not a folder"), "{e}");
     let arms_line = format!("arms = \"{}\"", arms.display());
     bad(move |t| t.replace("arms = \"../robots/seednoid/arms.toml\"", &arms_line), "my-arms.toml");
     let _ = Path::new("");

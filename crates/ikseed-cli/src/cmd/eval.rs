@@ -185,12 +185,18 @@ fn markdown(reports: &[EvalReport], ga_s: f64, args: &EvalArgs) -> String {
     let mut s = String::new();
     let Some(first) = reports.first() else { return s };
     let _ = writeln!(s, "# Evaluation: {}\n", first.scenario);
+    // The command that reproduces these tables (the threads, folders and progress do not change them).
     let _ = writeln!(
         s,
-        "`ikseed eval --scenario {} --trials {} --rng-seed {}`; GA {:.2} s. Cells: success % (successes/attempts) [95% Wilson interval].\n",
+        "`ikseed eval --scenario {} --trials {} --rng-seed {} --generations {} --baselines {} --mode {} --local-iters {} --full-iters {}`; GA {:.2} s. Cells: success % (successes/attempts) [95% Wilson interval].\n",
         args.scenario.display(),
         first.trials,
         args.rng_seed,
+        args.generations.join(","),
+        args.baselines.join(","),
+        args.mode,
+        args.local_iters,
+        args.full_iters,
         ga_s
     );
     for r in reports {

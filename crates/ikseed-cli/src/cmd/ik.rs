@@ -53,7 +53,7 @@ pub enum IkCommand {
     /// is required with several --tip (for example `r_hand_link_px, ..., l_hand_link_qw`). A tip
     /// whose four quaternion columns are all absent gets a position-only target. With --seed csv,
     /// every chain joint needs a column named after its URDF joint (or use --seed-columns). A column
-    /// `id` is ignored, and so are the columns named by --ignore-columns; any other column is an error.
+    /// `id` (numbers) is ignored, and so are the columns named by --ignore-columns; any other column is an error.
     ///
     /// OUTPUT CSV. One row per target, in input order: `status` (`converged`, or the budget that ran
     /// out: `iterations` or `timeout`), `pos_err` (m) and `rot_err` (rad) (the largest component of any
@@ -248,6 +248,11 @@ fn data_lines(text: &str) -> Vec<usize> {
 fn prepare(model: &Model, args: &BatchArgs, table: &Table, lines: &[usize]) -> Result<Batch> {
     let file = table.path.display().to_string();
     let mut chains = Vec::new();
+    for (i, tip) in args.tips.iter().enumerate() {
+        if args.tips[..i].contains(tip) {
+            bail!("--tip {tip} is given twice");
+        }
+    }
     for tip in &args.tips {
         let chain = Chain::from_names(model, &args.base, tip)
             .with_context(|| format!("--base {} --tip {tip}: no chain in robot '{}'", args.base, model.name()))?;
