@@ -441,5 +441,6 @@ fn bad_files_and_arguments_are_errors_naming_the_file_line_column_or_link() {
     check(run(&good, &["--seed", "csv", "--timeout-ms", "1e30"]), &["--timeout-ms", "too large"]);
     check(run(&good, &["--seed", "csv", "--threads", "100000"]), &["--threads", "1024"]);
     check(run(&good, &["--seed", "csv", "--tip", "panda_link8"]), &["--tip panda_link8 is given twice"]);
+    check(run(&good, &["--seed", "random", "--seed-columns", "a,b,c,d,e,f,g"]), &["--seed-columns", "--seed"]);
     check(run(&dir.path().join("none.csv").display().to_string(), &[]), &["none.csv"]);
 }

@@ -143,8 +143,8 @@ impl MapBuilder {
         if !(o.step_m.is_finite() && o.step_m > 0.0) {
             return Err(option_err("step_m", format!("{} is not a positive length", o.step_m)));
         }
-        if !(o.cell_size.is_finite() && o.cell_size >= 1e-4) {
-            return Err(option_err("cell_size", format!("{} m is not a cell size of at least 0.1 mm", o.cell_size)));
+        if !(crate::format::MIN_CELL..=crate::format::MAX_CELL).contains(&o.cell_size) {
+            return Err(option_err("cell_size", format!("{} m is not a cell size from 0.1 mm to 1 km", o.cell_size)));
         }
         if !(1..=MAX_SUBDIVISIONS).contains(&o.subdivisions) {
             return Err(option_err("subdivisions", format!("{} is not in 1..={MAX_SUBDIVISIONS}", o.subdivisions)));

@@ -29,6 +29,12 @@ const MAX_HEADER: u32 = 1 << 20;
 /// The largest number of sub-cells per axis.
 pub const MAX_SUBDIVISIONS: u32 = 16;
 
+/// The smallest cell edge (m): 0.1 mm.
+pub const MIN_CELL: f64 = 1e-4;
+
+/// The largest cell edge (m).
+pub const MAX_CELL: f64 = 1e3;
+
 /// The bias added to each cell coordinate in a cell key: coordinates lie in `[-2^20, 2^20)`.
 pub const KEY_BIAS: i64 = 1 << 20;
 
@@ -328,7 +334,7 @@ impl MapHeader {
         if codec != CODEC_VARINT_RUNS {
             return Err(invalid(format!("unknown block codec {codec}")));
         }
-        if !(cell_size.is_finite() && cell_size > 0.0 && (1..=MAX_SUBDIVISIONS).contains(&subdivisions)) {
+        if !((MIN_CELL..=MAX_CELL).contains(&cell_size) && (1..=MAX_SUBDIVISIONS).contains(&subdivisions)) {
             return Err(invalid(format!("cell size {cell_size} m with {subdivisions} sub-cells per axis")));
         }
         if !(tail.is_finite() && centre.is_finite() && bounds_min.is_finite() && bounds_max.is_finite()) {

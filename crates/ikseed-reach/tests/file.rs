@@ -113,6 +113,8 @@ fn inconsistent_headers_with_valid_checksums_are_rejected() {
         ("samples", Box::new(|h| h.samples += 1)),
         ("cells", Box::new(|h| h.cells += 1)),
         ("cell size", Box::new(|h| h.cell_size = -1.0)),
+        ("tiny cell size", Box::new(|h| h.cell_size = 1e-300)),
+        ("huge cell size", Box::new(|h| h.cell_size = 1e300)),
         ("subdivisions", Box::new(|h| h.subdivisions = 0)),
         ("grid", Box::new(|h| h.joints[0].grid.count = 0)),
         ("head joints", Box::new(|h| h.head_joints = 7)),

@@ -114,9 +114,9 @@ pub struct BatchArgs {
     /// The targets CSV (see above).
     #[arg(long, value_name = "CSV")]
     pub targets: PathBuf,
-    /// Where the seeds come from.
-    #[arg(long, value_enum, default_value_t = SeedMode::Random)]
-    pub seed: SeedMode,
+    /// Where the seeds come from [default: random; csv with --seed-columns].
+    #[arg(long, value_enum)]
+    pub seed: Option<SeedMode>,
     /// Seed columns of the targets CSV, one per active joint in output order (implies --seed
     /// csv): for files whose seed columns are not named after the joints.
     #[arg(long, value_name = "C1,C2,...", value_delimiter = ',')]
@@ -321,7 +321,16 @@ fn prepare(model: &Model, args: &BatchArgs, table: &Table, lines: &[usize]) -> R
         }
         poses.push(PoseColumns { position, rotation });
     }
-    let seed_mode = if args.seed_columns.is_some() { SeedMode::Csv } else { args.seed };
+    let seed_mode = match (args.seed, &args.seed_columns) {
+        (Some(SeedMode::Csv) | None, Some(_)) => SeedMode::Csv,
+        (Some(other), Some(_)) => {
+            bail!(
+                "--seed-columns reads the seeds from the targets CSV; it cannot go with --seed {}",
+                format!("{other:?}").to_lowercase()
+            )
+        }
+        (mode, None) => mode.unwrap_or(SeedMode::Random),
+    };
     // Seed columns: explicit ones map to the active joints in order; otherwise joint names.
     let mut seed_cols: Vec<(VarId, usize)> = Vec::new();
     if let Some(cols) = &args.seed_columns {
