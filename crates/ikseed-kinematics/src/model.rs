@@ -320,7 +320,8 @@ impl Model {
 
     /// Loads a URDF from a string.
     pub fn from_urdf_str(urdf: &str, options: &LoadOptions) -> Result<Model, ModelError> {
-        let robot = urdf_rs::read_from_string(urdf).map_err(|e| ModelError::Parse(e.to_string()))?;
+        let robot = urdf_rs::read_from_string(urdf)
+            .map_err(|e| ModelError::Parse(bad_number(urdf).unwrap_or_else(|| e.to_string())))?;
         Self::from_urdf_robot(&robot, options)
     }
 
@@ -572,6 +573,58 @@ impl Fnv {
         self.bytes(&(s.len() as u64).to_le_bytes());
         self.bytes(s.as_bytes());
     }
+}
+
+/// Where a URDF that does not parse has a number that is not one: `joint 'j': <limit>: lower =
+/// "abc" is not a number (line 12)`. The URDF reader's own message names neither the element nor
+/// the joint or link; this finds the first numeric attribute (by the URDF schema) that does not
+/// read as the numbers it needs. `None` when there is none (the error is elsewhere).
+fn bad_number(urdf: &str) -> Option<String> {
+    let doc = roxmltree::Document::parse(urdf).ok()?;
+    // (element, attribute, how many numbers).
+    const NUMERIC: &[(&str, &str, usize)] = &[
+        ("origin", "xyz", 3),
+        ("origin", "rpy", 3),
+        ("axis", "xyz", 3),
+        ("limit", "lower", 1),
+        ("limit", "upper", 1),
+        ("limit", "effort", 1),
+        ("limit", "velocity", 1),
+        ("mimic", "multiplier", 1),
+        ("mimic", "offset", 1),
+        ("dynamics", "damping", 1),
+        ("dynamics", "friction", 1),
+        ("box", "size", 3),
+        ("cylinder", "radius", 1),
+        ("cylinder", "length", 1),
+        ("capsule", "radius", 1),
+        ("capsule", "length", 1),
+        ("sphere", "radius", 1),
+        ("mesh", "scale", 3),
+        ("mass", "value", 1),
+    ];
+    for node in doc.descendants().filter(|n| n.is_element()) {
+        let tag = node.tag_name().name();
+        for &(element, attribute, count) in NUMERIC {
+            if tag != element {
+                continue;
+            }
+            let Some(value) = node.attribute(attribute) else { continue };
+            let numbers: Vec<&str> = value.split_whitespace().collect();
+            if numbers.len() == count && numbers.iter().all(|x| x.parse::<f64>().is_ok()) {
+                continue;
+            }
+            let owner = node
+                .ancestors()
+                .find(|a| matches!(a.tag_name().name(), "joint" | "link"))
+                .map(|a| format!("{} '{}': ", a.tag_name().name(), a.attribute("name").unwrap_or("?")))
+                .unwrap_or_default();
+            let line = doc.text_pos_at(node.range().start).row;
+            let want = if count == 1 { "a number".to_string() } else { format!("{count} numbers") };
+            return Some(format!("{owner}<{element}> {attribute}=\"{value}\" is not {want} (line {line})"));
+        }
+    }
+    None
 }
 
 fn vec3(v: &urdf_rs::Vec3) -> [f64; 3] {

@@ -73,6 +73,13 @@ fn malformed_urdfs_give_their_errors() {
         |e| matches!(e, ModelError::Cycle(_)),
         &["cycle"],
     );
+    // A number that is not one is named with its joint or link, element, attribute and line.
+    let body = r#"<link name="a"/><link name="b"/>
+<joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+<limit lower="abc" upper="1" effort="1" velocity="1"/></joint>"#;
+    check(body, |e| matches!(e, ModelError::Parse(_)), &["joint 'j1'", "<limit> lower=\"abc\"", "line 3"]);
+    let body = r#"<link name="a"><visual><origin xyz="0 0"/><geometry><sphere radius="1"/></geometry></visual></link>"#;
+    check(body, |e| matches!(e, ModelError::Parse(_)), &["link 'a'", "<origin> xyz=\"0 0\" is not 3 numbers"]);
     // URDF requires <limit> on revolute and prismatic joints; without one the joint would be
     // locked at 0.
     for kind in ["revolute", "prismatic"] {
