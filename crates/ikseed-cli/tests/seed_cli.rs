@@ -94,6 +94,24 @@ fn eval_writes_tables_and_bad_input_is_named() {
     assert!(!ok && stderr.contains("generation 5000 is past"), "{stderr}");
     let (ok, _, stderr) = ikseed(&["eval", "--scenario", sc.to_str().unwrap(), "--local-iters", "0"]);
     assert!(!ok && stderr.contains("--local-iters"), "{stderr}");
+    let (ok, _, stderr) = ikseed(&["eval", "--scenario", sc.to_str().unwrap(), "--trials", "1000000000"]);
+    assert!(!ok && stderr.contains("--trials"), "{stderr}");
+    // Without a [perturbation] every trial would be the same: an error, not identical trials.
+    let text = std::fs::read_to_string(&sc).unwrap();
+    let cut = text.find("[perturbation]").unwrap();
+    let end = text[cut..].find("\n\n").map_or(text.len(), |e| cut + e);
+    let dir = tempfile::tempdir().unwrap();
+    let unperturbed = dir.path().join("unperturbed.toml");
+    let robots = sc.parent().unwrap().join("../robots/");
+    let text = format!("{}{}", &text[..cut], &text[end..]).replace("../robots/", &format!("{}/", robots.display()));
+    std::fs::write(&unperturbed, text).unwrap();
+    let (ok, _, stderr) = ikseed(&["eval", "--scenario", unperturbed.to_str().unwrap()]);
+    assert!(!ok && stderr.contains("no [perturbation]"), "{stderr}");
+    // An output "folder" that is a file is found before the run.
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let (ok, _, stderr) = ikseed(&["seed", "--scenario", sc.to_str().unwrap(), "--out", file.to_str().unwrap()]);
+    assert!(!ok && stderr.contains("not a folder"), "{stderr}");
 }
 
 /// The outputs of a run are written all together or not at all: with one of them blocked (a

@@ -172,7 +172,16 @@ impl MeshLoader {
 pub fn read_mesh_points(path: &Path) -> Result<Vec<DVec3>, String> {
     let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
     let loader = mesh_loader::Loader::default();
-    let scene = loader.load_from_slice(&bytes, path).map_err(|e| e.to_string())?;
+    let scene = loader.load_from_slice(&bytes, path).map_err(|e| {
+        // mesh-loader 0.1 leaves a format placeholder in this message; it names no more than
+        // the path, which the error around it already gives.
+        let m = e.to_string().replace(" {path:?}", "");
+        if m.contains("unsupported or unrecognized file type") {
+            format!("{m} (STL, OBJ and Collada .dae are read)")
+        } else {
+            m
+        }
+    })?;
     let points: Vec<DVec3> = scene
         .meshes
         .iter()

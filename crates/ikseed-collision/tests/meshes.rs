@@ -252,6 +252,7 @@ fn missing_unreadable_and_flat_meshes_are_clear_errors() {
         assert!(matches!(e, CollisionError::MeshRead { .. }), "{name}: {e}");
         let s = e.to_string();
         assert!(s.starts_with("link 'm0'") && s.contains(kind) && s.contains(&name[3..]), "{s}");
+        assert!(!s.contains("{path"), "a format placeholder in: {s}");
     }
     std::fs::write(meshes.join("line.obj"), "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 3 0 0\nf 1 2 3\nf 2 3 4\n").unwrap();
     let e = err("../meshes/line.obj");

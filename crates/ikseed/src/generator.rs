@@ -636,6 +636,8 @@ impl SeedGenerator {
             let mut env = Environment::new();
             if !scenario.environment_toml.is_empty() {
                 env = Environment::from_toml_str(&scenario.environment_toml, &scenario.path)?;
+                // Relative mesh names resolve from the scenario's folder, as its other paths.
+                env.set_base_dir(scenario.path.parent().map(Path::to_path_buf).unwrap_or_default());
             }
             Some(build_checker(&model, env, &cache, events)?)
         } else {
@@ -1615,8 +1617,14 @@ fn open_or_build_map(
 ) -> Result<ReachabilityMap, SeedError> {
     ensure_dir(cache)?;
     let options = BuildOptions { step_rad: scenario.map_step, cell_size: scenario.map_cell, ..BuildOptions::default() };
+    // Keyed by everything that defines the map: the robot, the arm's description (an edited
+    // arms file gets its own map, not an error about the old one) and the grid.
+    let mut arm_hash: u32 = 0x811c_9dc5;
+    for b in arm.description().to_toml().bytes() {
+        arm_hash = (arm_hash ^ b as u32).wrapping_mul(0x0100_0193);
+    }
     let name = format!(
-        "{}-{}-{:016x}-{:.4}deg-{:.0}mm.ikmap",
+        "{}-{}-{:016x}-{arm_hash:08x}-{:.4}deg-{:.0}mm.ikmap",
         arm.robot_name(),
         arm.name(),
         arm.model_fingerprint(),
@@ -1639,7 +1647,11 @@ fn open_or_build_map(
             }
         }
     }
-    let builder = MapBuilder::new(arm, &options)?;
+    let builder = MapBuilder::new(arm, &options).map_err(|e| SeedError::Invalid {
+        path: scenario.path.clone(),
+        field: "map".into(),
+        message: e.to_string(),
+    })?;
     events(SetupEvent::BuildingMap { arm: arm.name().to_string(), samples: builder.num_samples(), path: path.clone() });
     builder.build(&path, &|p| {
         events(SetupEvent::MapProgress { stage: p.stage.to_string(), done: p.done, total: p.total })

@@ -553,6 +553,18 @@ impl Scenario {
         if !steps.iter().any(|s| s.seed) {
             return Err(invalid("step".into(), "no step has seed = true: there is nothing to generate".into()));
         }
+        if !steps[0].seed {
+            return Err(invalid(
+                "step[0].seed".into(),
+                "the first step needs a seed: IK over the scenario (ikseed eval) starts from it".into(),
+            ));
+        }
+        if let Some(&g) = raw.ga.snapshots.iter().find(|&&g| g > raw.ga.generations) {
+            return Err(invalid(
+                "ga.snapshots".into(),
+                format!("generation {g} is past the last one, {} (ga.generations)", raw.ga.generations),
+            ));
+        }
         if raw.ga.population < 2 || raw.ga.parents == 0 || raw.ga.parents > raw.ga.population {
             return Err(invalid(
                 "ga".into(),
@@ -733,6 +745,12 @@ rpy_deg = [0.0, 90.0, 0.0]
             (before_step("[map]\nradius = 1000.0\n"), "map.radius"),
             (before_step("[ga]\npopulation = 1000000000000\n"), "ga.population"),
             (before_step("[ga]\nstall_generations = 0\n"), "ga.stall_generations"),
+            (before_step("[ga]\ngenerations = 5\nsnapshots = [3, 9]\n"), "ga.snapshots"),
+            (
+                MINIMAL.replace("[[step]]\n", "[[step]]\nseed = false\n")
+                    + "[[step]]\nname = \"b\"\nonline = [\"arm:right\"]\n[[step.target]]\narm = \"right\"\nxyz = [0.5, 0.0, 0.8]\n",
+                "step[0].seed",
+            ),
             (
                 format!(
                     "{MINIMAL}[[step]]\nname = \"step 0\"\nonline = [\"arm:right\"]\n[[step.target]]\narm = \"right\"\nxyz = [0.5, 0.0, 0.8]\n"

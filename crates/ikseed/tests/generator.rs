@@ -286,6 +286,30 @@ fn bad_scenarios_are_rejected_before_the_ga() {
     let opts = GeneratorOptions { cache_dir: Some(not_a_folder.clone()), ..options() };
     let e = SeedGenerator::new(scenario, &opts, &|_| {}).expect_err("a file as the cache").to_string();
     assert!(e.contains("cache-file") && e.contains("not a folder"), "{e}");
+    // An edited arms file gets maps of its own (the cache is keyed by the arm's description).
+    let edited = dir.path().join("edited-arms.toml");
+    let held = "held_wrist_joints = { r_wrist_p_joint = 0.0 }";
+    assert!(text.contains(held));
+    std::fs::write(&edited, text.replacen(held, "held_wrist_joints = { r_wrist_p_joint = 0.01 }", 1)).unwrap();
+    let mut scenario = Scenario::load(data().join("scenarios/front-grasp.toml")).unwrap();
+    let maps_of = |scenario: &Scenario| {
+        let events = std::sync::Mutex::new(Vec::new());
+        SeedGenerator::new(scenario.clone(), &options(), &|e| events.lock().unwrap().push(e)).unwrap();
+        events
+            .into_inner()
+            .unwrap()
+            .into_iter()
+            .filter_map(|e| match e {
+                SetupEvent::Cached { path, .. } | SetupEvent::BuildingMap { path, .. } => Some(path),
+                _ => None,
+            })
+            .filter(|p| p.extension().is_some_and(|x| x == "ikmap"))
+            .collect::<Vec<_>>()
+    };
+    let bundled = maps_of(&scenario);
+    scenario.arms = edited;
+    let own = maps_of(&scenario);
+    assert!(bundled.len() == 1 && own.len() == 1 && bundled != own, "{bundled:?} {own:?}");
     let arms_line = format!("arms = \"{}\"", arms.display());
     bad(move |t| t.replace("arms = \"../robots/seednoid/arms.toml\"", &arms_line), "my-arms.toml");
     let _ = Path::new("");
@@ -323,23 +347,25 @@ fn concurrent_generators_share_a_fresh_cache() {
 /// A copy of the test cache (maps and collision matrix) in a fresh folder, and the right arm's
 /// map in it.
 fn copied_cache() -> (tempfile::TempDir, PathBuf) {
-    load("front-grasp.toml"); // fills the test cache
-    let from = options().cache_dir.unwrap();
+    // The files front grasp uses (the test cache is filled on the way).
+    let scenario = Scenario::load(data().join("scenarios/front-grasp.toml")).unwrap();
+    let used = std::sync::Mutex::new(Vec::new());
+    SeedGenerator::new(scenario, &options(), &|e| {
+        if let SetupEvent::Cached { path, .. } | SetupEvent::BuildingMap { path, .. } = e {
+            used.lock().unwrap().push(path);
+        }
+    })
+    .unwrap();
     let dir = tempfile::tempdir().unwrap();
     let mut right = None;
-    for e in std::fs::read_dir(&from).unwrap() {
-        let p = e.unwrap().path();
-        let name = p.file_name().unwrap().to_string_lossy().into_owned();
-        if name.contains(".tmp") || !(name.ends_with(".ikmap") || name.ends_with(".srdf")) {
-            continue;
-        }
-        std::fs::copy(&p, dir.path().join(&name)).unwrap();
-        if name.contains("-right-") && name.ends_with("2.0000deg-50mm.ikmap") {
-            right = Some(dir.path().join(&name));
+    for p in used.into_inner().unwrap() {
+        let copy = dir.path().join(p.file_name().unwrap());
+        std::fs::copy(&p, &copy).unwrap();
+        if copy.extension().is_some_and(|x| x == "ikmap") {
+            right = Some(copy);
         }
     }
-    let right = right.expect("the right arm's map in the test cache");
-    (dir, right)
+    (dir, right.expect("the right arm's map"))
 }
 
 /// A cached map with flipped bits (what storage can do to a file) is found at setup, reported
@@ -390,4 +416,31 @@ fn a_map_that_does_not_decode_is_an_error_naming_the_file() {
     let text = err.to_string();
     assert!(matches!(err, ikseed::SeedError::Map(_)), "{text}");
     assert!(text.contains(&right.display().to_string()) && text.contains("cell"), "{text}");
+}
+
+/// A collision object's mesh file resolves from the scenario's folder, as the scenario's other
+/// paths do.
+#[test]
+fn scenario_meshes_resolve_from_the_scenario_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let tet = "solid t\n\
+        facet normal 0 0 -1\nouter loop\nvertex 0 0 0\nvertex 0.1 0 0\nvertex 0 0.1 0\nendloop\nendfacet\n\
+        facet normal 0 -1 0\nouter loop\nvertex 0 0 0\nvertex 0 0 0.1\nvertex 0.1 0 0\nendloop\nendfacet\n\
+        facet normal -1 0 0\nouter loop\nvertex 0 0 0\nvertex 0 0.1 0\nvertex 0 0 0.1\nendloop\nendfacet\n\
+        facet normal 1 1 1\nouter loop\nvertex 0.1 0 0\nvertex 0 0 0.1\nvertex 0 0.1 0\nendloop\nendfacet\n\
+        endsolid t\n";
+    std::fs::create_dir(dir.path().join("meshes")).unwrap();
+    std::fs::write(dir.path().join("meshes/tet.stl"), tet).unwrap();
+    let text = std::fs::read_to_string(data().join("scenarios/front-grasp.toml")).unwrap();
+    let text = text.replace("../robots/", &format!("{}/", data().join("robots").display()));
+    let text = text.replacen(
+        "[[step]]",
+        "[[collision.object]]\nname = \"tet\"\nshape = \"mesh\"\nfile = \"meshes/tet.stl\"\nxyz = [3.0, 0.0, 0.0]\n\n[[step]]",
+        1,
+    );
+    let path = dir.path().join("with-mesh.toml");
+    std::fs::write(&path, text).unwrap();
+    let opts = GeneratorOptions { generations: Some(1), ..options() };
+    let g = SeedGenerator::new(Scenario::load(&path).unwrap(), &opts, &|_| {}).unwrap_or_else(|e| panic!("{e}"));
+    assert!(g.checker().is_some());
 }

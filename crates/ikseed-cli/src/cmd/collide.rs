@@ -177,6 +177,11 @@ fn run_check(args: CheckArgs) -> Result<()> {
             "note: no --srdf or --acm: only adjacent links are skipped; `ikseed collide acm` makes a matrix once per robot"
         );
     }
+    anyhow::ensure!(
+        args.margin.is_finite() && args.margin >= 0.0,
+        "--margin must be a distance of 0 m or more, got {}",
+        args.margin
+    );
     let env = match &args.env {
         Some(p) => Environment::from_toml_file(p)?,
         None => Environment::new(),
@@ -328,6 +333,16 @@ fn run_acm(args: AcmArgs) -> Result<()> {
         ProgressStyle::with_template("{spinner} collide acm [{bar:40}] {pos}/{len} samples, {elapsed} (eta {eta})")
             .expect("a valid progress template")
             .progress_chars("=> "),
+    );
+    anyhow::ensure!(
+        args.always_fraction > 0.0 && args.always_fraction <= 1.0,
+        "--always-fraction must be in (0, 1], got {}",
+        args.always_fraction
+    );
+    anyhow::ensure!(
+        (1..=100_000_000).contains(&args.samples),
+        "--samples must be from 1 to 100000000, got {}",
+        args.samples
     );
     let options = AcmOptions {
         samples: args.samples,

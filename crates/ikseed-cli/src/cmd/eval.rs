@@ -38,9 +38,10 @@ pub struct EvalArgs {
     /// The random seed of the perturbations (and of the GA, the random baseline and IK restarts).
     #[arg(long, default_value_t = 1, value_name = "N")]
     pub rng_seed: u64,
-    /// Generator snapshots to evaluate: generation numbers and `best`.
-    #[arg(long, value_delimiter = ',', default_value = "7,25,100,best", value_name = "G1,G2,...")]
-    pub generations: Vec<String>,
+    /// Generator snapshots to evaluate: generation numbers and `best` [default: the scenario's
+    /// `ga.snapshots` and `best`].
+    #[arg(long, value_delimiter = ',', value_name = "G1,G2,...")]
+    pub generations: Option<Vec<String>>,
     /// Baseline seeds: `random`, `mid`, `zero` (comma-separated; `none` for none).
     #[arg(long, value_delimiter = ',', default_value = "random,mid,zero", value_name = "B1,B2,...")]
     pub baselines: Vec<String>,
@@ -67,6 +68,10 @@ pub struct EvalArgs {
     pub quiet: bool,
 }
 
+/// The most trials per seed `ikseed eval` runs (the paper used 1000; the outcomes are kept in
+/// memory).
+const MAX_TRIALS: usize = 1_000_000;
+
 /// Runs `ikseed eval`.
 pub fn run(args: EvalArgs) -> Result<()> {
     let pool = rayon_pool(args.threads)?;
@@ -74,12 +79,36 @@ pub fn run(args: EvalArgs) -> Result<()> {
 }
 
 fn run_in_pool(args: &EvalArgs) -> Result<()> {
-    anyhow::ensure!(args.trials >= 1, "--trials must be at least 1");
+    anyhow::ensure!(
+        (1..=MAX_TRIALS).contains(&args.trials),
+        "--trials must be from 1 to {MAX_TRIALS}, got {}",
+        args.trials
+    );
     let scenario = Scenario::load(&args.scenario)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scenario.name).join("eval"));
+    anyhow::ensure!(!out.exists() || out.is_dir(), "--out {}: it is a file, not a folder", out.display());
+    let Some(p) = &scenario.perturbation else {
+        bail!(
+            "{}: no [perturbation]: every trial would solve the same targets (see docs/scenarios.md)",
+            args.scenario.display()
+        );
+    };
+    let perturbation = format!(
+        "perturbation: position +-{} m, rotation +-{} deg, {:?}{}",
+        p.position,
+        p.rotation.to_degrees(),
+        p.mode,
+        if p.arms.is_empty() { String::new() } else { format!(", arms {}", p.arms.join(", ")) }
+    )
+    .to_lowercase();
     let mut snaps = Vec::new();
     let mut want_best = false;
-    for g in &args.generations {
+    // By default the scenario's own snapshots, and the best.
+    let generations: Vec<String> = match &args.generations {
+        Some(g) => g.clone(),
+        None => scenario.snapshots.iter().map(|g| g.to_string()).chain(["best".to_string()]).collect(),
+    };
+    for g in &generations {
         match g.trim() {
             "best" => want_best = true,
             x => snaps
@@ -149,7 +178,7 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         }
         reports.push(report);
     }
-    let md = markdown(&reports, ga_s, args);
+    let md = markdown(&reports, ga_s, args, &generations, &perturbation);
     // All three or none: a failure leaves an earlier evaluation's outputs as they were.
     write_all_atomic(&[
         (out.join("results.md"), md.clone().into_bytes()),
@@ -181,18 +210,18 @@ fn correlation(r: &EvalReport) -> Option<(f64, Option<f64>, usize)> {
     Some((rho, p, x.len()))
 }
 
-fn markdown(reports: &[EvalReport], ga_s: f64, args: &EvalArgs) -> String {
+fn markdown(reports: &[EvalReport], ga_s: f64, args: &EvalArgs, generations: &[String], perturbation: &str) -> String {
     let mut s = String::new();
     let Some(first) = reports.first() else { return s };
     let _ = writeln!(s, "# Evaluation: {}\n", first.scenario);
     // The command that reproduces these tables (the threads, folders and progress do not change them).
     let _ = writeln!(
         s,
-        "`ikseed eval --scenario {} --trials {} --rng-seed {} --generations {} --baselines {} --mode {} --local-iters {} --full-iters {}`; GA {:.2} s. Cells: success % (successes/attempts) [95% Wilson interval].\n",
+        "`ikseed eval --scenario {} --trials {} --rng-seed {} --generations {} --baselines {} --mode {} --local-iters {} --full-iters {}`; GA {:.2} s; {perturbation}. Cells: success % (successes/attempts) [95% Wilson interval].\n",
         args.scenario.display(),
         first.trials,
         args.rng_seed,
-        args.generations.join(","),
+        generations.join(","),
         args.baselines.join(","),
         args.mode,
         args.local_iters,

@@ -266,6 +266,14 @@ fn prepare(model: &Model, args: &BatchArgs, table: &Table, lines: &[usize]) -> R
         Some(names) => VarSubset::from_names(model, names).context("--active")?,
         None => VarSubset::new(model, &outputs)?,
     };
+    for (flag, v) in
+        [("--position-tolerance", args.position_tolerance), ("--rotation-tolerance", args.rotation_tolerance)]
+    {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("{flag} must be a positive number, got {v}");
+        }
+    }
+    anyhow::ensure!(args.max_iters >= 1, "--max-iters must be at least 1");
     let config = IkConfig {
         position_tolerance: args.position_tolerance,
         rotation_tolerance: args.rotation_tolerance,
@@ -285,7 +293,14 @@ fn prepare(model: &Model, args: &BatchArgs, table: &Table, lines: &[usize]) -> R
     let solver = IkSolver::new(model, chains.into_iter().map(IkTip::new).collect(), active.clone(), config)?;
 
     // Columns: poses, seeds, ignored; anything else is an error.
-    let column: HashMap<&str, usize> = table.header.iter().enumerate().map(|(i, h)| (h.as_str(), i)).collect();
+    // An ignored column is not there for the poses and seeds either.
+    let column: HashMap<&str, usize> = table
+        .header
+        .iter()
+        .enumerate()
+        .filter(|(_, h)| !ignored(h, &args.ignore_columns))
+        .map(|(i, h)| (h.as_str(), i))
+        .collect();
     let mut used = vec![false; table.header.len()];
     let mut poses = Vec::new();
     for tip in &args.tips {
@@ -342,6 +357,9 @@ fn prepare(model: &Model, args: &BatchArgs, table: &Table, lines: &[usize]) -> R
             active.vars().iter().map(|v| model.variable(*v).name.as_str()).collect::<Vec<_>>().join(", ")
         );
         for (name, v) in cols.iter().zip(active.vars()) {
+            if ignored(name, &args.ignore_columns) {
+                bail!("--seed-columns: column '{name}' is also ignored by --ignore-columns");
+            }
             let c = table
                 .column(name)
                 .with_context(|| format!("--seed-columns: the seed of joint '{}'", model.variable(*v).name))?;

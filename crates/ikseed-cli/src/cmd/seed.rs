@@ -107,6 +107,7 @@ pub fn compile(scenario: Scenario, options: &GeneratorOptions, quiet: bool) -> R
 fn run_in_pool(args: &SeedArgs) -> Result<()> {
     let scenario = Scenario::load(&args.scenario)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
+    anyhow::ensure!(!out.exists() || out.is_dir(), "--out {}: it is a file, not a folder", out.display());
     let options = GeneratorOptions {
         cache_dir: args.map_cache.clone(),
         rng_seed: args.rng_seed,
@@ -254,6 +255,16 @@ fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, ou
     );
     for snap in &run.snapshots {
         let _ = writeln!(s, "  generation {:>4}: fitness {:.4e}", snap.generation, snap.seeds.fitness);
+    }
+    let missed: Vec<String> = sc
+        .snapshots
+        .iter()
+        .filter(|g| !run.snapshots.iter().any(|s| s.generation == **g))
+        .map(|g| g.to_string())
+        .collect();
+    if !missed.is_empty() {
+        let _ =
+            writeln!(s, "  (no snapshot at generation {}: the run ended at {})", missed.join(", "), run.ga.generations);
     }
     for step in &run.best.steps {
         let goodness: Vec<String> = step.goodness.iter().map(|g| format!("{g:.3e}")).collect();
