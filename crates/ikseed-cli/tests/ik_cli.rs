@@ -442,5 +442,8 @@ fn bad_files_and_arguments_are_errors_naming_the_file_line_column_or_link() {
     check(run(&good, &["--seed", "csv", "--threads", "100000"]), &["--threads", "1024"]);
     check(run(&good, &["--seed", "csv", "--tip", "panda_link8"]), &["--tip panda_link8 is given twice"]);
     check(run(&good, &["--seed", "random", "--seed-columns", "a,b,c,d,e,f,g"]), &["--seed-columns", "--seed"]);
+    // An ignored column is not read as a pose either.
+    check(run(&good, &["--seed", "csv", "--ignore-columns", "px"]), &["no column 'px'"]);
+    check(run(&good, &["--seed", "csv", "--position-tolerance", "0"]), &["--position-tolerance"]);
     check(run(&dir.path().join("none.csv").display().to_string(), &[]), &["none.csv"]);
 }

@@ -473,6 +473,21 @@ mod tests {
         })
         .unwrap_err();
         assert!(e.to_string().contains("--samples"), "{e}");
+        let e = run_acm(AcmArgs {
+            robot: robot(),
+            out: d.join("a.srdf"),
+            samples: 10,
+            rng_seed: 0,
+            always_fraction: 0.0,
+            quiet: true,
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("--always-fraction"), "{e}");
+        std::fs::write(d.join("joints.csv"), "r_elbow_joint\n0\n").unwrap();
+        let mut args = check_args(d, None, None, Format::Csv);
+        args.margin = f64::NAN;
+        let e = format!("{:#}", run_check(args).unwrap_err());
+        assert!(e.contains("--margin"), "{e}");
     }
 
     #[test]
