@@ -96,6 +96,10 @@ fn eval_writes_tables_and_bad_input_is_named() {
     assert!(!ok && stderr.contains("--local-iters"), "{stderr}");
     let (ok, _, stderr) = ikseed(&["eval", "--scenario", sc.to_str().unwrap(), "--trials", "1000000000"]);
     assert!(!ok && stderr.contains("--trials"), "{stderr}");
+    let (ok, _, stderr) = ikseed(&["eval", "--scenario", sc.to_str().unwrap(), "--baselines", "random,random"]);
+    assert!(!ok && stderr.contains("'random' is given twice"), "{stderr}");
+    let (ok, _, stderr) = ikseed(&["eval", "--scenario", sc.to_str().unwrap(), "--baselines", "middle"]);
+    assert!(!ok && stderr.contains("unknown baseline 'middle'"), "{stderr}");
     // Without a [perturbation] every trial would be the same: an error, not identical trials.
     let text = std::fs::read_to_string(&sc).unwrap();
     let cut = text.find("[perturbation]").unwrap();

@@ -115,6 +115,16 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
                 .push(x.parse::<usize>().with_context(|| format!("--generations: '{x}' is not a number or 'best'"))?),
         }
     }
+    // The baselines, checked before the GA runs.
+    let mut baselines: Vec<&str> = Vec::new();
+    for b in args.baselines.iter().map(|b| b.trim()).filter(|b| *b != "none" && !b.is_empty()) {
+        anyhow::ensure!(
+            matches!(b, "random" | "mid" | "zero"),
+            "--baselines: unknown baseline '{b}' (random, mid, zero, none)"
+        );
+        anyhow::ensure!(!baselines.contains(&b), "--baselines: '{b}' is given twice");
+        baselines.push(b);
+    }
     for g in &snaps {
         anyhow::ensure!(
             *g <= scenario.generations,
@@ -154,13 +164,28 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
     if want_best {
         seeds.push(seed_set(&generator, &format!("best (gen {})", run.best_generation), &run.best));
     }
-    for b in args.baselines.iter().map(|b| b.trim()).filter(|b| *b != "none" && !b.is_empty()) {
-        match b {
-            "random" | "mid" | "zero" => match baseline(&generator, b, args.rng_seed) {
-                Some(s) => seeds.push(s),
-                None => eprintln!("baseline '{b}' skipped: 0 is outside a joint's limits or a gene's range"),
-            },
-            other => bail!("--baselines: unknown baseline '{other}' (random, mid, zero, none)"),
+    for b in &baselines {
+        match baseline(&generator, b, args.rng_seed) {
+            Some(s) => seeds.push(s),
+            None => {
+                // Only `zero` can be impossible: say what keeps 0 out.
+                let model = generator.model();
+                let why = generator
+                    .genes()
+                    .iter()
+                    .find(|g| !(g.range.0 <= 0.0 && 0.0 <= g.range.1))
+                    .map(|g| format!("gene '{}' ranges over [{}, {}]", g.name, g.range.0, g.range.1))
+                    .or_else(|| {
+                        generator
+                            .arm_variables()
+                            .into_iter()
+                            .map(|v| model.variable(v))
+                            .find(|v| !(v.lower <= 0.0 && 0.0 <= v.upper))
+                            .map(|v| format!("joint '{}' has limits [{}, {}]", v.name, v.lower, v.upper))
+                    })
+                    .unwrap_or_else(|| "a trunk state cannot be decoded".into());
+                eprintln!("baseline '{b}' skipped: 0 is outside its range ({why})");
+            }
         }
     }
     // Seeds the generator could not make feasible are evaluated too (they fail at once).
