@@ -54,7 +54,7 @@ pub struct EvalArgs {
     /// The total iteration budget of a full solve (with restarts).
     #[arg(long, default_value_t = 2000, value_name = "N")]
     pub full_iters: u32,
-    /// The output folder [default: out/<scenario name>/eval].
+    /// The output folder [default: out/NAME/eval, NAME being the scenario's name].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Worker threads [default: all cores]. Results do not depend on it.

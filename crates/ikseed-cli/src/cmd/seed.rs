@@ -27,7 +27,7 @@ pub struct SeedArgs {
     /// The scenario (TOML; see docs/scenarios.md). Bundled: data/scenarios/*.toml.
     #[arg(long, value_name = "FILE")]
     pub scenario: PathBuf,
-    /// The output folder [default: out/<scenario name>].
+    /// The output folder [default: out/NAME, NAME being the scenario's name].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// The GA's random seed (overrides the scenario's `ga.seed`).
