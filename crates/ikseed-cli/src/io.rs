@@ -100,14 +100,14 @@ impl Table {
 /// Writes `bytes` to `path` atomically: into a temporary file beside it, then renamed over it, so
 /// that a reader never sees a half-written file and a failure leaves any old file intact.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    write_all_atomic(&[(path.to_path_buf(), bytes.to_vec())])
+    write_all_atomic(&[(path, bytes)])
 }
 
 /// Writes a set of files (a command's outputs) so that a failure leaves none of them changed:
 /// every file is written to a temporary file beside it first, and only once all of them are
 /// written are they renamed into place (a target that is a folder is found before anything is
 /// written).
-pub fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
+pub fn write_all_atomic(files: &[(&Path, &[u8])]) -> Result<()> {
     static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     for (path, _) in files {
         anyhow::ensure!(!path.is_dir(), "cannot write {}: it is a folder", path.display());
@@ -118,7 +118,7 @@ pub fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
             let _ = fs::remove_file(t);
         }
     };
-    for (path, bytes) in files {
+    for &(path, bytes) in files {
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
             _ => PathBuf::from("."),

@@ -355,8 +355,10 @@ pub fn seed_set(generator: &SeedGenerator, name: &str, seeds: &Seeds) -> SeedSet
 
 /// The baseline seeds: `random` (uniform genes decoded into the trunk, every arm joint uniform in
 /// its limits), `mid` (mid-range genes, arms at the middle of their limits) and `zero` (every
-/// variable at 0, where 0 is inside the limits and the gene ranges; otherwise `None`).
-pub fn baseline(generator: &SeedGenerator, kind: &str, rng_seed: u64) -> Option<SeedSet> {
+/// variable at 0, where 0 is inside the limits and the gene ranges). The error says why a
+/// baseline cannot be made: an unknown kind, the gene or joint whose range keeps 0 out, or a trunk
+/// state the genes do not decode to.
+pub fn baseline(generator: &SeedGenerator, kind: &str, rng_seed: u64) -> Result<SeedSet, String> {
     let model = generator.model();
     let sc = generator.scenario();
     let genes: Vec<f64> = match kind {
@@ -366,17 +368,19 @@ pub fn baseline(generator: &SeedGenerator, kind: &str, rng_seed: u64) -> Option<
         }
         "mid" => generator.genes().iter().map(|g| 0.5 * (g.range.0 + g.range.1)).collect(),
         "zero" => {
-            if generator.genes().iter().any(|g| !(g.range.0 <= 0.0 && 0.0 <= g.range.1)) {
-                return None;
+            if let Some(g) = generator.genes().iter().find(|g| !(g.range.0 <= 0.0 && 0.0 <= g.range.1)) {
+                return Err(format!("0 is outside gene '{}' ([{}, {}])", g.name, g.range.0, g.range.1));
             }
             vec![0.0; generator.genes().len()]
         }
-        _ => return None,
+        other => return Err(format!("unknown baseline '{other}' (random, mid, zero)")),
     };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(rng_seed ^ 0xa2a5);
     let mut states = vec![None; sc.steps.len()];
     for k in sc.seeded_steps() {
-        let mut q = generator.trunk_state(&genes, k)?;
+        let mut q = generator
+            .trunk_state(&genes, k)
+            .ok_or_else(|| format!("the lifter coupling has no solution for the {kind} genes"))?;
         for v in generator.arm_variables() {
             let var = model.variable(v);
             q[v.index()] = match kind {
@@ -386,14 +390,14 @@ pub fn baseline(generator: &SeedGenerator, kind: &str, rng_seed: u64) -> Option<
                     if var.lower <= 0.0 && 0.0 <= var.upper {
                         0.0
                     } else {
-                        return None;
+                        return Err(format!("0 is outside joint '{}' ([{}, {}])", var.name, var.lower, var.upper));
                     }
                 }
             };
         }
         states[k] = Some(q);
     }
-    Some(SeedSet { name: kind.to_string(), fitness: None, states })
+    Ok(SeedSet { name: kind.to_string(), fitness: None, states })
 }
 
 /// Spearman's rank correlation of `x` and `y` (average ranks for ties) and the exact one-sided

@@ -646,29 +646,19 @@ impl SeedGenerator {
 
         // An arm's joints come from its provider: a gene or a fixed value on one would be
         // overwritten by every candidate.
-        for slot in &arms {
-            let owned = slot.provider.arm().state_variables();
-            for (i, g) in scenario.genes.iter().enumerate() {
-                if model.variable_id(&g.joint).is_ok_and(|v| owned.contains(&v)) {
-                    return Err(invalid(
-                        format!("gene[{i}] ({})", g.joint),
-                        format!(
-                            "'{}' is a joint of arm '{}', whose joints the arm-initial-guess provider chooses; genes are trunk and base variables",
-                            g.joint, slot.name
-                        ),
-                    ));
-                }
-            }
-            for name in scenario.fixed.keys() {
-                if model.variable_id(name).is_ok_and(|v| owned.contains(&v)) {
-                    return Err(invalid(
-                        format!("trunk.fixed.{name}"),
-                        format!(
-                            "'{name}' is a joint of arm '{}', whose joints the arm-initial-guess provider chooses",
-                            slot.name
-                        ),
-                    ));
-                }
+        let genes_and_fixed =
+            (scenario.genes.iter().enumerate().map(|(i, g)| (format!("gene[{i}] ({})", g.joint), &g.joint)))
+                .chain(scenario.fixed.keys().map(|name| (format!("trunk.fixed.{name}"), name)));
+        for (field, joint) in genes_and_fixed {
+            let Ok(v) = model.variable_id(joint) else { continue };
+            if let Some(slot) = arms.iter().find(|a| a.provider.arm().state_variables().contains(&v)) {
+                return Err(invalid(
+                    field,
+                    format!(
+                        "'{joint}' is a joint of arm '{}', whose joints the arm-initial-guess provider chooses; genes and fixed values are for trunk and base variables",
+                        slot.name
+                    ),
+                ));
             }
         }
         let arm_checkers = arms
@@ -1597,6 +1587,11 @@ fn goodness_chain(model: &Model, tip: LinkId, online: &[VarId]) -> Result<Chain,
     if base == model.root() { Ok(full) } else { Ok(Chain::new(model, base, tip)?) }
 }
 
+/// The 64-bit FNV-1a hash of some bytes: the keys of the cache files' names.
+fn fnv1a64(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
 fn ensure_dir(dir: &Path) -> Result<(), SeedError> {
     std::fs::create_dir_all(dir).map_err(|error| {
         let error = if dir.exists() && !dir.is_dir() {
@@ -1619,12 +1614,9 @@ fn open_or_build_map(
     let options = BuildOptions { step_rad: scenario.map_step, cell_size: scenario.map_cell, ..BuildOptions::default() };
     // Keyed by everything that defines the map: the robot, the arm's description (an edited
     // arms file gets its own map, not an error about the old one) and the grid.
-    let mut arm_hash: u32 = 0x811c_9dc5;
-    for b in arm.description().to_toml().bytes() {
-        arm_hash = (arm_hash ^ b as u32).wrapping_mul(0x0100_0193);
-    }
+    let arm_hash = fnv1a64(arm.description().to_toml().into_bytes());
     let name = format!(
-        "{}-{}-{:016x}-{arm_hash:08x}-{:.4}deg-{:.0}mm.ikmap",
+        "{}-{}-{:016x}-{arm_hash:016x}-{:.4}deg-{:.0}mm.ikmap",
         arm.robot_name(),
         arm.name(),
         arm.model_fingerprint(),
@@ -1669,12 +1661,7 @@ fn build_checker(
 ) -> Result<CollisionChecker, SeedError> {
     ensure_dir(cache)?;
     // The matrix depends on the collision shapes as well as on the kinematics.
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for link in model.links() {
-        for b in format!("{}{:?}", link.name, link.collisions).bytes() {
-            h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
+    let h = fnv1a64(model.links().iter().flat_map(|link| format!("{}{:?}", link.name, link.collisions).into_bytes()));
     let path = cache.join(format!("{}-{:016x}-{h:016x}.acm.srdf", model.name(), model.fingerprint()));
     let acm = match AllowedCollisionMatrix::from_srdf_file(&path, model) {
         Ok(acm) if path.exists() => {

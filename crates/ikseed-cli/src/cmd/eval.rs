@@ -122,8 +122,10 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
             matches!(b, "random" | "mid" | "zero"),
             "--baselines: unknown baseline '{b}' (random, mid, zero, none)"
         );
-        anyhow::ensure!(!baselines.contains(&b), "--baselines: '{b}' is given twice");
         baselines.push(b);
+    }
+    if let Some(b) = crate::cmd::first_repeat(&baselines) {
+        bail!("--baselines: '{b}' is given twice");
     }
     for g in &snaps {
         anyhow::ensure!(
@@ -166,26 +168,8 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
     }
     for b in &baselines {
         match baseline(&generator, b, args.rng_seed) {
-            Some(s) => seeds.push(s),
-            None => {
-                // Only `zero` can be impossible: say what keeps 0 out.
-                let model = generator.model();
-                let why = generator
-                    .genes()
-                    .iter()
-                    .find(|g| !(g.range.0 <= 0.0 && 0.0 <= g.range.1))
-                    .map(|g| format!("gene '{}' ranges over [{}, {}]", g.name, g.range.0, g.range.1))
-                    .or_else(|| {
-                        generator
-                            .arm_variables()
-                            .into_iter()
-                            .map(|v| model.variable(v))
-                            .find(|v| !(v.lower <= 0.0 && 0.0 <= v.upper))
-                            .map(|v| format!("joint '{}' has limits [{}, {}]", v.name, v.lower, v.upper))
-                    })
-                    .unwrap_or_else(|| "a trunk state cannot be decoded".into());
-                eprintln!("baseline '{b}' skipped: 0 is outside its range ({why})");
-            }
+            Ok(s) => seeds.push(s),
+            Err(why) => eprintln!("baseline '{b}' skipped: {why}"),
         }
     }
     // Seeds the generator could not make feasible are evaluated too (they fail at once).
@@ -206,9 +190,9 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
     let md = markdown(&reports, ga_s, args, &generations, &perturbation);
     // All three or none: a failure leaves an earlier evaluation's outputs as they were.
     write_all_atomic(&[
-        (out.join("results.md"), md.clone().into_bytes()),
-        (out.join("results.json"), serde_json::to_string_pretty(&json(&reports))?.into_bytes()),
-        (out.join("success-vs-fitness.svg"), plot(&reports).to_svg().into_bytes()),
+        (&out.join("results.md"), md.as_bytes()),
+        (&out.join("results.json"), serde_json::to_string_pretty(&json(&reports))?.as_bytes()),
+        (&out.join("success-vs-fitness.svg"), plot(&reports).to_svg().as_bytes()),
     ])?;
     print!("{md}");
     println!("wrote {}/results.md, results.json, success-vs-fitness.svg", out.display());

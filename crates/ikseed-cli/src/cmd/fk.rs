@@ -51,10 +51,8 @@ pub fn run(args: FkArgs) -> Result<()> {
 
 /// The output CSV of `ikseed fk` for a table of joint values.
 pub fn fk_csv(model: &Model, links: &[String], table: &Table) -> Result<String> {
-    for (i, l) in links.iter().enumerate() {
-        if links[..i].contains(l) {
-            bail!("--links: '{l}' is given twice");
-        }
+    if let Some(l) = crate::cmd::first_repeat(links) {
+        bail!("--links: '{l}' is given twice");
     }
     let chains = links
         .iter()

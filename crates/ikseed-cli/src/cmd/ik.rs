@@ -248,10 +248,8 @@ fn data_lines(text: &str) -> Vec<usize> {
 fn prepare(model: &Model, args: &BatchArgs, table: &Table, lines: &[usize]) -> Result<Batch> {
     let file = table.path.display().to_string();
     let mut chains = Vec::new();
-    for (i, tip) in args.tips.iter().enumerate() {
-        if args.tips[..i].contains(tip) {
-            bail!("--tip {tip} is given twice");
-        }
+    if let Some(tip) = crate::cmd::first_repeat(&args.tips) {
+        bail!("--tip {tip} is given twice");
     }
     for tip in &args.tips {
         let chain = Chain::from_names(model, &args.base, tip)

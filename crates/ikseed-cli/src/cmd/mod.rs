@@ -20,3 +20,8 @@ pub fn rayon_pool(threads: Option<usize>) -> anyhow::Result<ikseed::ga::rayon::T
     }
     anyhow::Context::context(b.build(), "cannot start the worker threads")
 }
+
+/// The first item of a list that an earlier one repeats (a flag's value given twice).
+pub fn first_repeat<T: PartialEq>(items: &[T]) -> Option<&T> {
+    items.iter().enumerate().find(|(i, x)| items[..*i].contains(x)).map(|(_, x)| x)
+}

@@ -239,9 +239,9 @@ fn write_outputs(generator: &SeedGenerator, run: &SeedRun, out: &Path) -> Result
     };
     // All three or none: a failure leaves an earlier run's outputs as they were.
     write_all_atomic(&[
-        (out.join("seeds.json"), seeds.into_bytes()),
-        (out.join("history.csv"), csv.into_bytes()),
-        (out.join("fitness.svg"), plot.to_svg().into_bytes()),
+        (&out.join("seeds.json"), seeds.as_bytes()),
+        (&out.join("history.csv"), csv.as_bytes()),
+        (&out.join("fitness.svg"), plot.to_svg().as_bytes()),
     ])
 }
 
