@@ -383,6 +383,106 @@ impl Chain {
         DAffine3::from_mat3_translation(r * self.tail.matrix3, p + r * self.tail.translation)
     }
 
+    /// [`jacobian`](Self::jacobian) in the base frame at four configurations at once: `out[l]`
+    /// gets the Jacobian at `qs[l]`, the same values as `jacobian` gives, to the bit. The four
+    /// walks down the chain run side by side, so each hides the others' latency (a walk is a
+    /// chain of dependent rotations). The goodness crate's batches use it (`paper_batch4` in
+    /// `cargo xtask bench --layer goodness`). Allocates nothing.
+    ///
+    /// # Panics
+    /// As [`jacobian`](Self::jacobian), for any of the four.
+    ///
+    /// ```
+    /// use ikseed_kinematics::{Chain, JacobianFrame, LoadOptions, Model, VarSubset};
+    /// let urdf = r#"<robot name="planar2">
+    ///   <link name="base"/><link name="upper"/><link name="lower"/>
+    ///   <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/>
+    ///     <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    ///   <joint name="elbow" type="revolute"><parent link="upper"/><child link="lower"/>
+    ///     <origin xyz="0.5 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    /// </robot>"#;
+    /// let model = Model::from_urdf_str(urdf, &LoadOptions::default())?;
+    /// let chain = Chain::from_names(&model, "base", "lower")?;
+    /// let cols = VarSubset::all(&model);
+    /// let qs = [[0.0, 1.0], [0.5, -1.0], [1.0, 0.2], [-2.0, 2.5]];
+    /// let mut four = [[[0.0; 6]; 2]; 4];
+    /// let [a, b, c, d] = &mut four;
+    /// chain.jacobian4([&qs[0], &qs[1], &qs[2], &qs[3]], &cols, [a, b, c, d]);
+    /// for (q, j) in qs.iter().zip(&four) {
+    ///     let mut one = [[0.0; 6]; 2];
+    ///     chain.jacobian(q, &cols, JacobianFrame::Base, &mut one);
+    ///     assert_eq!(&one, j);
+    /// }
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn jacobian4(&self, qs: [&[f64]; 4], cols: &VarSubset, out: [&mut [[f64; 6]]; 4]) {
+        for (q, o) in qs.iter().zip(&out) {
+            assert!(q.len() >= self.num_model_vars, "configuration length");
+            assert_eq!(o.len(), cols.len(), "one Jacobian column per variable");
+        }
+        assert_eq!(cols.model_len(), self.num_model_vars, "VarSubset made for another model");
+        let mut out = out;
+        for o in out.iter_mut() {
+            for c in o.iter_mut() {
+                *c = [0.0; 6];
+            }
+        }
+        let mut r = [DMat3::IDENTITY; 4];
+        let mut p = [DVec3::ZERO; 4];
+        const BLOCK: usize = 16;
+        let mut xs = [0.0f64; 4 * BLOCK];
+        let mut ss = [0.0f64; 4 * BLOCK];
+        let mut cs = [0.0f64; 4 * BLOCK];
+        for block in self.joints.chunks(BLOCK) {
+            let n = block.len();
+            for (l, q) in qs.iter().enumerate() {
+                for (x, j) in xs[l * n..(l + 1) * n].iter_mut().zip(block) {
+                    *x = j.scale * q[j.var as usize] + j.offset;
+                }
+            }
+            sin_cos_batch(&xs[..4 * n], &mut ss[..4 * n], &mut cs[..4 * n]);
+            for (k, j) in block.iter().enumerate() {
+                for l in 0..4 {
+                    let at = l * n + k;
+                    Self::step(j, xs[at], ss[at], cs[at], &mut r[l], &mut p[l]);
+                }
+                let c = cols.col_of[j.var as usize];
+                if c == NO_COL {
+                    continue;
+                }
+                for l in 0..4 {
+                    let z = Self::axis_dir(j, &r[l]) * j.scale;
+                    let col = &mut out[l][c as usize];
+                    match j.motion {
+                        Motion::Rot(_) => {
+                            let m = z.cross(p[l]);
+                            col[0] -= m.x;
+                            col[1] -= m.y;
+                            col[2] -= m.z;
+                            col[3] += z.x;
+                            col[4] += z.y;
+                            col[5] += z.z;
+                        }
+                        Motion::Trans(_) => {
+                            col[0] += z.x;
+                            col[1] += z.y;
+                            col[2] += z.z;
+                        }
+                        Motion::Fixed => {}
+                    }
+                }
+            }
+        }
+        for l in 0..4 {
+            let pt = p[l] + r[l] * self.tail.translation;
+            for col in out[l].iter_mut() {
+                let w = DVec3::new(col[3], col[4], col[5]);
+                let v = DVec3::new(col[0], col[1], col[2]) + w.cross(pt);
+                *col = [v.x, v.y, v.z, w.x, w.y, w.z];
+            }
+        }
+    }
+
     /// The geometric Jacobian of the tip (with tool) over the variables of `cols`, written into
     /// `out` (one `[vx, vy, vz, wx, wy, wz]` column per variable of `cols`), and the tip pose.
     ///

@@ -181,6 +181,42 @@ proptest! {
     }
 
     #[test]
+    fn jacobian4_equals_four_jacobians_to_the_bit(
+        qs in prop::collection::vec(configuration_with_margin(&seednoid(), 0.0), 4),
+        ps in prop::collection::vec(configuration_with_margin(&synthetic(), 0.0), 4),
+        // Far-off angles take the scalar sine path inside the batch (|x| > 1e5).
+        far in any::<bool>(),
+    ) {
+        let mut ps = ps;
+        if far {
+            let m = synthetic();
+            let continuous = m.variable_id("wrist").unwrap().index();
+            ps[2][continuous] = 3.0e5;
+        }
+        for (m, qs, base, tip, subsets) in [
+            (seednoid(), &qs, "world", "r_eef_grasp_link", vec![
+                vec!["waist_y_joint", "waist_p_joint", "r_shoulder_p_joint", "r_elbow_joint", "r_hand_y_joint"],
+                vec!["base_x_joint", "base_theta_joint", "ankle_joint", "knee_joint", "l_elbow_joint"],
+            ]),
+            (synthetic(), &ps, "world", "tip", vec![vec![]]),
+        ] {
+            let chain = Chain::from_names(&m, base, tip).unwrap();
+            for names in subsets {
+                let cols = if names.is_empty() { VarSubset::all(&m) } else { VarSubset::from_names(&m, &names).unwrap() };
+                let mut four = vec![vec![[f64::NAN; 6]; cols.len()]; 4];
+                let [a, b, c, d] = four.as_mut_slice() else { unreachable!() };
+                chain.jacobian4([&qs[0], &qs[1], &qs[2], &qs[3]], &cols, [a, b, c, d]);
+                for (q, j) in qs.iter().zip(&four) {
+                    let mut one = vec![[0.0; 6]; cols.len()];
+                    chain.jacobian(q, &cols, JacobianFrame::Base, &mut one);
+                    let bits = |j: &[[f64; 6]]| j.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    prop_assert_eq!(bits(&one), bits(j), "{} -> {}", base, tip);
+                }
+            }
+        }
+    }
+
+    #[test]
     fn fk_all_agrees_with_chains_and_link_pose(q in configuration_with_margin(&seednoid(), 0.0)) {
         let m = seednoid();
         let mut buf = m.fk_buffer();
