@@ -4,7 +4,9 @@
 //! `world` -> `r_hand_link`), both hands at once (the minimum over two tips, 8 + 3 joints each) and
 //! the Panda (7 joints). Every call uses one of 1000 random in-limit configurations, cycled.
 //!
-//! `jacobian_only` is the Jacobian alone (the floor of every measure). `paper_of_jacobian` is the
+//! `paper_batch4` is the paper's goodness of four configurations at once
+//! (`GoodnessEvaluator::evaluate_many`, the same values as four `evaluate` calls): compare it with
+//! four times `paper`. `jacobian_only` is the Jacobian alone (the floor of every measure). `paper_of_jacobian` is the
 //! Jacobian, the joint values gathered and `Measure::of_jacobian` (the crate's modified
 //! Gram-Schmidt kernel, whose R factor keeps relative accuracy `eps * cond`); `paper_gram_cholesky`
 //! is the same with the alternative kernel the crate does not use, the determinant of the 6 x 6
@@ -85,6 +87,20 @@ fn chain_benches(c: &mut Criterion, label: &str, model: &Model, tips: &[(&str, &
             })
         });
     }
+    // The paper's goodness of four configurations side by side (`evaluate_many`, what the seed
+    // generator calls for a target's candidates); the time is for all four.
+    let eval = GoodnessEvaluator::new(model, Measure::PAPER, chains.clone()).expect("evaluator");
+    let mut ws = eval.workspace();
+    let mut out = [0.0; 4];
+    let mut i = 0;
+    g.bench_function("paper_batch4", |b| {
+        b.iter(|| {
+            i = (i + 4) % (qs.len() - 3);
+            let batch: [&[f64]; 4] = std::array::from_fn(|l| qs[i + l].as_slice());
+            eval.evaluate_many(black_box(&batch), &mut ws, &mut out).expect("valid configurations");
+            black_box(out)
+        })
+    });
     if let [(chain, cols)] = chains.as_slice() {
         let mut jac = vec![[0.0; 6]; cols.len()];
         let mut vals = vec![0.0; cols.len()];

@@ -168,6 +168,130 @@ impl GoodnessEvaluator {
         Ok(best)
     }
 
+    /// [`evaluate`](Self::evaluate) of several configurations, written into `out` (one value per
+    /// configuration, each equal to `evaluate`'s to the bit): the Jacobians and the paper's
+    /// goodness are computed four configurations at a time, side by side, about 1.35 times as
+    /// fast as one by one for a Seednoid arm with its waist and 1.5 times for the Panda
+    /// (`paper_batch4` in `cargo xtask bench --layer goodness`; `docs/benchmarks.md`). This is the
+    /// call for scoring many candidates of one target. An invalid configuration is an error
+    /// (naming it) and leaves `out` unspecified.
+    ///
+    /// ```
+    /// use ikseed_goodness::{GoodnessEvaluator, Measure};
+    /// use ikseed_kinematics::{Chain, LoadOptions, Model, VarSubset};
+    /// let urdf = r#"<robot name="planar2">
+    ///   <link name="base"/><link name="upper"/><link name="lower"/>
+    ///   <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/>
+    ///     <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    ///   <joint name="elbow" type="revolute"><parent link="upper"/><child link="lower"/>
+    ///     <origin xyz="0.5 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    /// </robot>"#;
+    /// let model = Model::from_urdf_str(urdf, &LoadOptions::default())?;
+    /// let chain = Chain::from_names(&model, "base", "lower")?;
+    /// let cols = VarSubset::from_names(&model, &["shoulder", "elbow"])?;
+    /// let eval = GoodnessEvaluator::new(&model, Measure::PAPER, vec![(chain, cols)])?;
+    /// let mut ws = eval.workspace();
+    /// let (a, b, c) = ([0.0, 1.0], [0.5, -2.0], [2.9, 0.3]);
+    /// let mut out = [0.0; 3];
+    /// eval.evaluate_many(&[&a, &b, &c], &mut ws, &mut out)?;
+    /// for (q, f) in [a, b, c].iter().zip(out) {
+    ///     assert_eq!(f.to_bits(), eval.evaluate(q, &mut ws)?.to_bits());
+    /// }
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn evaluate_many(
+        &self,
+        qs: &[&[f64]],
+        ws: &mut GoodnessWorkspace,
+        out: &mut [f64],
+    ) -> Result<(), GoodnessError> {
+        if out.len() != qs.len() {
+            return Err(GoodnessError::WrongLength {
+                what: "output (one per configuration)",
+                expected: qs.len(),
+                got: out.len(),
+            });
+        }
+        for q in qs {
+            self.check(q, ws)?;
+        }
+        out.fill(f64::INFINITY);
+        for tip in &self.tips {
+            for (q4, o4) in qs.chunks(4).zip(out.chunks_mut(4)) {
+                self.eval_tip4(tip, q4, ws, o4);
+            }
+        }
+        Ok(())
+    }
+
+    /// Up to four lanes of [`eval_tip`](Self::eval_tip), each folded into its running minimum
+    /// `out[l]` as [`evaluate`](Self::evaluate) folds its tips (a lane already at or below 0 is
+    /// settled and skipped).
+    fn eval_tip4(&self, tip: &Tip, qs: &[&[f64]], ws: &mut GoodnessWorkspace, out: &mut [f64]) {
+        let n = tip.cols.len();
+        if ws.jac4.len() < 4 * n {
+            ws.jac4.resize(4 * n, [0.0; 6]);
+            ws.d4.resize(4 * n, 0.0);
+        }
+        let fold = |o: &mut f64, f: f64| {
+            if f < *o {
+                *o = f;
+            }
+        };
+        let mut live = [false; 4];
+        let mut factor = [0.0; 4];
+        for (l, q) in qs.iter().enumerate() {
+            if out[l] <= 0.0 {
+                continue;
+            }
+            for (slot, v) in ws.values[..n].iter_mut().zip(tip.cols.vars()) {
+                *slot = q[v.index()];
+            }
+            match self.measure.joint_factor(&ws.values[..n], &tip.lower, &tip.upper, &mut ws.scratch) {
+                None => fold(&mut out[l], 0.0),
+                Some(f) => {
+                    factor[l] = f;
+                    live[l] = true;
+                    ws.d4[l * n..(l + 1) * n].copy_from_slice(&ws.scratch.d[..n]);
+                }
+            }
+        }
+        let Some(first) = live.iter().position(|&x| x) else { return };
+        // Lanes without a Jacobian borrow the first live lane's (their values are ignored).
+        let lane = |l: usize| if live[l] { l } else { first };
+        let batched = live.iter().filter(|&&x| x).count() > 1;
+        if batched {
+            let q4: [&[f64]; 4] = std::array::from_fn(|l| qs.get(lane(l)).copied().unwrap_or(qs[first]));
+            let (a, rest) = ws.jac4[..4 * n].split_at_mut(n);
+            let (b, rest) = rest.split_at_mut(n);
+            let (c, d) = rest.split_at_mut(n);
+            tip.chain.jacobian4(q4, &tip.cols, [a, b, c, d]);
+        } else {
+            tip.chain.jacobian(qs[first], &tip.cols, JacobianFrame::Base, &mut ws.jac4[first * n..(first + 1) * n]);
+        }
+        let jacs: [&[[f64; 6]]; 4] = std::array::from_fn(|l| &ws.jac4[lane(l) * n..(lane(l) + 1) * n]);
+        let ds: [&[f64]; 4] = std::array::from_fn(|l| &ws.d4[lane(l) * n..(lane(l) + 1) * n]);
+        let batch = if batched { self.measure.eval_with4(jacs, ds) } else { None };
+        match batch {
+            Some(values) => {
+                for l in 0..qs.len() {
+                    if live[l] {
+                        fold(&mut out[l], values[l]);
+                    }
+                }
+            }
+            None => {
+                for l in 0..qs.len() {
+                    if live[l] {
+                        ws.scratch.d[..n].copy_from_slice(&ws.d4[l * n..(l + 1) * n]);
+                        let f = self.measure.eval_with(&ws.jac4[l * n..(l + 1) * n], factor[l], &mut ws.scratch);
+                        fold(&mut out[l], f);
+                    }
+                }
+            }
+        }
+    }
+
     /// The measure of every tip at `q`, written into `out` (one entry per tip, in order).
     pub fn evaluate_each(&self, q: &[f64], ws: &mut GoodnessWorkspace, out: &mut [f64]) -> Result<(), GoodnessError> {
         if out.len() != self.tips.len() {

@@ -184,6 +184,136 @@ fn volume_rows<const N: usize>(jac: &[[f64; 6]], scale: &[f64], row_scale: &[f64
     prod
 }
 
+/// Four lanes of values, one per matrix of a [`volume4`] batch.
+type Lanes = [f64; 4];
+
+#[inline(always)]
+fn lane_mul(a: Lanes, b: Lanes) -> Lanes {
+    [a[0] * b[0], a[1] * b[1], a[2] * b[2], a[3] * b[3]]
+}
+
+#[inline(always)]
+fn lane_add(a: Lanes, b: Lanes) -> Lanes {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
+}
+
+#[inline(always)]
+fn lane_sub(a: Lanes, b: Lanes) -> Lanes {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]]
+}
+
+/// [`dot`] of four pairs of vectors at once, lane by lane in the same order of operations, over
+/// their first `n` entries: the zero entries that pad a row to `N` in [`volume_rows`] add `+0.0`
+/// to an accumulator that is never `-0.0` (it starts at `+0.0`, and `+0.0 + -0.0 = +0.0`), which
+/// changes no bit, so they are left out.
+#[inline(always)]
+fn lane_dot<const N: usize>(a: &[Lanes; N], b: &[Lanes; N]) -> Lanes {
+    let mut s = [[0.0f64; 4]; 4];
+    for c in 0..N {
+        s[c % 4] = lane_add(s[c % 4], lane_mul(a[c], b[c]));
+    }
+    lane_add(lane_add(s[0], s[1]), lane_add(s[2], s[3]))
+}
+
+/// [`volume`] of four scaled Jacobians at once, each with the same number of columns: every lane
+/// runs the operations of [`volume_rows`] in the same order, so each value is the one
+/// [`volume`] gives, to the bit. Side by side, the four eliminations hide each other's latency
+/// (one elimination is a chain of dependent square roots, divisions and dot products) and the
+/// lane arithmetic vectorises. `None` when the batch is not `6..=16` columns of equal count (the
+/// caller then takes [`volume`] one by one).
+#[inline]
+pub(crate) fn volume4(jacs: [&[[f64; 6]]; 4], scales: [&[f64]; 4], row_scale: &[f64; 6]) -> Option<[f64; 4]> {
+    let n = jacs[0].len();
+    if jacs.iter().zip(&scales).any(|(j, s)| j.len() != n || s.len() < n) {
+        return None;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { avx2::volume4(n, jacs, scales, row_scale) };
+        }
+    }
+    volume4_dispatch(n, jacs, scales, row_scale)
+}
+
+#[inline(always)]
+fn volume4_dispatch(n: usize, jacs: [&[[f64; 6]]; 4], scales: [&[f64]; 4], row_scale: &[f64; 6]) -> Option<[f64; 4]> {
+    let (j, s, r) = (jacs, scales, row_scale);
+    Some(match n {
+        6 => volume_rows4::<6>(j, s, r),
+        7 => volume_rows4::<7>(j, s, r),
+        8 => volume_rows4::<8>(j, s, r),
+        9 => volume_rows4::<9>(j, s, r),
+        10 => volume_rows4::<10>(j, s, r),
+        11 => volume_rows4::<11>(j, s, r),
+        12 => volume_rows4::<12>(j, s, r),
+        13 => volume_rows4::<13>(j, s, r),
+        14 => volume_rows4::<14>(j, s, r),
+        15 => volume_rows4::<15>(j, s, r),
+        16 => volume_rows4::<16>(j, s, r),
+        _ => return None,
+    })
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    /// [`volume4_dispatch`](super::volume4_dispatch) compiled for AVX2 (four lanes per
+    /// instruction). No fused multiply-add is enabled, so every operation rounds as in the
+    /// portable code: the values are the same to the bit.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn volume4(
+        n: usize,
+        jacs: [&[[f64; 6]]; 4],
+        scales: [&[f64]; 4],
+        row_scale: &[f64; 6],
+    ) -> Option<[f64; 4]> {
+        super::volume4_dispatch(n, jacs, scales, row_scale)
+    }
+}
+
+/// [`volume_rows`] of four matrices of `N` columns, lane by lane (see [`volume4`]).
+#[inline(always)]
+fn volume_rows4<const N: usize>(jacs: [&[[f64; 6]]; 4], scales: [&[f64]; 4], row_scale: &[f64; 6]) -> [f64; 4] {
+    let mut v = [[[0.0f64; 4]; N]; 6];
+    for (m, (jac, scale)) in jacs.iter().zip(&scales).enumerate() {
+        for (c, (col, s)) in jac.iter().zip(scale.iter()).take(N).enumerate() {
+            for k in 0..6 {
+                v[k][c][m] = col[k] * (row_scale[k] * s);
+            }
+        }
+    }
+    let mut prod = [1.0f64; 4];
+    // A lane whose elimination ended (a zero or non-finite norm) keeps its product; the rest of
+    // its arithmetic is ignored.
+    let mut done = [false; 4];
+    for j in 0..6 {
+        let sq = lane_dot(&v[j], &v[j]);
+        let mut inv = [0.0f64; 4];
+        for m in 0..4 {
+            let norm = sq[m].sqrt();
+            if !done[m] {
+                prod[m] *= norm;
+                done[m] = norm == 0.0 || !norm.is_finite();
+            }
+            inv[m] = 1.0 / norm;
+        }
+        if done.iter().all(|&d| d) {
+            break;
+        }
+        for c in 0..N {
+            v[j][c] = lane_mul(v[j][c], inv);
+        }
+        for i in j + 1..6 {
+            let p = lane_dot(&v[j], &v[i]);
+            for c in 0..N {
+                v[i][c] = lane_sub(v[i][c], lane_mul(p, v[j][c]));
+            }
+        }
+    }
+    prod
+}
+
 /// Fills `vecs` with the scaled Jacobian `diag(row_scale) J diag(col_scale)` laid out as
 /// `min(n, 6)` contiguous vectors of length `max(n, 6)`: the six rows when `n >= 6`, the `n`
 /// columns otherwise. Returns `(k, len)`.

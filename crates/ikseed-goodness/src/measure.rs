@@ -2,7 +2,7 @@
 //! compared with, computed from a Jacobian and the joint values and limits of its columns.
 
 use crate::error::GoodnessError;
-use crate::linalg::{K_MAX, r_factor, singular_values, volume as mgs_volume};
+use crate::linalg::{K_MAX, r_factor, singular_values, volume as mgs_volume, volume4};
 
 /// The parameters of the paper's goodness value (Method, "Goodness of the initial guess").
 ///
@@ -203,6 +203,24 @@ impl Measure {
 }
 
 /// The product of the singular values of `jac`, unscaled.
+impl Measure {
+    /// [`eval_with`](Self::eval_with) of four Jacobians at once, for the paper's goodness: lane
+    /// `l` has the Jacobian `jacs[l]` and the limit distances `d[l]` (what
+    /// [`joint_factor`](Self::joint_factor) left in the scratch). Each value equals
+    /// `eval_with`'s, to the bit. `None` for the other measures and for column counts outside
+    /// `6..=16` (the caller evaluates the lanes one by one).
+    #[inline]
+    pub(crate) fn eval_with4(&self, jacs: [&[[f64; 6]]; 4], d: [&[f64]; 4]) -> Option<[f64; 4]> {
+        match *self {
+            Measure::Goodness(GoodnessParams { w, .. }) => {
+                let iw = 1.0 / w;
+                volume4(jacs, d, &[1.0, 1.0, 1.0, iw, iw, iw])
+            }
+            _ => None,
+        }
+    }
+}
+
 #[inline]
 fn volume(jac: &[[f64; 6]], ws: &mut Scratch) -> f64 {
     mgs_volume(jac, &ws.ones[..jac.len()], &[1.0; 6], &mut ws.vecs)
@@ -271,6 +289,9 @@ pub fn limit_distance(q: f64, lower: f64, upper: f64, d_max: f64) -> f64 {
 #[derive(Clone, Debug)]
 pub struct GoodnessWorkspace {
     pub(crate) jac: Vec<[f64; 6]>,
+    /// Four Jacobians and four sets of limit distances, for batches (grown on first use).
+    pub(crate) jac4: Vec<[f64; 6]>,
+    pub(crate) d4: Vec<f64>,
     pub(crate) values: Vec<f64>,
     pub(crate) scratch: Scratch,
 }
@@ -278,7 +299,7 @@ pub struct GoodnessWorkspace {
 /// The part of a workspace the kernels write.
 #[derive(Clone, Debug)]
 pub(crate) struct Scratch {
-    d: Vec<f64>,
+    pub(crate) d: Vec<f64>,
     ones: Vec<f64>,
     vecs: Vec<f64>,
     r: [[f64; K_MAX]; K_MAX],
@@ -289,6 +310,8 @@ impl GoodnessWorkspace {
     pub fn new(max_columns: usize) -> Self {
         let mut ws = GoodnessWorkspace {
             jac: Vec::new(),
+            jac4: Vec::new(),
+            d4: Vec::new(),
             values: Vec::new(),
             scratch: Scratch { d: Vec::new(), ones: Vec::new(), vecs: Vec::new(), r: [[0.0; K_MAX]; K_MAX] },
         };

@@ -272,6 +272,92 @@ proptest! {
     }
 }
 
+/// `evaluate_many` against `evaluate`, bit for bit, for every case and for the evaluator of all
+/// of them (the minimum over tips): batches of `qs.len()` configurations (four side by side, then
+/// the rest), with the variables of `at_limit` moved to a limit in the configurations that
+/// `key` picks, so that lanes drop out of a batch at the joint-limit test.
+fn check_many(
+    model: &Model,
+    cases: &[(Chain, VarSubset, &str)],
+    qs: &[Vec<f64>],
+    key: u64,
+) -> Result<(), TestCaseError> {
+    let mut qs = qs.to_vec();
+    for (i, q) in qs.iter_mut().enumerate() {
+        if key >> (i % 64) & 1 == 1 {
+            let index = (key as usize >> 8).wrapping_add(i) % model.num_variables();
+            let v = &model.variables()[index];
+            let limit = if i % 2 == 0 { v.lower } else { v.upper };
+            if limit.is_finite() {
+                q[index] = limit;
+            }
+        }
+    }
+    let refs: Vec<&[f64]> = qs.iter().map(Vec::as_slice).collect();
+    let tips: Vec<(Chain, VarSubset)> = cases.iter().map(|(c, s, _)| (c.clone(), s.clone())).collect();
+    let mut evaluators: Vec<(GoodnessEvaluator, &str)> =
+        cases.iter().map(|(c, s, name)| (evaluator(model, Measure::PAPER, c, s), *name)).collect();
+    evaluators.push((GoodnessEvaluator::new(model, Measure::PAPER, tips.clone()).unwrap(), "every tip"));
+    evaluators.push((GoodnessEvaluator::new(model, Measure::Yoshikawa, tips).unwrap(), "every tip, Yoshikawa"));
+    for (eval, name) in &evaluators {
+        let mut ws = eval.workspace();
+        let mut out = vec![f64::NAN; qs.len()];
+        eval.evaluate_many(&refs, &mut ws, &mut out).unwrap();
+        for (i, q) in qs.iter().enumerate() {
+            let one = eval.evaluate(q, &mut ws).unwrap();
+            prop_assert_eq!(
+                out[i].to_bits(),
+                one.to_bits(),
+                "{}: configuration {} of {}: {:e} vs {:e}",
+                name,
+                i,
+                qs.len(),
+                out[i],
+                one
+            );
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn seednoid_batches_equal_single_evaluations(
+        qs in prop::collection::vec(configuration(&seednoid()), 1..=9),
+        key in any::<u64>(),
+    ) {
+        let model = seednoid();
+        check_many(&model, &seednoid_cases(&model), &qs, key)?;
+    }
+
+    #[test]
+    fn panda_batches_equal_single_evaluations(
+        qs in prop::collection::vec(configuration(&panda()), 1..=9),
+        key in any::<u64>(),
+    ) {
+        let model = panda();
+        check_many(&model, &panda_cases(&model), &qs, key)?;
+    }
+}
+
+#[test]
+fn a_bad_configuration_in_a_batch_is_an_error_naming_it() {
+    let model = panda();
+    let (chain, cols, _) = panda_cases(&model).remove(0);
+    let eval = evaluator(&model, Measure::PAPER, &chain, &cols);
+    let mut ws = eval.workspace();
+    let good = vec![0.1; 7];
+    let mut bad = good.clone();
+    bad[3] = f64::NAN;
+    let mut out = [0.0; 2];
+    let err = eval.evaluate_many(&[&good, &bad], &mut ws, &mut out).unwrap_err();
+    assert!(err.to_string().contains("panda_joint4"), "{err}");
+    let err = eval.evaluate_many(&[&good], &mut ws, &mut out).unwrap_err();
+    assert!(err.to_string().contains("one per configuration"), "{err}");
+}
+
 const PLANAR: &str = r#"<robot name="planar2">
   <link name="base"/><link name="upper"/><link name="lower"/><link name="hand"/>
   <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/>

@@ -310,8 +310,14 @@ pub struct Scratch {
     ik: Vec<Option<IkWorkspace>>,
     ik_out: Vec<f64>,
     goodness: GoodnessWorkspace,
+    /// The configurations of a batch of candidates being scored, and their arm values.
+    lanes: [Vec<f64>; BATCH],
+    pending: Vec<f64>,
     collision: Option<CollisionWorkspace>,
 }
+
+/// How many candidates of a target are scored together.
+const BATCH: usize = 4;
 
 /// How many candidates of a target are tried against collisions before giving up on it.
 const MAX_COLLISION_TRIES: usize = 48;
@@ -754,6 +760,8 @@ impl SeedGenerator {
                 .collect(),
             ik_out: self.rest.clone(),
             goodness: self.steps[0].targets[0].goodness.workspace(),
+            lanes: std::array::from_fn(|_| Vec::new()),
+            pending: Vec::new(),
             collision: self.checker.as_ref().map(|c| c.workspace()),
         }
     }
@@ -1072,19 +1080,16 @@ impl SeedGenerator {
             flat.clear();
             scored.clear();
             let mut early: Option<f64> = None;
-            let mut visit = |i: usize, values: &[f64], known: Option<f64>| {
+            // The batch lanes start from this target's state (its arm's values set per candidate).
+            let lanes = &mut s.lanes;
+            if cached.is_none() {
+                for lane in lanes.iter_mut() {
+                    lane.clear();
+                    lane.extend_from_slice(&q);
+                }
+            }
+            let mut visit = |i: usize, values: &[f64], g: f64| {
                 apply(&mut q, &target.arm_vars, values);
-                let g = match known {
-                    Some(g) => g,
-                    None => {
-                        let g = target.goodness.evaluate(&q, gws).unwrap_or(0.0);
-                        if recording {
-                            rec_values.extend_from_slice(values);
-                            rec_goodness.push(g);
-                        }
-                        g
-                    }
-                };
                 if g <= 0.0 || g < cutoff {
                     return std::ops::ControlFlow::Continue(());
                 }
@@ -1105,7 +1110,7 @@ impl SeedGenerator {
             let count = match &cached {
                 Some(list) => {
                     for (i, (values, &g)) in list.values.chunks_exact(width).zip(&list.goodness).enumerate() {
-                        if visit(i, values, Some(g)).is_break() {
+                        if visit(i, values, g).is_break() {
                             complete = false;
                             break;
                         }
@@ -1113,13 +1118,53 @@ impl SeedGenerator {
                     list.goodness.len()
                 }
                 None => {
+                    // The candidates are scored four at a time (`GoodnessEvaluator::evaluate_many`,
+                    // the same values as one by one), then visited in provider order. A visit
+                    // that ends the search leaves the rest of its batch unvisited.
                     let mut i = 0;
-                    provider.for_each_candidate(&s.queries[s.query_of[gt]], |values| {
-                        let flow = visit(i, values, None);
-                        i += 1;
+                    let mut flush = |pending: &[f64], m: usize| -> std::ops::ControlFlow<()> {
+                        let mut g = [0.0; BATCH];
+                        for (lane, values) in lanes.iter_mut().zip(pending.chunks_exact(width)).take(m) {
+                            apply(lane, &target.arm_vars, values);
+                        }
+                        let refs: [&[f64]; BATCH] = std::array::from_fn(|l| lanes[l].as_slice());
+                        if target.goodness.evaluate_many(&refs[..m], gws, &mut g[..m]).is_err() {
+                            // A configuration the measure rejects scores 0, as alone.
+                            for (gl, lane) in g.iter_mut().zip(&refs[..m]) {
+                                *gl = target.goodness.evaluate(lane, gws).unwrap_or(0.0);
+                            }
+                        }
+                        for (values, &gl) in pending.chunks_exact(width).zip(&g).take(m) {
+                            if recording {
+                                rec_values.extend_from_slice(values);
+                                rec_goodness.push(gl);
+                            }
+                            let flow = visit(i, values, gl);
+                            i += 1;
+                            if flow.is_break() {
+                                return flow;
+                            }
+                        }
+                        std::ops::ControlFlow::Continue(())
+                    };
+                    let pending = &mut s.pending;
+                    pending.resize(BATCH * width, 0.0);
+                    let mut m = 0;
+                    let produced = provider.for_each_candidate(&s.queries[s.query_of[gt]], |values| {
+                        pending[m * width..(m + 1) * width].copy_from_slice(values);
+                        m += 1;
+                        if m < BATCH {
+                            return std::ops::ControlFlow::Continue(());
+                        }
+                        m = 0;
+                        let flow = flush(pending, BATCH);
                         complete &= flow.is_continue();
                         flow
-                    })
+                    });
+                    if complete && m > 0 {
+                        complete &= flush(pending, m).is_continue();
+                    }
+                    produced
                 }
             };
             let best = match early {
