@@ -355,6 +355,31 @@ impl Chain {
         }
     }
 
+    /// Adds joint `j`'s contribution, at frame `(r, p)` after its motion, to its variable's
+    /// Jacobian column: the angular part and the moment `-s (z x p)` (the lever to the tip is
+    /// added once the tip is known).
+    #[inline(always)]
+    fn add_column(j: &ChainJoint, r: &DMat3, p: &DVec3, col: &mut [f64; 6]) {
+        let z = Self::axis_dir(j, r) * j.scale;
+        match j.motion {
+            Motion::Rot(_) => {
+                let m = z.cross(*p);
+                col[0] -= m.x;
+                col[1] -= m.y;
+                col[2] -= m.z;
+                col[3] += z.x;
+                col[4] += z.y;
+                col[5] += z.z;
+            }
+            Motion::Trans(_) => {
+                col[0] += z.x;
+                col[1] += z.y;
+                col[2] += z.z;
+            }
+            Motion::Fixed => {}
+        }
+    }
+
     /// The world direction of a joint's axis after its motion.
     #[inline(always)]
     fn axis_dir(j: &ChainJoint, r: &DMat3) -> DVec3 {
@@ -451,25 +476,7 @@ impl Chain {
                     continue;
                 }
                 for l in 0..4 {
-                    let z = Self::axis_dir(j, &r[l]) * j.scale;
-                    let col = &mut out[l][c as usize];
-                    match j.motion {
-                        Motion::Rot(_) => {
-                            let m = z.cross(p[l]);
-                            col[0] -= m.x;
-                            col[1] -= m.y;
-                            col[2] -= m.z;
-                            col[3] += z.x;
-                            col[4] += z.y;
-                            col[5] += z.z;
-                        }
-                        Motion::Trans(_) => {
-                            col[0] += z.x;
-                            col[1] += z.y;
-                            col[2] += z.z;
-                        }
-                        Motion::Fixed => {}
-                    }
+                    Self::add_column(j, &r[l], &p[l], &mut out[l][c as usize]);
                 }
             }
         }
@@ -508,25 +515,7 @@ impl Chain {
             if c == NO_COL {
                 return;
             }
-            let z = Self::axis_dir(j, r) * j.scale;
-            let col = &mut out[c as usize];
-            match j.motion {
-                Motion::Rot(_) => {
-                    let m = z.cross(*p);
-                    col[0] -= m.x;
-                    col[1] -= m.y;
-                    col[2] -= m.z;
-                    col[3] += z.x;
-                    col[4] += z.y;
-                    col[5] += z.z;
-                }
-                Motion::Trans(_) => {
-                    col[0] += z.x;
-                    col[1] += z.y;
-                    col[2] += z.z;
-                }
-                Motion::Fixed => {}
-            }
+            Self::add_column(j, r, p, &mut out[c as usize]);
         });
         let tip = DAffine3::from_mat3_translation(r * self.tail.matrix3, p + r * self.tail.translation);
         let pt = tip.translation;
