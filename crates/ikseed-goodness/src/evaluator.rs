@@ -170,8 +170,8 @@ impl GoodnessEvaluator {
 
     /// [`evaluate`](Self::evaluate) of several configurations, written into `out` (one value per
     /// configuration, each equal to `evaluate`'s to the bit): the Jacobians and the paper's
-    /// goodness are computed four configurations at a time, side by side, about 1.35 times as
-    /// fast as one by one for a Seednoid arm with its waist and 1.5 times for the Panda
+    /// goodness are computed four configurations at a time, side by side, about 1.4 times as
+    /// fast as one by one for a Seednoid arm with its waist and 1.6 times for the Panda
     /// (`paper_batch4` in `cargo xtask bench --layer goodness`; `docs/benchmarks.md`). This is the
     /// call for scoring many candidates of one target. An invalid configuration is an error
     /// (naming it) and leaves `out` unspecified.
@@ -261,7 +261,7 @@ impl GoodnessEvaluator {
         let lane = |l: usize| if live[l] { l } else { first };
         let batched = live.iter().filter(|&&x| x).count() > 1;
         if batched {
-            let q4: [&[f64]; 4] = std::array::from_fn(|l| qs.get(lane(l)).copied().unwrap_or(qs[first]));
+            let q4: [&[f64]; 4] = std::array::from_fn(|l| qs[lane(l)]);
             let (a, rest) = ws.jac4[..4 * n].split_at_mut(n);
             let (b, rest) = rest.split_at_mut(n);
             let (c, d) = rest.split_at_mut(n);
