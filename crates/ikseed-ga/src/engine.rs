@@ -158,9 +158,14 @@ impl Ga {
     /// With [`Selection::SteadyState`] only the best `max(parents, elitism)` individuals of a
     /// generation are ever used (as parents, elites and in the report), so the cutoff is the
     /// worst of the best `max(parents, elitism)` fitness values known so far in the generation
-    /// (the elites', then those evaluated). An individual among the generation's true best is
-    /// never below it, so every value the algorithm uses is exact, and the run is the same, to
-    /// the bit, as [`Ga::run_with_callback`] with the exact fitness, for any thread count.
+    /// (the elites', then those evaluated exactly). From the second generation on, it is at
+    /// first a guess instead, the last generation's `max(parents, elitism)`-th best lowered by
+    /// 10% of its magnitude, so that the first calls of a generation are cut too; when the
+    /// generation's values turn out below the guess, the calls it cut are made again with the
+    /// known values' cutoff (the fitness is then called more than once for some individuals).
+    /// An individual among the generation's true best is never left below its cutoff, so every
+    /// value the algorithm uses is exact, and the run is the same, to the bit, as
+    /// [`Ga::run_with_callback`] with the exact fitness, for any thread count.
     /// With the other selections every value counts and the cutoff is always `-inf`.
     ///
     /// ```
@@ -232,7 +237,9 @@ impl Ga {
         let mut fitness_of = vec![f64::NAN; population];
         let slot_count = (4 * rayon::current_num_threads()).clamp(1, population);
         let mut slots: Vec<Option<S>> = (0..slot_count).map(|_| None).collect();
-        evaluate(&mut slots, init, fitness, n, &genes, &mut fitness_of, best.as_ref().map(|b| b.reset(&[])));
+        let mut cut = vec![false; population];
+        let known = best.as_ref().map(|b| (b.reset(&[]), f64::NEG_INFINITY));
+        evaluate(&mut slots, init, fitness, n, &genes, &mut fitness_of, &mut cut, known);
         let mut evaluations = population;
 
         // Every buffer of the loop, allocated once.
@@ -294,8 +301,14 @@ impl Ga {
                 );
             }
             let (elites, children) = next_fitness.split_at_mut(elitism);
-            let known = best.as_ref().map(|b| b.reset(elites));
-            evaluate(&mut slots, init, fitness, n, &next_genes[elitism * n..], children, known);
+            // A guess of this generation's k-th best value, as a first cutoff: the last
+            // generation's, lowered by a margin (children are often a little worse).
+            let guess = best.as_ref().map_or(f64::NEG_INFINITY, |b| {
+                let last = fitness_of[order[b.k.clamp(1, population) - 1]];
+                last - GUESS_MARGIN * last.abs()
+            });
+            let known = best.as_ref().map(|b| (b.reset(elites), guess));
+            evaluate(&mut slots, init, fitness, n, &next_genes[elitism * n..], children, &mut cut, known);
             evaluations += offspring;
             std::mem::swap(&mut genes, &mut next_genes);
             std::mem::swap(&mut fitness_of, &mut next_fitness);
@@ -342,8 +355,14 @@ fn individual(genes: &[f64], n: usize, i: usize) -> &[f64] {
 /// task with its own scratch slot (created on first use); every fitness lands at its
 /// individual's index, so the result does not depend on the number of threads.
 ///
-/// With `best`, each evaluation is given the worst of the best values known so far as its cutoff
-/// (see [`Ga::run_with_cutoff`]), and its value joins them.
+/// With `best = Some((best, guess))`, each evaluation is given as its cutoff (see
+/// [`Ga::run_with_cutoff`]) the larger of the worst of the best values known so far and `guess`
+/// (the last generation's k-th best), and its value joins them when it is exact (at least the
+/// cutoff it was given). If the generation's k-th best then turns out below `guess`, the
+/// evaluations cut above it did not all have a safe cutoff: they are evaluated again with the
+/// known values' cutoff alone. Either way every value at or above the generation's true k-th
+/// best is exact. `cut` (as long as `out`) is scratch.
+#[allow(clippy::too_many_arguments)]
 fn evaluate<S, I, F>(
     slots: &mut [Option<S>],
     init: &I,
@@ -351,7 +370,8 @@ fn evaluate<S, I, F>(
     n: usize,
     genes: &[f64],
     out: &mut [f64],
-    best: Option<&Best>,
+    cut: &mut [bool],
+    best: Option<(&Best, f64)>,
 ) where
     S: Send,
     I: Fn() -> S + Sync,
@@ -360,23 +380,49 @@ fn evaluate<S, I, F>(
     if out.is_empty() {
         return;
     }
+    let cut = &mut cut[..out.len()];
     let per_chunk = out.len().div_ceil(slots.len());
-    out.par_chunks_mut(per_chunk).zip(genes.par_chunks(per_chunk * n)).zip(slots.par_iter_mut()).for_each(
-        |((out, genes), slot)| {
-            let scratch = slot.get_or_insert_with(init);
-            for (o, g) in out.iter_mut().zip(genes.chunks_exact(n)) {
-                *o = match best {
-                    None => fitness(scratch, g, f64::NEG_INFINITY),
-                    Some(best) => {
-                        let f = fitness(scratch, g, best.cutoff());
-                        best.insert(f);
-                        f
+    let pass = |out: &mut [f64], cut: &mut [bool], slots: &mut [Option<S>], guess: f64, again: bool| {
+        out.par_chunks_mut(per_chunk)
+            .zip(cut.par_chunks_mut(per_chunk))
+            .zip(genes.par_chunks(per_chunk * n))
+            .zip(slots.par_iter_mut())
+            .for_each(|(((out, cut), genes), slot)| {
+                let scratch = slot.get_or_insert_with(init);
+                for ((o, c), g) in out.iter_mut().zip(cut.iter_mut()).zip(genes.chunks_exact(n)) {
+                    match best {
+                        None => *o = fitness(scratch, g, f64::NEG_INFINITY),
+                        Some(_) if again && !*c => {}
+                        Some((best, _)) => {
+                            let cutoff = best.cutoff().max(guess);
+                            let f = fitness(scratch, g, cutoff);
+                            *c = f < cutoff;
+                            if !*c {
+                                best.insert(f);
+                            }
+                            *o = f;
+                        }
                     }
-                };
-            }
-        },
-    );
+                }
+            });
+    };
+    let guess = best.map_or(f64::NEG_INFINITY, |(_, g)| if g.is_nan() { f64::NEG_INFINITY } else { g });
+    pass(out, cut, slots, guess, false);
+    if let Some((b, _)) = best
+        && guess > f64::NEG_INFINITY
+        && b.cutoff() < guess
+        && cut.iter().any(|&c| c)
+    {
+        pass(out, cut, slots, f64::NEG_INFINITY, true);
+    }
 }
+
+/// How far below the last generation's k-th best value the first cutoff of a generation is
+/// set, relative to its magnitude (see [`evaluate`]). It changes no result, only the work: a
+/// higher guess cuts more evaluations short, and more often has to evaluate them again. On the
+/// bundled seed-generator scenarios the generation's k-th best falls more than 10% below the
+/// last one's in about 7% of the generations of front grasp and 25% of pouring.
+const GUESS_MARGIN: f64 = 0.1;
 
 /// The best `k` fitness values known so far in a generation, worst last, shared by the
 /// evaluating threads.

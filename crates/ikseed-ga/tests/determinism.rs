@@ -109,15 +109,18 @@ fn the_scratch_form_and_the_plain_form_agree() {
 
 /// Runs `config` with [`Ga::run_with_cutoff`] on `threads` threads and a fitness that, below the
 /// cutoff, returns an arbitrary lower value (a hash of the genes, pushed far below): the run must
-/// equal the exact one. Returns the result and how many calls were cut.
-fn run_cut(threads: usize, config: &GaConfig) -> (GaResult, usize) {
+/// equal the exact one. Returns the result, how many calls were cut, and how many calls there
+/// were in all.
+fn run_cut(threads: usize, config: &GaConfig) -> (GaResult, usize, usize) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
     let ga = Ga::new(config.clone()).expect("valid configuration");
     let cut = std::sync::atomic::AtomicUsize::new(0);
+    let calls = std::sync::atomic::AtomicUsize::new(0);
     let result = pool.install(|| {
         ga.run_with_cutoff(
             || (),
             |(): &mut (), x, cutoff| {
+                calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 let f = bumpy(x);
                 if f < cutoff {
                     cut.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -129,25 +132,30 @@ fn run_cut(threads: usize, config: &GaConfig) -> (GaResult, usize) {
             |_| ControlFlow::Continue(()),
         )
     });
-    (result, cut.into_inner())
+    (result, cut.into_inner(), calls.into_inner())
 }
 
 #[test]
 fn a_fitness_cut_below_the_cutoff_gives_the_exact_run_for_any_thread_count() {
+    let mut again = 0;
     for config in configs() {
         let exact = Ga::new(config.clone()).unwrap().run(bumpy);
-        let (one, cut_one) = run_cut(1, &config);
-        let (two, _) = run_cut(2, &config);
-        let (three, _) = run_cut(3, &config);
+        let (one, cut_one, calls) = run_cut(1, &config);
+        let (two, _, _) = run_cut(2, &config);
+        let (three, _, _) = run_cut(3, &config);
         assert_eq!(exact, one);
         assert_eq!(exact, two);
         assert_eq!(exact, three);
         if config.selection == Selection::SteadyState {
             // Most children of a steady-state run are worse than the best ten known.
             assert!(cut_one > exact.evaluations / 4, "only {cut_one} of {} calls cut", exact.evaluations);
+            // Calls cut by a first cutoff guessed too high are made again.
+            again += calls - exact.evaluations;
         } else {
             // Every value counts with the other selections: the cutoff is always -inf.
             assert_eq!(cut_one, 0);
+            assert_eq!(calls, exact.evaluations);
         }
     }
+    assert!(again > 0, "no generation's guessed cutoff was too high: the second pass is not tested");
 }
