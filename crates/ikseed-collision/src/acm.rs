@@ -172,7 +172,8 @@ impl AllowedCollisionMatrix {
 
     /// Reads the `<disable_collisions>`, `<enable_collisions>` and `<disable_default_collisions>`
     /// elements of an SRDF file; every other element is ignored. Every link must exist in
-    /// `model`; errors name the file, line and column.
+    /// `model`, a pair must name two different links, and the root's `name`, when given, must be
+    /// the model's robot name (as MoveIt requires); errors name the file, line and column.
     pub fn from_srdf_file(path: impl AsRef<Path>, model: &Model) -> Result<Self, CollisionError> {
         let path = path.as_ref();
         let text =
@@ -196,6 +197,17 @@ impl AllowedCollisionMatrix {
                 line: pos.row,
                 column: pos.col,
                 message: format!("the root element is <{}>, expected <robot>", root.tag_name().name()),
+            });
+        }
+        if let Some(name) = root.attribute("name")
+            && name != model.name()
+        {
+            let pos = at(root);
+            return Err(CollisionError::Srdf {
+                path,
+                line: pos.row,
+                column: pos.col,
+                message: format!("the SRDF describes robot '{name}', but the URDF is robot '{}'", model.name()),
             });
         }
         let mut acm = Self::new();
@@ -226,14 +238,26 @@ impl AllowedCollisionMatrix {
                 }
                 Ok(l.to_string())
             };
+            let pair = || -> Result<(String, String), CollisionError> {
+                let (a, b) = (link("link1")?, link("link2")?);
+                if a == b {
+                    return Err(CollisionError::Srdf {
+                        path: path.clone(),
+                        line: pos.row,
+                        column: pos.col,
+                        message: format!("<{tag}> names link '{a}' twice: a link is never checked against itself"),
+                    });
+                }
+                Ok((a, b))
+            };
             match tag {
                 "disable_collisions" => {
-                    let (a, b) = (link("link1")?, link("link2")?);
+                    let (a, b) = pair()?;
                     let reason = node.attribute("reason").map(Reason::parse).unwrap_or(Reason::User);
                     acm.allow(&a, &b, reason);
                 }
                 "enable_collisions" => {
-                    let (a, b) = (link("link1")?, link("link2")?);
+                    let (a, b) = pair()?;
                     acm.enforce(&a, &b);
                 }
                 _ => {

@@ -94,7 +94,7 @@ fn srdf_round_trips_and_reads_moveit_files() {
 fn bad_srdf_files_name_the_file_line_and_link() {
     let m = model();
     let parse = |t: &str| AllowedCollisionMatrix::from_srdf_str(t, "bad.srdf", &m).unwrap_err();
-    match parse("<robot name=\"x\">\n  <disable_collisions link1=\"body_link\" link2=\"head_link\">\n</robot>") {
+    match parse("<robot name=\"seednoid\">\n  <disable_collisions link1=\"body_link\" link2=\"head_link\">\n</robot>") {
         CollisionError::Srdf { path, line, .. } => {
             assert_eq!(path.to_str(), Some("bad.srdf"));
             assert_eq!(line, 3);
@@ -102,17 +102,24 @@ fn bad_srdf_files_name_the_file_line_and_link() {
         e => panic!("{e}"),
     }
     match parse(
-        "<robot name=\"x\">\n\n  <disable_collisions link1=\"body_link\" link2=\"r_tentacle\" reason=\"Never\"/>\n</robot>",
+        "<robot name=\"seednoid\">\n\n  <disable_collisions link1=\"body_link\" link2=\"r_tentacle\" reason=\"Never\"/>\n</robot>",
     ) {
         CollisionError::SrdfUnknownLink { line, column, link, robot, .. } => {
             assert_eq!((line, column, link.as_str(), robot.as_str()), (3, 3, "r_tentacle", "seednoid"));
         }
         e => panic!("{e}"),
     }
-    let e = parse("<robot name=\"x\">\n<disable_collisions link1=\"body_link\"/>\n</robot>").to_string();
+    let e = parse("<robot name=\"seednoid\">\n<disable_collisions link1=\"body_link\"/>\n</robot>").to_string();
     assert!(e.starts_with("bad.srdf:2:1: ") && e.contains("'link2'"), "{e}");
-    let e = parse("<robot name=\"x\"><disable_default_collisions link=\"nope\"/></robot>").to_string();
+    let e = parse("<robot name=\"seednoid\"><disable_default_collisions link=\"nope\"/></robot>").to_string();
     assert!(e.contains("no link 'nope'"), "{e}");
+    // Another robot's SRDF, and a link paired with itself.
+    let e = parse("<robot name=\"panda\">\n</robot>").to_string();
+    assert!(e.starts_with("bad.srdf:1:1: ") && e.contains("robot 'panda'") && e.contains("robot 'seednoid'"), "{e}");
+    let e = parse("<robot>\n  <enable_collisions link1=\"head_link\" link2=\"head_link\"/></robot>").to_string();
+    assert!(e.starts_with("bad.srdf:2:3: ") && e.contains("'head_link' twice"), "{e}");
+    let e = parse("<robot name=\"seednoid\"><disable_collisions link1=\"body_link\" link2=\"body_link\"/></robot>");
+    assert!(e.to_string().contains("'body_link' twice"), "{e}");
     let e = parse("<srdf/>").to_string();
     assert!(e.contains("expected <robot>"), "{e}");
     let e = AllowedCollisionMatrix::from_srdf_file("/nonexistent/x.srdf", &m).unwrap_err().to_string();

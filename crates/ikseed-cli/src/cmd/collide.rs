@@ -455,7 +455,7 @@ mod tests {
         assert!(e.contains("joints.csv: row 1") && e.contains("'r_elbow_joint' is NaN"), "{e}");
         std::fs::write(
             d.join("bad.srdf"),
-            "<robot name=\"s\">\n<disable_collisions link1=\"body_link\" link2=\"x\"/>\n</robot>",
+            "<robot name=\"seednoid\">\n<disable_collisions link1=\"body_link\" link2=\"x\"/>\n</robot>",
         )
         .unwrap();
         let e = format!("{:#}", run_check(check_args(d, Some(d.join("bad.srdf")), None, Format::Csv)).unwrap_err());
