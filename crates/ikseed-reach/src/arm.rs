@@ -110,6 +110,25 @@ impl ArmsFile {
         Ok(ArmsFile { path: None, robot: raw.robot.map(PathBuf::from), arms: raw.arm })
     }
 
+    /// Checks that these arms may be used with the robot at `urdf`: when the file names its
+    /// robot and that file exists, it must be `urdf` itself or have the same contents (a copy).
+    /// An error names the arms file and both URDFs. A file that names no robot, or one that is
+    /// not there (an arms file copied elsewhere), fits any.
+    pub fn check_robot(&self, urdf: &Path) -> Result<(), ArmError> {
+        let Some(described) = &self.robot else { return Ok(()) };
+        let Ok(ours) = std::fs::canonicalize(described) else { return Ok(()) };
+        let same = std::fs::canonicalize(urdf).is_ok_and(|given| given == ours)
+            || matches!((std::fs::read(&ours), std::fs::read(urdf)), (Ok(a), Ok(b)) if a == b);
+        if same {
+            return Ok(());
+        }
+        let e = ArmError::OtherRobot { described: described.clone(), given: urdf.to_path_buf() };
+        Err(match &self.path {
+            Some(p) => e.in_file(p),
+            None => e,
+        })
+    }
+
     /// The arm with this name, or an error listing the names there are.
     pub fn arm(&self, name: &str) -> Result<&ArmDescription, ArmError> {
         self.arms.iter().find(|a| a.name == name).ok_or_else(|| {

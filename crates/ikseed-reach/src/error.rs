@@ -28,6 +28,14 @@ pub enum ArmError {
     /// Two arms share a name.
     #[error("two arms are named '{0}'")]
     DuplicateArm(String),
+    /// The file's `robot` is not the URDF the arms are used with.
+    #[error("the arms are described for the robot {}, but the robot given is {}", described.display(), given.display())]
+    OtherRobot {
+        /// The URDF the arms file names.
+        described: PathBuf,
+        /// The URDF it was used with.
+        given: PathBuf,
+    },
     /// No arm has the requested name.
     #[error("no arm is named '{name}' (the arms are: {known})")]
     UnknownArm {

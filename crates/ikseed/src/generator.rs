@@ -439,6 +439,7 @@ impl SeedGenerator {
         let invalid = |field: String, message: String| SeedError::Invalid { path: path.clone(), field, message };
         let model = Arc::new(Model::from_urdf_file(&scenario.urdf, &LoadOptions::default())?);
         let arms_file = ArmsFile::read(&scenario.arms)?;
+        arms_file.check_robot(&scenario.urdf).map_err(|e| invalid("robot.arms".into(), e.to_string()))?;
         let cache = options.cache_dir.clone().or_else(|| scenario.map_cache.clone()).unwrap_or_else(default_cache_dir);
 
         // Variables by name, with the field that names them.

@@ -253,6 +253,8 @@ fn bad_scenarios_are_rejected_before_the_ga() {
     bad(|t| t.replace("joint = \"base_y_joint\"", "joint = \"ankle_joint_mimic\""), "fixed or mimic joint");
     bad(|t| t.replace("range = [0.1, 1.4]", "range = [0.1, 2.4]"), "not inside the joint's limits");
     bad(|t| t.replace("arm = \"right\"", "arm = \"middle\""), "no arm 'middle'");
+    // The Seednoid's arms with another robot.
+    bad(|t| t.replace("seednoid/seednoid.urdf", "panda/panda.urdf"), "are described for the robot");
     bad(|t| t.replace("waist_r_joint = 0.0 }", "waist_r_joint = 0.5 }"), "outside the joint's limits");
     // A target far out of reach for every gene.
     bad(|t| t.replace("xyz = [0.7, 0.0, 0.85]", "xyz = [3.0, 0.0, 0.85]"), "out of reach");

@@ -157,6 +157,7 @@ pub fn resolve_arm(robot: &Path, arm: &str, arms: Option<&Path>, arm_name: Optio
             bail!("--arms is for an arm given by name; --arm '{arm}' is already a file");
         }
         let file = ArmsFile::read(as_file)?;
+        file.check_robot(robot)?;
         return match (arm_name, file.arms.as_slice()) {
             (Some(n), _) => Ok(file.arm(n)?.clone()),
             (None, [one]) => Ok(one.clone()),
@@ -176,6 +177,7 @@ pub fn resolve_arm(robot: &Path, arm: &str, arms: Option<&Path>, arm_name: Optio
     let file = ArmsFile::read(&path).with_context(|| {
         format!("--arm '{arm}' is a name, so the arms are read from {} (give --arms FILE)", path.display())
     })?;
+    file.check_robot(robot)?;
     Ok(file.arm(arm)?.clone())
 }
 
@@ -445,5 +447,19 @@ mod tests {
         let e =
             format!("{:#}", resolve_arm(&robot, "right", Some(Path::new("/nonexistent/arms.toml")), None).unwrap_err());
         assert!(e.contains("/nonexistent/arms.toml"), "{e}");
+        // The arms file names its robot: another URDF is refused, a copy of it is not.
+        let panda = seednoid_dir().join("../panda/panda.urdf");
+        for arm in ["right", a] {
+            let name = (arm == a).then_some("right");
+            let e = format!(
+                "{:#}",
+                resolve_arm(&panda, arm, Some(arms.as_path()).filter(|_| arm == "right"), name).unwrap_err()
+            );
+            assert!(e.contains("arms.toml") && e.contains("seednoid.urdf") && e.contains("panda.urdf"), "{e}");
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let copy = dir.path().join("my-seednoid.urdf");
+        std::fs::copy(&robot, &copy).unwrap();
+        assert_eq!(resolve_arm(&copy, "right", Some(arms.as_path()), None).unwrap().name, "right");
     }
 }
