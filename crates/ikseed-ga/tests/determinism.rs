@@ -159,3 +159,21 @@ fn a_fitness_cut_below_the_cutoff_gives_the_exact_run_for_any_thread_count() {
     }
     assert!(again > 0, "no generation's guessed cutoff was too high: the second pass is not tested");
 }
+
+/// A run's first generations do not depend on how many follow (the seed generator's `eval`
+/// stops at the last snapshot it needs), and a run of no generation is its initial population.
+#[test]
+fn a_shorter_run_is_a_prefix_of_a_longer_one() {
+    for config in configs() {
+        let long = Ga::new(config.clone()).unwrap().run(bumpy);
+        for generations in [0, 1, 17] {
+            let mut short = config.clone();
+            short.generations = generations;
+            let short = Ga::new(short).unwrap().run(bumpy);
+            assert_eq!(short.generations, generations);
+            assert_eq!(bits(&short.history), bits(&long.history[..=generations]));
+            let best = short.history.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            assert_eq!(short.best_fitness.to_bits(), best.to_bits());
+        }
+    }
+}

@@ -20,7 +20,8 @@ use crate::io::write_all_atomic;
 /// with 95% Wilson intervals, seeds side by side (the layout of the paper's Tables I to IV).
 ///
 /// The seeds are the generator's best states at the `--generations` snapshots (the GA runs
-/// first, with the scenario's settings) and the `--baselines`. Each trial draws one perturbation
+/// first, with the scenario's settings; without `best`, only up to the last snapshot) and the
+/// `--baselines`. Each trial draws one perturbation
 /// from the scenario's `[perturbation]`; the first step starts from its seed, each later step from
 /// its own seed where it has one and otherwise from the previous solution; after a failed step the
 /// trial stops. Two IK modes: `local` (one local solve with `--local-iters` iterations and no
@@ -39,7 +40,7 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = 1, value_name = "N")]
     pub rng_seed: u64,
     /// Generator snapshots to evaluate: generation numbers and `best` [default: the scenario's
-    /// `ga.snapshots` and `best`].
+    /// `ga.snapshots` and `best`]. Without `best` the GA stops at the last one.
     #[arg(long, value_delimiter = ',', value_name = "G1,G2,...")]
     pub generations: Option<Vec<String>>,
     /// Baseline seeds: `random`, `mid`, `zero` (comma-separated; `none` for none).
@@ -148,7 +149,9 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
     let options = GeneratorOptions {
         cache_dir: args.map_cache.clone(),
         rng_seed: Some(args.rng_seed),
-        generations: None,
+        // Without `best`, the GA runs only up to the last snapshot asked for: the earlier
+        // generations of a run do not depend on how many follow.
+        generations: (!want_best).then(|| snaps.iter().copied().max().unwrap_or(0)),
         snapshots: Some(snaps.clone()),
         candidate_cache_mib: None,
     };
