@@ -301,18 +301,16 @@ impl MapBuilder {
         if start < nc || nc == 0 {
             groups.push((start, nc, acc));
         }
+        // Each dense cell's group and its index among the group's cells.
         let mut group_of = vec![u32::MAX; dense_n];
+        let mut local_of = vec![u32::MAX; dense_n];
         for (g, &(c0, c1, _)) in groups.iter().enumerate() {
-            let mut pos = 0u64;
-            for &(_, _, _, i) in &cells[c0..c1] {
+            for (k, &(_, _, _, i)) in cells[c0..c1].iter().enumerate() {
                 group_of[i] = g as u32;
-                for b in 0..blocks.len() {
-                    let n = cursors[b * dense_n + i];
-                    cursors[b * dense_n + i] = pos;
-                    pos += n;
-                }
+                local_of[i] = k as u32;
             }
         }
+        let counts = cursors;
 
         // The file: header and directory placeholders, blocks, then the real header and directory.
         let header_len = MapHeader::encoded_len(kin.joints(), &self.robot, &self.arm_toml);
@@ -328,23 +326,37 @@ impl MapBuilder {
             //    its final position: per cell, blocks in order, each block in linear order.
             let stage = BuildStage::Fill { group: g, groups: groups.len() };
             largest_buffer = largest_buffer.max(n * 8);
-            let buf: Vec<AtomicU64> = (0..n).map(|_| AtomicU64::new(0)).collect();
+            // Zeroed by the allocator (fresh pages, touched first by the sweep's threads).
+            let mut buf = vec![0u64; n as usize];
+            // Every block's piece of every cell of the group, carved from `buf` in order (per
+            // cell, blocks in order): the blocks write disjoint slices, each in linear order.
+            let mut pieces: Vec<Vec<&mut [u64]>> = (0..blocks.len()).map(|_| Vec::with_capacity(c1 - c0)).collect();
+            let mut rest: &mut [u64] = &mut buf;
+            for &(_, _, _, i) in &cells[c0..c1] {
+                for (b, mine) in pieces.iter_mut().enumerate() {
+                    let (piece, tail) = std::mem::take(&mut rest).split_at_mut(counts[b * dense_n + i] as usize);
+                    mine.push(piece);
+                    rest = tail;
+                }
+            }
             let done = AtomicU64::new(0);
             let g32 = g as u32;
-            cursors.par_chunks_mut(dense_n).zip(blocks.par_iter()).for_each(|(cur, &(a, b))| {
+            pieces.par_iter_mut().zip(blocks.par_iter()).for_each(|(mine, &(a, b))| {
                 for h in a..b {
                     kin.for_each_in_head(h, |lin, p| {
                         let (i, sub) = grid.locate(p);
                         if group_of[i] == g32 {
-                            buf[cur[i] as usize].store(((sub as u64) << SUB_SHIFT) | lin, Ordering::Relaxed);
-                            cur[i] += 1;
+                            let slot = &mut mine[local_of[i] as usize];
+                            // The counting sweep sized every piece for exactly these samples.
+                            let (first, tail) = std::mem::take(slot).split_first_mut().expect("a counted sample");
+                            *first = ((sub as u64) << SUB_SHIFT) | lin;
+                            *slot = tail;
                         }
                     });
                 }
                 report(stage, &done, b - a);
             });
-            // In place: AtomicU64 and u64 have the same layout, so this reuses the allocation.
-            let buf: Vec<u64> = buf.into_iter().map(AtomicU64::into_inner).collect();
+            drop(pieces);
             let mut starts = Vec::with_capacity(c1 - c0 + 1);
             let mut pos = 0usize;
             for c in &cells[c0..c1] {
