@@ -47,8 +47,10 @@ pub struct BuildOptions {
     /// cells, which keeps the file under 2 bytes per sample at 2 degrees while a 1 cm query
     /// visits about ten times the volume of its sphere.
     pub subdivisions: u32,
-    /// The memory the sample buffer of one fill pass may use (bytes; 8 per sample). Default:
-    /// 4 GiB. A single cell larger than the budget is filled alone.
+    /// The memory the sample buffer of one fill pass may use (bytes; counted as 8 per sample,
+    /// though a map whose linear indices and sub-cells fit in 32 bits, such as the Seednoid's
+    /// at 2 degrees, uses 4). Default: 4 GiB. A single cell larger than the budget is filled
+    /// alone.
     pub memory_budget: u64,
 }
 
@@ -322,72 +324,28 @@ impl MapBuilder {
         let mut offset = data_offset;
         let mut largest_buffer = 0u64;
         for (g, &(c0, c1, n)) in groups.iter().enumerate() {
-            // 3. Re-sweep, writing each sample of the group (its sub-cell in the top bits) at
-            //    its final position: per cell, blocks in order, each block in linear order.
+            // 3 and 4. Re-sweep the group's samples into place, then encode its cells
+            // (`Fill::encode`), with four bytes per sample when the linear index and the
+            // sub-cell fit in 32 bits, else eight.
             let stage = BuildStage::Fill { group: g, groups: groups.len() };
-            largest_buffer = largest_buffer.max(n * 8);
-            // Zeroed by the allocator (fresh pages, touched first by the sweep's threads).
-            let mut buf = vec![0u64; n as usize];
-            // Every block's piece of every cell of the group, carved from `buf` in order (per
-            // cell, blocks in order): the blocks write disjoint slices, each in linear order.
-            let mut pieces: Vec<Vec<&mut [u64]>> = (0..blocks.len()).map(|_| Vec::with_capacity(c1 - c0)).collect();
-            let mut rest: &mut [u64] = &mut buf;
-            for &(_, _, _, i) in &cells[c0..c1] {
-                for (b, mine) in pieces.iter_mut().enumerate() {
-                    let (piece, tail) = std::mem::take(&mut rest).split_at_mut(counts[b * dense_n + i] as usize);
-                    mine.push(piece);
-                    rest = tail;
-                }
-            }
+            let sub_bits = (usize::BITS - (s3 - 1).leading_zeros()).max(1);
+            let narrow = narrow_slots(total, sub_bits);
+            largest_buffer = largest_buffer.max(n * if narrow { 4 } else { 8 });
             let done = AtomicU64::new(0);
-            let g32 = g as u32;
-            pieces.par_iter_mut().zip(blocks.par_iter()).for_each(|(mine, &(a, b))| {
-                for h in a..b {
-                    kin.for_each_in_head(h, |lin, p| {
-                        let (i, sub) = grid.locate(p);
-                        if group_of[i] == g32 {
-                            let slot = &mut mine[local_of[i] as usize];
-                            // The counting sweep sized every piece for exactly these samples.
-                            let (first, tail) = std::mem::take(slot).split_first_mut().expect("a counted sample");
-                            *first = ((sub as u64) << SUB_SHIFT) | lin;
-                            *slot = tail;
-                        }
-                    });
-                }
-                report(stage, &done, b - a);
-            });
-            drop(pieces);
-            let mut starts = Vec::with_capacity(c1 - c0 + 1);
-            let mut pos = 0usize;
-            for c in &cells[c0..c1] {
-                starts.push(pos);
-                pos += c.2 as usize;
-            }
-            starts.push(pos);
-            // 4. Encode: a stable counting sort by sub-cell keeps each sub-cell's indices sorted.
-            let encoded: Vec<Vec<u8>> = (0..c1 - c0)
-                .into_par_iter()
-                .map(|k| {
-                    let slice = &buf[starts[k]..starts[k + 1]];
-                    let mut first = vec![0usize; s3 + 1];
-                    for v in slice {
-                        first[(v >> SUB_SHIFT) as usize + 1] += 1;
-                    }
-                    for i in 0..s3 {
-                        first[i + 1] += first[i];
-                    }
-                    let mut sorted = vec![0u64; slice.len()];
-                    let mut next = first.clone();
-                    for v in slice {
-                        let sub = (v >> SUB_SHIFT) as usize;
-                        sorted[next[sub]] = v & LINEAR_MASK;
-                        next[sub] += 1;
-                    }
-                    let subs: Vec<&[u64]> = (0..s3).map(|i| &sorted[first[i]..first[i + 1]]).collect();
-                    encode_block(&subs)
-                })
-                .collect();
-            drop(buf);
+            let fill = Fill {
+                kin,
+                grid: &grid,
+                blocks: &blocks,
+                counts: &counts,
+                cells: &cells[c0..c1],
+                group_of: &group_of,
+                local_of: &local_of,
+                group: g as u32,
+                samples: n as usize,
+                s3,
+                report: &|heads| report(stage, &done, heads),
+            };
+            let encoded = if narrow { fill.encode::<u32>(32 - sub_bits) } else { fill.encode::<u64>(SUB_SHIFT) };
             for (k, block) in encoded.into_iter().enumerate() {
                 let (key, c, count, _) = cells[c0 + k];
                 let len = u32::try_from(block.len()).map_err(|_| {
@@ -439,9 +397,142 @@ impl MapBuilder {
     }
 }
 
-/// Where the sub-cell index sits in a fill slot (the linear index takes the 40 bits below).
+/// Where the sub-cell index sits in a 64-bit fill slot (the linear index takes the 40 bits
+/// below).
 const SUB_SHIFT: u32 = 40;
-const LINEAR_MASK: u64 = (1 << SUB_SHIFT) - 1;
+
+#[cfg(test)]
+thread_local! {
+    /// Tests force eight-byte slots with this, to compare them with four-byte ones.
+    static FORCE_WIDE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// True when every sample fits a four-byte slot: linear indices below `total` and sub-cells of
+/// `sub_bits` bits.
+fn narrow_slots(total: u64, sub_bits: u32) -> bool {
+    #[cfg(test)]
+    if FORCE_WIDE.with(std::cell::Cell::get) {
+        return false;
+    }
+    total <= 1u64 << (32 - sub_bits)
+}
+
+/// A fill slot: a sample's sub-cell in the bits from `shift` up, its linear index below.
+trait Slot: Copy + Default + Send + Sync {
+    fn pack(sub: usize, linear: u64, shift: u32) -> Self;
+    fn split(self, shift: u32) -> (usize, u64);
+}
+
+impl Slot for u32 {
+    #[inline(always)]
+    fn pack(sub: usize, linear: u64, shift: u32) -> u32 {
+        ((sub as u32) << shift) | linear as u32
+    }
+    #[inline(always)]
+    fn split(self, shift: u32) -> (usize, u64) {
+        ((self >> shift) as usize, (self & ((1 << shift) - 1)) as u64)
+    }
+}
+
+impl Slot for u64 {
+    #[inline(always)]
+    fn pack(sub: usize, linear: u64, shift: u32) -> u64 {
+        ((sub as u64) << shift) | linear
+    }
+    #[inline(always)]
+    fn split(self, shift: u32) -> (usize, u64) {
+        ((self >> shift) as usize, self & ((1 << shift) - 1))
+    }
+}
+
+/// One group's fill sweep and encoding (steps 3 and 4 of [`MapBuilder::build`]).
+struct Fill<'a> {
+    kin: &'a CentreKinematics,
+    grid: &'a CellGrid,
+    blocks: &'a [(u64, u64)],
+    /// Samples per (block, dense cell), block-major.
+    counts: &'a [u64],
+    /// The group's cells: (key, coordinates, samples, dense index).
+    cells: &'a [(u64, [i64; 3], u64, usize)],
+    group_of: &'a [u32],
+    local_of: &'a [u32],
+    group: u32,
+    /// The group's samples.
+    samples: usize,
+    s3: usize,
+    /// Called with the number of heads swept.
+    report: &'a (dyn Fn(u64) + Sync),
+}
+
+impl Fill<'_> {
+    /// Re-sweeps the heads, writing each sample of the group (sub-cell and linear index, in a
+    /// slot of type `T`) at its final position: per cell, blocks in order, each block in linear
+    /// order. Then encodes each cell: a stable counting sort by sub-cell keeps each sub-cell's
+    /// indices sorted. Returns the cells' blocks in order.
+    fn encode<T: Slot>(&self, shift: u32) -> Vec<Vec<u8>> {
+        let dense_n = self.group_of.len();
+        // Zeroed by the allocator (fresh pages, touched first by the sweep's threads).
+        let mut buf = vec![T::default(); self.samples];
+        // Every block's piece of every cell of the group, carved from `buf` in order (per cell,
+        // blocks in order): the blocks write disjoint slices, each in linear order.
+        let mut pieces: Vec<Vec<&mut [T]>> =
+            (0..self.blocks.len()).map(|_| Vec::with_capacity(self.cells.len())).collect();
+        let mut rest: &mut [T] = &mut buf;
+        for &(_, _, _, i) in self.cells {
+            for (b, mine) in pieces.iter_mut().enumerate() {
+                let (piece, tail) = std::mem::take(&mut rest).split_at_mut(self.counts[b * dense_n + i] as usize);
+                mine.push(piece);
+                rest = tail;
+            }
+        }
+        pieces.par_iter_mut().zip(self.blocks.par_iter()).for_each(|(mine, &(a, b))| {
+            for h in a..b {
+                self.kin.for_each_in_head(h, |lin, p| {
+                    let (i, sub) = self.grid.locate(p);
+                    if self.group_of[i] == self.group {
+                        let slot = &mut mine[self.local_of[i] as usize];
+                        // The counting sweep sized every piece for exactly these samples.
+                        let (first, tail) = std::mem::take(slot).split_first_mut().expect("a counted sample");
+                        *first = T::pack(sub, lin, shift);
+                        *slot = tail;
+                    }
+                });
+            }
+            (self.report)(b - a);
+        });
+        drop(pieces);
+        let mut starts = Vec::with_capacity(self.cells.len() + 1);
+        let mut pos = 0usize;
+        for c in self.cells {
+            starts.push(pos);
+            pos += c.2 as usize;
+        }
+        starts.push(pos);
+        let s3 = self.s3;
+        (0..self.cells.len())
+            .into_par_iter()
+            .map(|k| {
+                let slice = &buf[starts[k]..starts[k + 1]];
+                let mut first = vec![0usize; s3 + 1];
+                for v in slice {
+                    first[v.split(shift).0 + 1] += 1;
+                }
+                for i in 0..s3 {
+                    first[i + 1] += first[i];
+                }
+                let mut sorted = vec![0u64; slice.len()];
+                let mut next = first.clone();
+                for v in slice {
+                    let (sub, lin) = v.split(shift);
+                    sorted[next[sub]] = lin;
+                    next[sub] += 1;
+                }
+                let subs: Vec<&[u64]> = (0..s3).map(|i| &sorted[first[i]..first[i + 1]]).collect();
+                encode_block(&subs)
+            })
+            .collect()
+    }
+}
 
 /// The dense grid of cells over a box that holds every wrist centre. A point's cell and
 /// sub-cell come from one multiply-add and one truncating conversion per axis (in sub-cell
@@ -568,6 +659,37 @@ impl Drop for AtomicFile {
     fn drop(&mut self) {
         if !self.finished {
             let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm::ArmsFile;
+
+    /// Four- and eight-byte fill slots give the same file, byte for byte, in one or several
+    /// fill passes (the bundled 2-degree maps use four bytes, maps of more than 2^27 samples
+    /// eight).
+    #[test]
+    fn narrow_and_wide_fill_slots_write_the_same_file() {
+        let model = ikseed_kinematics::testing::seednoid();
+        let arms = ArmsFile::read(ikseed_kinematics::testing::robots_dir().join("seednoid/arms.toml")).unwrap();
+        let arm = Arm::new(&model, arms.arm("left").unwrap()).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        for budget in [2 << 30, 1 << 20] {
+            let opts = BuildOptions { step_rad: 6f64.to_radians(), memory_budget: budget, ..BuildOptions::default() };
+            let b = MapBuilder::new(&arm, &opts).unwrap();
+            assert!(narrow_slots(b.num_samples(), 5));
+            let (narrow, wide) = (dir.path().join("narrow.ikmap"), dir.path().join("wide.ikmap"));
+            let r = b.build(&narrow, &|_| {}).unwrap();
+            FORCE_WIDE.with(|w| w.set(true));
+            let rw = b.build(&wide, &|_| {}).unwrap();
+            FORCE_WIDE.with(|w| w.set(false));
+            assert_eq!(r.groups, rw.groups);
+            assert!(budget > 1 << 20 || r.groups > 1, "one fill pass only: {}", r.groups);
+            assert_eq!(rw.largest_buffer, 2 * r.largest_buffer);
+            assert_eq!(std::fs::read(&narrow).unwrap(), std::fs::read(&wide).unwrap());
         }
     }
 }
