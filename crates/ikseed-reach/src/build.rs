@@ -9,10 +9,11 @@
 //! 2. one sweep over all samples counts them per (block of head indices, cell) and finds the
 //!    exact bounds;
 //! 3. the cells are split, in key order, into groups whose samples fit the memory budget (8 bytes
-//!    per sample); the counts become every block's write cursors;
-//! 4. per group, a sweep re-computes the wrist centres and writes each of the group's samples
-//!    straight to its final position (its sub-cell in the top bits), then every cell is sorted
-//!    by sub-cell with a stable counting sort, encoded and appended to the file.
+//!    per sample); the counts carve every group's buffer into one slice per (cell, block);
+//! 4. per group, a sweep re-computes the wrist centres and each block writes its samples of the
+//!    group into its own slices, so straight to their final positions (a slot of 4 or 8 bytes:
+//!    the sub-cell in the top bits, the linear index below), then every cell is sorted by
+//!    sub-cell with a stable counting sort, encoded and appended to the file.
 //!
 //! The head-index blocks are fixed ranges that do not depend on the thread count, and within a
 //! block the samples are visited in increasing linear order, so each cell's samples arrive
