@@ -8,12 +8,13 @@
 //!    box moved by every head transform), which fixes a dense grid of cells;
 //! 2. one sweep over all samples counts them per (block of head indices, cell) and finds the
 //!    exact bounds;
-//! 3. the cells are split, in key order, into groups whose samples fit the memory budget (8 bytes
-//!    per sample); the counts carve every group's buffer into one slice per (cell, block);
+//! 3. the cells are split, in key order, into groups whose samples fit the memory budget (a slot
+//!    of 4 bytes per sample, the sub-cell in the top bits and the linear index relative to its
+//!    block's first below, or 8 when that does not fit in 32 bits); the counts carve
+//!    every group's buffer into one slice per (cell, block);
 //! 4. per group, a sweep re-computes the wrist centres and each block writes its samples of the
-//!    group into its own slices, so straight to their final positions (a slot of 4 or 8 bytes:
-//!    the sub-cell in the top bits, the linear index below), then every cell is sorted by
-//!    sub-cell with a stable counting sort, encoded and appended to the file.
+//!    group into its own slices, so straight to their final positions, then every cell is sorted
+//!    by sub-cell with a stable counting sort, encoded and appended to the file.
 //!
 //! The head-index blocks are fixed ranges that do not depend on the thread count, and within a
 //! block the samples are visited in increasing linear order, so each cell's samples arrive
@@ -48,10 +49,11 @@ pub struct BuildOptions {
     /// cells, which keeps the file under 2 bytes per sample at 2 degrees while a 1 cm query
     /// visits about ten times the volume of its sphere.
     pub subdivisions: u32,
-    /// The memory the sample buffer of one fill pass may use (bytes; counted as 8 per sample,
-    /// though a map whose linear indices and sub-cells fit in 32 bits, such as the Seednoid's
-    /// at 2 degrees, uses 4). Default: 4 GiB. A single cell larger than the budget is filled
-    /// alone.
+    /// The memory the sample buffer of one fill pass may use (bytes; 4 per sample, or 8 when a
+    /// block of heads spans too many samples for 32 bits: with 3 sub-cells per axis, maps of
+    /// more than about 8e9 samples). Default:
+    /// 4 GiB, which fills the Seednoid's 1e9-sample map in one pass. A single cell larger than
+    /// the budget is filled alone.
     pub memory_budget: u64,
 }
 
@@ -252,6 +254,12 @@ impl MapBuilder {
         //    write cursors below.
         let dense_n = grid.len();
         let blocks = self.blocks((self.options.memory_budget / 4 / (dense_n as u64 * 8)).clamp(1, 64));
+        // A fill slot holds a sample's sub-cell and its linear index relative to its block's
+        // first: four bytes when both fit in 32 bits, else eight.
+        let sub_bits = (usize::BITS - (s3 - 1).leading_zeros()).max(1);
+        let span = blocks.iter().map(|&(a, b)| (b - a) * tail_n).max().unwrap_or(0);
+        let narrow = narrow_slots(span, sub_bits);
+        let slot_bytes = if narrow { 4 } else { 8 };
         let mut cursors: Vec<u64> = vec![0; blocks.len() * dense_n];
         let done = AtomicU64::new(0);
         let (lo, hi) = cursors
@@ -291,7 +299,7 @@ impl MapBuilder {
         let nc = cells.len();
 
         // 2. Groups of cells within the budget, in key order; cursors relative to the group.
-        let budget = (self.options.memory_budget / 8).max(1);
+        let budget = (self.options.memory_budget / slot_bytes).max(1);
         let mut groups: Vec<(usize, usize, u64)> = Vec::new();
         let (mut start, mut acc) = (0, 0u64);
         for (i, c) in cells.iter().enumerate() {
@@ -329,9 +337,7 @@ impl MapBuilder {
             // (`Fill::encode`), with four bytes per sample when the linear index and the
             // sub-cell fit in 32 bits, else eight.
             let stage = BuildStage::Fill { group: g, groups: groups.len() };
-            let sub_bits = (usize::BITS - (s3 - 1).leading_zeros()).max(1);
-            let narrow = narrow_slots(total, sub_bits);
-            largest_buffer = largest_buffer.max(n * if narrow { 4 } else { 8 });
+            largest_buffer = largest_buffer.max(n * slot_bytes);
             let done = AtomicU64::new(0);
             let fill = Fill {
                 kin,
@@ -408,17 +414,18 @@ thread_local! {
     static FORCE_WIDE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
-/// True when every sample fits a four-byte slot: linear indices below `total` and sub-cells of
-/// `sub_bits` bits.
-fn narrow_slots(total: u64, sub_bits: u32) -> bool {
+/// True when every sample fits a four-byte slot: linear indices relative to their block below
+/// `span` and sub-cells of `sub_bits` bits.
+fn narrow_slots(span: u64, sub_bits: u32) -> bool {
     #[cfg(test)]
     if FORCE_WIDE.with(std::cell::Cell::get) {
         return false;
     }
-    total <= 1u64 << (32 - sub_bits)
+    span <= 1u64 << (32 - sub_bits)
 }
 
-/// A fill slot: a sample's sub-cell in the bits from `shift` up, its linear index below.
+/// A fill slot: a sample's sub-cell in the bits from `shift` up, its linear index (relative to
+/// its block's first) below.
 trait Slot: Copy + Default + Send + Sync {
     fn pack(sub: usize, linear: u64, shift: u32) -> Self;
     fn split(self, shift: u32) -> (usize, u64);
@@ -486,7 +493,9 @@ impl Fill<'_> {
                 rest = tail;
             }
         }
+        let tail_n = self.kin.tail_count();
         pieces.par_iter_mut().zip(self.blocks.par_iter()).for_each(|(mine, &(a, b))| {
+            let base = a * tail_n;
             for h in a..b {
                 self.kin.for_each_in_head(h, |lin, p| {
                     let (i, sub) = self.grid.locate(p);
@@ -494,7 +503,7 @@ impl Fill<'_> {
                         let slot = &mut mine[self.local_of[i] as usize];
                         // The counting sweep sized every piece for exactly these samples.
                         let (first, tail) = std::mem::take(slot).split_first_mut().expect("a counted sample");
-                        *first = T::pack(sub, lin, shift);
+                        *first = T::pack(sub, lin - base, shift);
                         *slot = tail;
                     }
                 });
@@ -523,10 +532,18 @@ impl Fill<'_> {
                 }
                 let mut sorted = vec![0u64; slice.len()];
                 let mut next = first.clone();
-                for v in slice {
-                    let (sub, lin) = v.split(shift);
-                    sorted[next[sub]] = lin;
-                    next[sub] += 1;
+                // The cell's slice is its blocks' pieces in block order.
+                let i = self.cells[k].3;
+                let mut at = 0;
+                for (b, &(a, _)) in self.blocks.iter().enumerate() {
+                    let len = self.counts[b * dense_n + i] as usize;
+                    let base = a * tail_n;
+                    for v in &slice[at..at + len] {
+                        let (sub, rel) = v.split(shift);
+                        sorted[next[sub]] = base + rel;
+                        next[sub] += 1;
+                    }
+                    at += len;
                 }
                 let subs: Vec<&[u64]> = (0..s3).map(|i| &sorted[first[i]..first[i + 1]]).collect();
                 encode_block(&subs)
@@ -670,8 +687,8 @@ mod tests {
     use crate::arm::ArmsFile;
 
     /// Four- and eight-byte fill slots give the same file, byte for byte, in one or several
-    /// fill passes (the bundled 2-degree maps use four bytes, maps of more than 2^27 samples
-    /// eight).
+    /// fill passes (the bundled maps use four bytes, a map whose blocks of heads span more
+    /// than 2^27 samples eight).
     #[test]
     fn narrow_and_wide_fill_slots_write_the_same_file() {
         let model = ikseed_kinematics::testing::seednoid();
@@ -679,17 +696,22 @@ mod tests {
         let arm = Arm::new(&model, arms.arm("left").unwrap()).unwrap();
         let dir = tempfile::tempdir().unwrap();
         for budget in [2 << 30, 1 << 20] {
-            let opts = BuildOptions { step_rad: 6f64.to_radians(), memory_budget: budget, ..BuildOptions::default() };
+            let opts = BuildOptions { step_rad: 5f64.to_radians(), memory_budget: budget, ..BuildOptions::default() };
             let b = MapBuilder::new(&arm, &opts).unwrap();
-            assert!(narrow_slots(b.num_samples(), 5));
             let (narrow, wide) = (dir.path().join("narrow.ikmap"), dir.path().join("wide.ikmap"));
             let r = b.build(&narrow, &|_| {}).unwrap();
             FORCE_WIDE.with(|w| w.set(true));
             let rw = b.build(&wide, &|_| {}).unwrap();
             FORCE_WIDE.with(|w| w.set(false));
-            assert_eq!(r.groups, rw.groups);
-            assert!(budget > 1 << 20 || r.groups > 1, "one fill pass only: {}", r.groups);
-            assert_eq!(rw.largest_buffer, 2 * r.largest_buffer);
+            if budget > 1 << 20 {
+                // The whole map in one buffer, four or eight bytes per sample.
+                assert_eq!((r.groups, rw.groups), (1, 1));
+                assert_eq!(r.largest_buffer, 4 * b.num_samples());
+                assert_eq!(rw.largest_buffer, 8 * b.num_samples());
+            } else {
+                assert!(r.groups > 1 && rw.groups > r.groups, "{} and {} fill passes", r.groups, rw.groups);
+            }
+            assert!(r.largest_buffer <= budget && rw.largest_buffer <= budget);
             assert_eq!(std::fs::read(&narrow).unwrap(), std::fs::read(&wide).unwrap());
         }
     }

@@ -215,7 +215,7 @@ fn builds_are_byte_identical_for_any_thread_count_and_memory_budget() {
     let arm = common::arm("right");
     let dir = tempfile::tempdir().unwrap();
     let build = |threads: usize, budget: u64, name: &str| {
-        let opts = BuildOptions { memory_budget: budget, ..common::options(6.0) };
+        let opts = BuildOptions { memory_budget: budget, ..common::options(5.0) };
         let b = MapBuilder::new(&arm, &opts).unwrap();
         let path = dir.path().join(name);
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
