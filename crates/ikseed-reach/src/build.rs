@@ -250,8 +250,8 @@ impl MapBuilder {
         }
         let grid = CellGrid::new(blo, bhi, cell, s);
 
-        // 1. Samples per (block, cell) and the exact bounds. Every block's counts become its
-        //    write cursors below.
+        // 1. Samples per (block, cell) and the exact bounds. The counts size every block's
+        //    slice of each cell below.
         let dense_n = grid.len();
         let blocks = self.blocks((self.options.memory_budget / 4 / (dense_n as u64 * 8)).clamp(1, 64));
         // A fill slot holds a sample's sub-cell and its linear index relative to its block's
@@ -260,19 +260,19 @@ impl MapBuilder {
         let span = blocks.iter().map(|&(a, b)| (b - a) * tail_n).max().unwrap_or(0);
         let narrow = narrow_slots(span, sub_bits);
         let slot_bytes = if narrow { 4 } else { 8 };
-        let mut cursors: Vec<u64> = vec![0; blocks.len() * dense_n];
+        let mut counts: Vec<u64> = vec![0; blocks.len() * dense_n];
         let done = AtomicU64::new(0);
-        let (lo, hi) = cursors
+        let (lo, hi) = counts
             .par_chunks_mut(dense_n)
             .zip(blocks.par_iter())
-            .map(|(cur, &(a, b))| {
+            .map(|(count, &(a, b))| {
                 let mut lo = DVec3::splat(f64::INFINITY);
                 let mut hi = DVec3::splat(f64::NEG_INFINITY);
                 for h in a..b {
                     kin.for_each_in_head(h, |_, p| {
                         lo = lo.min(p);
                         hi = hi.max(p);
-                        cur[grid.locate(p).0] += 1;
+                        count[grid.locate(p).0] += 1;
                     });
                 }
                 report(BuildStage::Count, &done, b - a);
@@ -285,7 +285,7 @@ impl MapBuilder {
         // Non-empty cells in key order (keys sort by z, y, x like the dense index).
         let mut cells: Vec<(u64, [i64; 3], u64, usize)> = Vec::new();
         for i in 0..dense_n {
-            let n: u64 = (0..blocks.len()).map(|b| cursors[b * dense_n + i]).sum();
+            let n: u64 = (0..blocks.len()).map(|b| counts[b * dense_n + i]).sum();
             if n > 0 {
                 let c = grid.coords(i);
                 let key = cell_key(c).ok_or(BuildError::OutOfRange { distance: far })?;
@@ -298,7 +298,7 @@ impl MapBuilder {
         }
         let nc = cells.len();
 
-        // 2. Groups of cells within the budget, in key order; cursors relative to the group.
+        // 2. Groups of cells within the budget, in key order.
         let budget = (self.options.memory_budget / slot_bytes).max(1);
         let mut groups: Vec<(usize, usize, u64)> = Vec::new();
         let (mut start, mut acc) = (0, 0u64);
@@ -321,7 +321,6 @@ impl MapBuilder {
                 local_of[i] = k as u32;
             }
         }
-        let counts = cursors;
 
         // The file: header and directory placeholders, blocks, then the real header and directory.
         let header_len = MapHeader::encoded_len(kin.joints(), &self.robot, &self.arm_toml);
