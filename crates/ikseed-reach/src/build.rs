@@ -45,9 +45,9 @@ pub struct BuildOptions {
     pub step_m: f64,
     /// The edge of a cell (m). Default: 0.05 m.
     pub cell_size: f64,
-    /// Sub-cells per axis in each cell (1 to 16). Default: 3, i.e. 1.67 cm sub-cells for 5 cm
-    /// cells, which keeps the file under 2 bytes per sample at 2 degrees while a 1 cm query
-    /// visits about ten times the volume of its sphere.
+    /// Sub-cells per axis in each cell (1 to 16): each cell's samples are stored grouped by
+    /// sub-cell. Default: 1. Queries do not read the samples' streams (they read each cell's
+    /// head table), so finer sub-cells only lengthen the file (`docs/reachability-map-format.md`).
     pub subdivisions: u32,
     /// The memory the sample buffer of one fill pass may use (bytes; 4 per sample, or 8 when a
     /// block of heads spans too many samples for 32 bits: with 3 sub-cells per axis, maps of
@@ -63,7 +63,7 @@ impl Default for BuildOptions {
             step_rad: 2f64.to_radians(),
             step_m: 0.01,
             cell_size: 0.05,
-            subdivisions: 3,
+            subdivisions: 1,
             memory_budget: 4 << 30,
         }
     }
@@ -531,7 +531,10 @@ impl Fill<'_> {
                 }
                 let mut sorted = vec![0u64; slice.len()];
                 let mut next = first.clone();
-                // The cell's slice is its blocks' pieces in block order.
+                // The cell's slice is its blocks' pieces in block order, so its linear indices
+                // ascend: the distinct heads come in order, with a division only per new head.
+                let mut heads = Vec::new();
+                let mut head_end = 0u64;
                 let i = self.cells[k].3;
                 let mut at = 0;
                 for (b, &(a, _)) in self.blocks.iter().enumerate() {
@@ -539,13 +542,19 @@ impl Fill<'_> {
                     let base = a * tail_n;
                     for v in &slice[at..at + len] {
                         let (sub, rel) = v.split(shift);
-                        sorted[next[sub]] = base + rel;
+                        let lin = base + rel;
+                        if lin >= head_end {
+                            let h = lin / tail_n;
+                            heads.push(h);
+                            head_end = (h + 1) * tail_n;
+                        }
+                        sorted[next[sub]] = lin;
                         next[sub] += 1;
                     }
                     at += len;
                 }
                 let subs: Vec<&[u64]> = (0..s3).map(|i| &sorted[first[i]..first[i + 1]]).collect();
-                encode_block(&subs)
+                encode_block(&heads, &subs)
             })
             .collect()
     }

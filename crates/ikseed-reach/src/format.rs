@@ -15,7 +15,7 @@ use crate::grid::{JointGrid, JointSpec, MAX_ARM_JOINTS, MAX_SAMPLES};
 pub const MAGIC: [u8; 8] = *b"IKSEEDRM";
 
 /// The format version this crate writes and reads.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// The length of the fixed part of the header (before the joint records).
 pub(crate) const FIXED_HEADER: usize = 264;

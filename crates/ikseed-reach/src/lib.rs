@@ -9,6 +9,7 @@ pub mod format;
 pub mod grid;
 pub mod map;
 pub mod provider;
+mod tail_index;
 
 pub use arm::{Arm, ArmDescription, ArmJoint, ArmJointKind, ArmsFile, MAX_STATE};
 pub use build::{BuildOptions, BuildProgress, BuildReport, BuildStage, MapBuilder};

@@ -1,15 +1,16 @@
 //! Reading a map: memory-mapped, lazily verified, radius queries into caller-owned buffers.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::atomic::{AtomicU8, AtomicU64, Ordering};
+use std::sync::{Arc, PoisonError, RwLock};
 
 use ikseed_kinematics::glam::{DAffine3, DVec3};
 
-use crate::block::{BlockFault, for_each_run, stream_ranges};
+use crate::block::{BlockFault, for_each_head, for_each_run, head_table, stream_ranges};
 use crate::error::{MapError, Section};
-use crate::format::get_varint;
 use crate::format::{DIR_ENTRY, DirEntry, FIXED_HEADER, MapHeader, cell_key, key_cell};
 use crate::grid::CentreKinematics;
+use crate::tail_index::TailIndex;
 
 /// A sample found by a query: its linear grid index and its wrist centre (arm-base frame).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -24,11 +25,21 @@ pub struct Candidate {
 #[derive(Clone, Debug, Default)]
 pub struct QueryWorkspace {
     ranges: Vec<(usize, usize)>,
-    scratch: Vec<u64>,
+    /// One bit per head of the map: the heads the visited cells' head tables name (all clear
+    /// between queries).
+    bits: Vec<u64>,
+    /// The heads to test: head, the query point in its frame, its voxel's entries.
+    jobs: Vec<(u32, DVec3, (u32, u32))>,
+    /// The tails of one head that pass the prefilter.
+    kept: Vec<u32>,
+    /// The heads of a block's samples, while its head table is verified.
+    heads: Vec<u64>,
+    /// The tail index last used, and the map it belongs to.
+    index: Option<(u64, Arc<TailIndex>)>,
 }
 
 impl QueryWorkspace {
-    /// An empty workspace; it grows to the map's sub-cell count on first use.
+    /// An empty workspace; it grows to the map's sizes on first use.
     pub fn new() -> QueryWorkspace {
         QueryWorkspace::default()
     }
@@ -58,17 +69,6 @@ const BAD_BLOCK: u8 = 3;
 /// Slack of the cell and sub-cell tests (m): a sample lies in its cell up to rounding, so the
 /// boxes a query visits are grown by this much.
 const BOX_SLACK: f64 = 1e-9;
-
-/// A varint with a fast path for the common one-byte case (the query's inner loop).
-#[inline(always)]
-fn read_varint(buf: &[u8], pos: &mut usize) -> Option<u64> {
-    let b = *buf.get(*pos)?;
-    if b < 0x80 {
-        *pos += 1;
-        return Some(b as u64);
-    }
-    get_varint(buf, pos)
-}
 
 /// Slack of the head-frame prefilter (m): far above the rounding of a rigid transform of
 /// arm-sized coordinates (~1e-15 m), far below any radius of interest.
@@ -104,7 +104,16 @@ pub struct ReachabilityMap {
     kin: CentreKinematics,
     cell_lo: [i64; 3],
     cell_hi: [i64; 3],
+    /// Distinguishes this map from every other in a [`QueryWorkspace`]'s cached tail index.
+    id: u64,
+    /// The tail indices of the radii queried so far (at most [`MAX_INDICES`], oldest dropped).
+    indices: RwLock<Vec<Arc<TailIndex>>>,
 }
+
+/// The most tail indices (distinct query radii) a map keeps.
+const MAX_INDICES: usize = 8;
+
+static NEXT_MAP_ID: AtomicU64 = AtomicU64::new(0);
 
 impl ReachabilityMap {
     /// Opens a map file: maps it into memory and validates the header and the directory (every
@@ -219,7 +228,25 @@ impl ReachabilityMap {
         }
         let keys = entries.iter().map(|e| e.key).collect();
         let state = (0..entries.len()).map(|_| AtomicU8::new(UNCHECKED)).collect();
-        Ok(ReachabilityMap { storage, path: None, header, keys, entries, state, kin, cell_lo, cell_hi })
+        Ok(ReachabilityMap {
+            storage,
+            path: None,
+            header,
+            keys,
+            entries,
+            state,
+            kin,
+            cell_lo,
+            cell_hi,
+            id: NEXT_MAP_ID.fetch_add(1, Ordering::Relaxed),
+            indices: RwLock::new(Vec::new()),
+        })
+    }
+
+    /// The memory held by the tail indices of the radii queried so far (bytes): each is built
+    /// on the first query with its radius (see [`ReachabilityMap::query`]).
+    pub fn tail_index_bytes(&self) -> usize {
+        self.indices.read().unwrap_or_else(PoisonError::into_inner).iter().map(|i| i.memory()).sum()
     }
 
     /// The file the map was opened from, if any.
@@ -308,11 +335,26 @@ impl ReachabilityMap {
             ws.ranges.resize(s3, (0, 0));
             stream_ranges(bytes, &mut ws.ranges)?;
             let mut n = 0u64;
+            let tail_n = self.kin.tail_count();
+            ws.heads.clear();
             for &(a, b) in &ws.ranges {
-                for_each_run(&bytes[a..b], self.header.samples, |_, len| {
+                for_each_run(&bytes[a..b], self.header.samples, |start, len| {
                     n += len;
+                    ws.heads.extend(start / tail_n..=(start + len - 1) / tail_n);
                     Ok(())
                 })?;
+            }
+            ws.heads.sort_unstable();
+            ws.heads.dedup();
+            let (count, deltas, _) = head_table(bytes)?;
+            let mut k = 0usize;
+            let mut same = count == ws.heads.len() as u64;
+            for_each_head(count, deltas, self.kin.head_count(), |h| {
+                same &= ws.heads.get(k) == Some(&h);
+                k += 1;
+            })?;
+            if !same {
+                return Err(BlockFault::HeadsMismatch);
             }
             Ok(n)
         };
@@ -362,151 +404,64 @@ impl ReachabilityMap {
         Ok(())
     }
 
-    /// Appends the samples of cell `i` (at cell coordinates `c`) within `radius` of `point`,
-    /// visiting only the sub-cells the sphere touches.
-    fn scan_cell(
-        &self,
-        i: usize,
-        c: [i64; 3],
-        point: DVec3,
-        radius: f64,
-        ws: &mut QueryWorkspace,
-        out: &mut Vec<Candidate>,
-    ) -> Result<(), MapError> {
-        let size = self.header.cell_size;
-        let s = self.header.subdivisions as usize;
-        let sc = size / s as f64;
-        let reach = radius + BOX_SLACK;
-        let reach2 = reach * reach;
-        let p = point.to_array();
-        // Squared distance from coordinate x to the interval [a, b].
-        let gap2 = |x: f64, a: f64, b: f64| {
-            let d = if x < a {
-                a - x
-            } else if x > b {
-                x - b
-            } else {
-                0.0
-            };
-            d * d
-        };
-        let o = c.map(|v| v as f64 * size);
-        if (0..3).map(|a| gap2(p[a], o[a], o[a] + size)).sum::<f64>() > reach2 {
-            return Ok(());
+    /// The tail index for `radius`: the workspace's, else the map's, else built and kept.
+    fn tail_index(&self, radius: f64, ws: &mut QueryWorkspace) -> Arc<TailIndex> {
+        if let Some((id, idx)) = &ws.index
+            && *id == self.id
+            && idx.radius_bits() == radius.to_bits()
+        {
+            return Arc::clone(idx);
         }
+        let bits = radius.to_bits();
+        let found = {
+            let list = self.indices.read().unwrap_or_else(PoisonError::into_inner);
+            list.iter().find(|i| i.radius_bits() == bits).cloned()
+        };
+        let idx = found.unwrap_or_else(|| {
+            let mut list = self.indices.write().unwrap_or_else(PoisonError::into_inner);
+            if let Some(i) = list.iter().find(|i| i.radius_bits() == bits) {
+                return Arc::clone(i);
+            }
+            let idx = Arc::new(TailIndex::new(self.kin.tables().1, radius, radius + PREFILTER_SLACK));
+            if list.len() == MAX_INDICES {
+                list.remove(0);
+            }
+            list.push(Arc::clone(&idx));
+            idx
+        });
+        ws.index = Some((self.id, Arc::clone(&idx)));
+        idx
+    }
+
+    /// Sets the bit of every head in cell `i`'s head table; `words` tracks the lowest and
+    /// highest word set.
+    fn mark_heads(&self, i: usize, ws: &mut QueryWorkspace, words: &mut (usize, usize)) -> Result<(), MapError> {
         let block = self.block(i, ws).map_err(|e| self.wrap(e))?;
-        ws.ranges.resize(s * s * s, (0, 0));
         let cell = key_cell(self.keys[i]);
         let bad =
             |f: BlockFault| self.wrap(MapError::Invalid { section: Section::Block, cell, message: f.message().into() });
-        stream_ranges(block, &mut ws.ranges).map_err(bad)?;
-        let r2 = radius * radius;
-        for sz in 0..s {
-            let dz = gap2(p[2], o[2] + sz as f64 * sc, o[2] + (sz + 1) as f64 * sc);
-            if dz > reach2 {
-                continue;
-            }
-            for sy in 0..s {
-                let dy = gap2(p[1], o[1] + sy as f64 * sc, o[1] + (sy + 1) as f64 * sc);
-                if dz + dy > reach2 {
-                    continue;
-                }
-                for sx in 0..s {
-                    let dx = gap2(p[0], o[0] + sx as f64 * sc, o[0] + (sx + 1) as f64 * sc);
-                    if dz + dy + dx > reach2 {
-                        continue;
-                    }
-                    let (a, b) = ws.ranges[(sz * s + sy) * s + sx];
-                    self.scan_stream(&block[a..b], point, r2, &mut ws.scratch, out).map_err(bad)?;
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// Appends the samples of one sub-cell stream whose centre is within `sqrt(r2)` of `point`.
-    ///
-    /// The runs are sorted, so the (head, tail) split of each run's start follows from the
-    /// previous one without a division. For each run the query point is moved into the frame of
-    /// the head transform `H` of its samples (`H^-1 point`, once per head: consecutive runs mostly
-    /// share it), and a sample is kept as a *survivor* when its
-    /// tail point lies within `sqrt(r2) + PREFILTER_SLACK` of it (rigid transforms keep
-    /// distances; the slack covers rounding). Survivors are written without a branch into
-    /// `scratch`; only they get the exact test on `H * Tail[b]`, the expression the builder used.
-    /// The loop is written for few mispredicted branches: runs are short (1 to 3 samples at 2
-    /// degrees) and their lengths, like the survivors, are unpredictable.
-    #[inline]
-    fn scan_stream(
-        &self,
-        stream: &[u8],
-        point: DVec3,
-        r2: f64,
-        scratch: &mut Vec<u64>,
-        out: &mut Vec<Candidate>,
-    ) -> Result<(), BlockFault> {
-        let tail_n = self.kin.tail_count();
-        let (heads, tails) = self.kin.tables();
-        let pre = r2.sqrt() + PREFILTER_SLACK;
-        let pre2 = pre * pre;
-        let samples = self.header.samples;
-        let (mut lin, mut h, mut t) = (0u64, 0u64, 0u64);
-        let (mut local_h, mut local) = (u64::MAX, DVec3::ZERO);
-        let mut kept = 0usize;
-        let mut pos = 0usize;
-        while pos < stream.len() {
-            let gap = read_varint(stream, &mut pos).ok_or(BlockFault::Varint)?;
-            let extra = read_varint(stream, &mut pos).ok_or(BlockFault::Varint)?;
-            let start = lin.checked_add(gap).ok_or(BlockFault::Range)?;
-            let len = extra.checked_add(1).ok_or(BlockFault::Range)?;
-            if start.checked_add(len).is_none_or(|end| end > samples) {
-                return Err(BlockFault::Range);
-            }
-            t += gap;
-            if t >= tail_n {
-                h += t / tail_n;
-                t %= tail_n;
-            }
-            lin = start + len;
-            if scratch.len() < kept + len as usize {
-                scratch.resize(kept + len as usize, 0);
-            }
-            let mut left = len;
-            while left > 0 {
-                let head = &heads[h as usize];
-                if h != local_h {
-                    local = head.matrix3.transpose() * (point - head.translation);
-                    local_h = h;
-                }
-                let n = left.min(tail_n - t);
-                let base = h << 32;
-                for (k, p) in tails[t as usize..(t + n) as usize].iter().enumerate() {
-                    scratch[kept] = base | (t + k as u64);
-                    kept += ((*p - local).length_squared() <= pre2) as usize;
-                }
-                t += n;
-                left -= n;
-                if t == tail_n {
-                    t = 0;
-                    h += 1;
-                }
-            }
-        }
-        for &v in &scratch[..kept] {
-            let (hh, tt) = (v >> 32, v & 0xffff_ffff);
-            let centre = heads[hh as usize].transform_point3(tails[tt as usize]);
-            if (centre - point).length_squared() <= r2 {
-                out.push(Candidate { linear: hh * tail_n + tt, centre });
-            }
-        }
-        Ok(())
+        let (count, deltas, _) = head_table(block).map_err(bad)?;
+        let bits = &mut ws.bits;
+        let (lo, hi) = words;
+        // The block was verified: its heads are in range.
+        for_each_head(count, deltas, self.kin.head_count(), |h| {
+            let w = (h >> 6) as usize;
+            bits[w] |= 1 << (h & 63);
+            *lo = (*lo).min(w);
+            *hi = (*hi).max(w);
+        })
+        .map_err(bad)
     }
 
     /// Every sample whose wrist centre lies within `radius` of `point` (arm-base frame), written
-    /// into `out` (cleared first) in a deterministic order: by cell key, sub-cell, then linear
-    /// index. Visits every cell and sub-cell the sphere touches and filters by the exact distance
-    /// of each sample's recomputed centre, so the result equals a brute-force scan. A point or
-    /// radius that is not finite, a negative radius, or values beyond 1e100 m give no samples. Allocates nothing once
-    /// `ws` and `out` have grown. Errors only for a damaged cell block.
+    /// into `out` (cleared first) in ascending linear index. Visits every cell the sphere
+    /// touches and reads its head table; for each head named, moves the point into the head's
+    /// frame and looks up the tails near it in the radius's tail index (built on the first query
+    /// with that radius and kept); filters by the exact distance of each sample's recomputed
+    /// centre (the expression the builder used), so the result equals a brute-force scan. A
+    /// point or radius that is not finite, a negative radius, or values beyond 1e100 m give no
+    /// samples. Allocates nothing once `ws` and `out` have grown (and the radius's index is
+    /// built). Errors only for a damaged cell block.
     pub fn query(
         &self,
         point: DVec3,
@@ -531,24 +486,91 @@ impl ReachabilityMap {
                 return Ok(());
             }
         }
+        let p = point.to_array();
+        // Whether cell `c`'s box lies within `reach` of the point.
+        let touches = |c: [i64; 3]| {
+            let mut d2 = 0.0;
+            for a in 0..3 {
+                let (b0, b1) = (c[a] as f64 * self.header.cell_size, (c[a] + 1) as f64 * self.header.cell_size);
+                let d = if p[a] < b0 {
+                    b0 - p[a]
+                } else if p[a] > b1 {
+                    p[a] - b1
+                } else {
+                    0.0
+                };
+                d2 += d * d;
+            }
+            d2 <= reach * reach
+        };
+        let heads_n = self.kin.head_count() as usize;
+        if ws.bits.len() < heads_n.div_ceil(64) {
+            ws.bits.resize(heads_n.div_ceil(64), 0);
+        }
+        let mut words = (usize::MAX, 0usize);
         let cells = (0..3).map(|a| (hi[a] - lo[a] + 1) as u128).product::<u128>();
-        if cells > self.entries.len() as u128 {
+        let marked = if cells > self.entries.len() as u128 {
             // A sphere wider than the map (or a crafted directory): test the existing cells.
-            for i in 0..self.entries.len() {
+            (0..self.entries.len()).try_for_each(|i| {
                 let c = key_cell(self.keys[i]).expect("keys were validated at open").map(i64::from);
-                if (0..3).all(|a| c[a] >= lo[a] && c[a] <= hi[a]) {
-                    self.scan_cell(i, c, point, radius, ws, out)?;
+                if (0..3).all(|a| c[a] >= lo[a] && c[a] <= hi[a]) && touches(c) {
+                    self.mark_heads(i, ws, &mut words)?;
+                }
+                Ok(())
+            })
+        } else {
+            let mut r = Ok(());
+            'cells: for cz in lo[2]..=hi[2] {
+                for cy in lo[1]..=hi[1] {
+                    for cx in lo[0]..=hi[0] {
+                        let Some(key) = cell_key([cx, cy, cz]) else { continue };
+                        if touches([cx, cy, cz])
+                            && let Ok(i) = self.keys.binary_search(&key)
+                            && let Err(e) = self.mark_heads(i, ws, &mut words)
+                        {
+                            r = Err(e);
+                            break 'cells;
+                        }
+                    }
                 }
             }
-            return Ok(());
+            r
+        };
+        if words.0 > words.1 {
+            return marked;
         }
-        for cz in lo[2]..=hi[2] {
-            for cy in lo[1]..=hi[1] {
-                for cx in lo[0]..=hi[0] {
-                    let Some(key) = cell_key([cx, cy, cz]) else { continue };
-                    if let Ok(i) = self.keys.binary_search(&key) {
-                        self.scan_cell(i, [cx, cy, cz], point, radius, ws, out)?;
-                    }
+        if let Err(e) = marked {
+            ws.bits[words.0..=words.1].fill(0);
+            return Err(e);
+        }
+        let index = self.tail_index(radius, ws);
+        let (heads, tails) = self.kin.tables();
+        let tail_n = self.kin.tail_count();
+        // First every head's voxel (independent loads, each entry list prefetched), then the
+        // tests, so that the memory reads of many heads overlap.
+        ws.jobs.clear();
+        for w in words.0..=words.1 {
+            let mut bits = std::mem::take(&mut ws.bits[w]);
+            while bits != 0 {
+                let h = w * 64 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let head = &heads[h];
+                let local = head.matrix3.transpose() * (point - head.translation);
+                if let Some(range) = index.lookup(local) {
+                    ws.jobs.push((h as u32, local, range));
+                }
+            }
+        }
+        let r2 = radius * radius;
+        ws.kept.resize(index.longest(), 0);
+        for &(h, local, range) in &ws.jobs {
+            let head = &heads[h as usize];
+            let base = h as u64 * tail_n;
+            let n = index.near(range, local, &mut ws.kept);
+            for &t in &ws.kept[..n] {
+                let centre = head.transform_point3(tails[t as usize]);
+                if (centre - point).length_squared() <= r2 {
+                    out.push(Candidate { linear: base + t as u64, centre });
                 }
             }
         }

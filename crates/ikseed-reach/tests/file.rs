@@ -63,11 +63,14 @@ fn wrong_magic_version_and_trailing_bytes_are_rejected() {
     let mut b = bytes.clone();
     b[0] = b'X';
     assert!(matches!(ReachabilityMap::from_bytes(b).unwrap_err(), MapError::BadMagic));
-    let mut b = bytes.clone();
-    b[8..12].copy_from_slice(&2u32.to_le_bytes());
-    let e = ReachabilityMap::from_bytes(b).unwrap_err();
-    assert!(matches!(e, MapError::UnsupportedVersion { found: 2, supported: 1 }), "{e}");
-    assert!(e.to_string().contains("version 2"));
+    // Version 1 (blocks without head tables) and a future version.
+    for v in [1u32, 3] {
+        let mut b = bytes.clone();
+        b[8..12].copy_from_slice(&v.to_le_bytes());
+        let e = ReachabilityMap::from_bytes(b).unwrap_err();
+        assert!(matches!(e, MapError::UnsupportedVersion { found, supported: 2 } if found == v), "{e}");
+        assert!(e.to_string().contains(&format!("version {v}")));
+    }
     let mut b = bytes.clone();
     b.push(0);
     assert!(matches!(ReachabilityMap::from_bytes(b).unwrap_err(), MapError::Invalid { section: Section::Header, .. }));
@@ -173,6 +176,64 @@ fn a_damaged_block_fails_queries_that_touch_it_and_only_those() {
     let last = good.cells().last().unwrap();
     let y = ikseed_kinematics::glam::DVec3::new(inside(last.index[0]), inside(last.index[1]), inside(last.index[2]));
     map.query(y, 0.001, &mut ws, &mut out).unwrap();
+}
+
+/// A head table that does not name exactly the heads of its cell's samples (behind a valid
+/// checksum, as only a faulty writer makes) is rejected by `verify` and by a query of the cell.
+#[test]
+fn a_head_table_that_misses_a_head_is_rejected() {
+    let bytes = coarse_bytes();
+    let good = ReachabilityMap::from_bytes(bytes.clone()).unwrap();
+    let h = good.header().clone();
+    // A block starts with its head count and the byte length of the deltas, then one varint per
+    // head. Raising a one-byte delta after the first moves every later head by one: the table
+    // then lacks the head that delta stood for. Take the first cell where that is possible.
+    let varint = |i: &mut usize| {
+        let (mut v, mut shift) = (0u64, 0);
+        while bytes[*i] >= 0x80 {
+            v |= ((bytes[*i] & 0x7f) as u64) << shift;
+            shift += 7;
+            *i += 1;
+        }
+        v |= (bytes[*i] as u64) << shift;
+        *i += 1;
+        v
+    };
+    let mut offset = h.data_offset as usize;
+    let (cell, at) = good
+        .cells()
+        .find_map(|cell| {
+            let mut i = offset;
+            offset += cell.bytes as usize;
+            let _count = varint(&mut i);
+            let end = varint(&mut i) as usize + i;
+            varint(&mut i);
+            while i < end {
+                if bytes[i] < 0x7f {
+                    return Some((cell, i));
+                }
+                varint(&mut i);
+            }
+            None
+        })
+        .expect("a cell with a one-byte delta after its first head");
+    let mut b = bytes.clone();
+    b[at] += 1;
+    ikseed_reach::format::recompute_checksums(&mut b);
+    let map = ReachabilityMap::from_bytes(b).unwrap();
+    map.verify_checksums().unwrap();
+    let e = map.verify().unwrap_err();
+    assert!(e.to_string().contains("head table"), "{e}");
+    let c = h.cell_size;
+    let x = ikseed_kinematics::glam::DVec3::from_array(cell.index.map(|i| (i as f64 + 0.5) * c));
+    let (mut ws, mut out) = (QueryWorkspace::new(), Vec::new());
+    let e = map.query(x, 0.001, &mut ws, &mut out).unwrap_err();
+    assert!(matches!(e, MapError::Invalid { section: Section::Block, cell: Some(i), .. } if i == cell.index), "{e}");
+    // The workspace is left clean: the same workspace answers a query of the intact map.
+    good.query(x, 0.02, &mut ws, &mut out).unwrap();
+    let mut fresh = Vec::new();
+    good.query(x, 0.02, &mut QueryWorkspace::new(), &mut fresh).unwrap();
+    assert_eq!(out, fresh);
 }
 
 #[test]

@@ -29,11 +29,9 @@ fn query(map: &ReachabilityMap, x: DVec3, r: f64) -> Vec<Candidate> {
 
 fn check(map: &ReachabilityMap, x: DVec3, r: f64) -> Result<usize, TestCaseError> {
     let got = query(map, x, r);
-    let mut lins: Vec<u64> = got.iter().map(|c| c.linear).collect();
-    lins.sort_unstable();
+    let lins: Vec<u64> = got.iter().map(|c| c.linear).collect();
     let n = lins.len();
-    lins.dedup();
-    prop_assert_eq!(lins.len(), n, "a sample was returned twice");
+    prop_assert!(lins.windows(2).all(|w| w[0] < w[1]), "ascending linear indices, none twice");
     prop_assert_eq!(&lins, &brute_force(map, x, r), "query at {} r {}", x, r);
     for c in &got {
         prop_assert_eq!(c.centre, map.kinematics().centre(c.linear));

@@ -66,12 +66,12 @@ pub struct BuildArgs {
     /// The edge of a voxel cell, in metres.
     #[arg(long, value_name = "M", default_value_t = 0.05)]
     pub cell: f64,
-    /// Sub-cells per axis in each cell (1 to 16): finer sub-cells make radius queries read
-    /// fewer samples and the file larger.
-    #[arg(long, value_name = "N", default_value_t = 3)]
+    /// Sub-cells per axis in each cell (1 to 16): the stored samples are grouped by sub-cell.
+    /// Queries read only the cells' head tables, so finer sub-cells just make the file larger.
+    #[arg(long, value_name = "N", default_value_t = 1)]
     pub subdivisions: u32,
-    /// The memory of one fill pass's sample buffer, in GiB (8 bytes per sample); larger maps
-    /// take several passes.
+    /// The memory of one fill pass's sample buffer, in GiB (4 bytes per sample; 8 for maps of
+    /// more than about 8e9 samples); larger maps take several passes.
     #[arg(long, value_name = "GIB", default_value_t = 4.0)]
     pub memory_gib: f64,
     /// Worker threads (default: all cores). The file is byte-identical for any number.
