@@ -108,3 +108,27 @@ fn workspace_and_output_are_reused() {
     assert_eq!(out, first, "same query, same answer, same order");
     assert_eq!(out.capacity(), cap, "no reallocation");
 }
+
+/// Every sub-division (1 to 4 sub-cells per axis: streams grouped differently, the same head
+/// tables) gives the brute-force answer, at sample centres and beside them, for radii below and
+/// above a sub-cell.
+#[test]
+fn every_subdivision_answers_exactly() {
+    let arm = common::arm("right");
+    for s in 1..=4 {
+        let path = common::scratch().join(format!("right-10deg-s{s}.map"));
+        let options = ikseed_reach::BuildOptions { subdivisions: s, ..common::options(10.0) };
+        ikseed_reach::MapBuilder::new(&arm, &options).unwrap().build(&path, &|_| {}).unwrap();
+        let map = ReachabilityMap::open(&path).unwrap();
+        assert_eq!(map.header().subdivisions, s);
+        map.verify().unwrap();
+        let mut found = 0;
+        for k in 0..40u64 {
+            let c = map.kinematics().centre(k * 7919 % map.num_samples());
+            for (x, r) in [(c, 0.01), (c + DVec3::new(0.006, -0.004, 0.003), 0.02), (c, 0.06)] {
+                found += check(&map, x, r).unwrap();
+            }
+        }
+        assert!(found > 120, "s = {s}: {found} samples");
+    }
+}
