@@ -454,7 +454,10 @@ impl ReachabilityMap {
     }
 
     /// Every sample whose wrist centre lies within `radius` of `point` (arm-base frame), written
-    /// into `out` (cleared first) in ascending linear index. Visits every cell the sphere
+    /// into `out` (cleared first), each once, in a deterministic order: head by head, the heads
+    /// in the bit-reversed order of their rank (so that consecutive samples come from distant
+    /// heads: a caller that stops at the first good sample finds one sooner than in linear order,
+    /// which visits one extreme of the first joints first), each head's tails ascending. Visits every cell the sphere
     /// touches and reads its head table; for each head named, moves the point into the head's
     /// frame and looks up the tails near it in the radius's tail index (built on the first query
     /// with that radius and kept); filters by the exact distance of each sample's recomputed
@@ -563,7 +566,17 @@ impl ReachabilityMap {
         }
         let r2 = radius * radius;
         ws.kept.resize(index.longest(), 0);
-        for &(h, local, range) in &ws.jobs {
+        // Heads in bit-reversed rank order (see above): on the front-grasp benchmark, linear
+        // order made the seed generator's early-stopping searches 12% slower than the version-1
+        // map's spatial order, this order 6-8% faster.
+        let jn = ws.jobs.len();
+        let bits_n = jn.next_power_of_two().trailing_zeros();
+        for i in 0..jn.next_power_of_two() {
+            let j = if bits_n == 0 { i } else { i.reverse_bits() >> (usize::BITS - bits_n) };
+            if j >= jn {
+                continue;
+            }
+            let (h, local, range) = ws.jobs[j];
             let head = &heads[h as usize];
             let base = h as u64 * tail_n;
             let n = index.near(range, local, &mut ws.kept);

@@ -29,9 +29,14 @@ fn query(map: &ReachabilityMap, x: DVec3, r: f64) -> Vec<Candidate> {
 
 fn check(map: &ReachabilityMap, x: DVec3, r: f64) -> Result<usize, TestCaseError> {
     let got = query(map, x, r);
-    let lins: Vec<u64> = got.iter().map(|c| c.linear).collect();
+    let mut lins: Vec<u64> = got.iter().map(|c| c.linear).collect();
     let n = lins.len();
-    prop_assert!(lins.windows(2).all(|w| w[0] < w[1]), "ascending linear indices, none twice");
+    // Within a head, tails ascend.
+    let tail_n = map.kinematics().tail_count();
+    prop_assert!(lins.windows(2).all(|w| w[0] / tail_n != w[1] / tail_n || w[0] < w[1]), "tails ascend");
+    lins.sort_unstable();
+    lins.dedup();
+    prop_assert_eq!(lins.len(), n, "a sample was returned twice");
     prop_assert_eq!(&lins, &brute_force(map, x, r), "query at {} r {}", x, r);
     for c in &got {
         prop_assert_eq!(c.centre, map.kinematics().centre(c.linear));
