@@ -110,8 +110,24 @@ pub struct ReachabilityMap {
     indices: RwLock<Vec<Arc<TailIndex>>>,
 }
 
-/// The most tail indices (distinct query radii) a map keeps.
+/// The most tail indices (distinct index radii) a map keeps.
 const MAX_INDICES: usize = 8;
+
+/// The radius a query's tail index is built for: the smallest `1 cm * 2^(k/4)` (integer `k`,
+/// `k >= -40`) not below the query's, so that a few indices serve queries of any radii and the
+/// common radii (5 mm, 1 cm, 2 cm) exactly. A larger index radius only lets more tails reach the
+/// exact test.
+fn index_radius(radius: f64) -> f64 {
+    let step = |k: i32| 0.01 * 2f64.powf(f64::from(k) / 4.0);
+    if radius <= step(-40) {
+        return step(-40);
+    }
+    let mut k = ((4.0 * (radius / 0.01).log2()).ceil() as i32).saturating_sub(1);
+    while step(k) < radius {
+        k += 1;
+    }
+    step(k)
+}
 
 static NEXT_MAP_ID: AtomicU64 = AtomicU64::new(0);
 
@@ -244,7 +260,7 @@ impl ReachabilityMap {
     }
 
     /// The memory held by the tail indices of the radii queried so far (bytes): each is built
-    /// on the first query with its radius (see [`ReachabilityMap::query`]).
+    /// on the first query that needs it (see [`ReachabilityMap::query`]).
     pub fn tail_index_bytes(&self) -> usize {
         self.indices.read().unwrap_or_else(PoisonError::into_inner).iter().map(|i| i.memory()).sum()
     }
@@ -459,8 +475,9 @@ impl ReachabilityMap {
     /// heads: a caller that stops at the first good sample finds one sooner than in linear order,
     /// which visits one extreme of the first joints first), each head's tails ascending. Visits every cell the sphere
     /// touches and reads its head table; for each head named, moves the point into the head's
-    /// frame and looks up the tails near it in the radius's tail index (built on the first query
-    /// with that radius and kept); filters by the exact distance of each sample's recomputed
+    /// frame and looks up the tails near it in a tail index (built, on the first query that
+    /// needs it, for the radius rounded up to a step of `1 cm * 2^(k/4)`, and kept: eight at
+    /// most); filters by the exact distance of each sample's recomputed
     /// centre (the expression the builder used), so the result equals a brute-force scan. A
     /// point or radius that is not finite, a negative radius, or values beyond 1e100 m give no
     /// samples. Allocates nothing once `ws` and `out` have grown (and the radius's index is
@@ -546,7 +563,7 @@ impl ReachabilityMap {
             ws.bits[words.0..=words.1].fill(0);
             return Err(e);
         }
-        let index = self.tail_index(radius, ws);
+        let index = self.tail_index(index_radius(radius), ws);
         let (heads, tails) = self.kin.tables();
         let tail_n = self.kin.tail_count();
         // First every head's voxel (independent loads, each entry list prefetched), then the
@@ -588,5 +605,28 @@ impl ReachabilityMap {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::index_radius;
+
+    #[test]
+    fn index_radii_are_steps_just_above_the_query_radius() {
+        assert_eq!(index_radius(0.01), 0.01);
+        assert_eq!(index_radius(0.005), 0.005);
+        assert_eq!(index_radius(0.02), 0.02);
+        assert_eq!(index_radius(0.0), index_radius(1e-9));
+        assert!(index_radius(0.0) > 0.0 && index_radius(0.0) < 1e-4);
+        let mut r = 1e-5;
+        while r < 1e3 {
+            let i = index_radius(r);
+            assert!(i >= r && i < r * 2f64.powf(0.25) * (1.0 + 1e-12), "{r} -> {i}");
+            r *= 1.037;
+        }
+        // Radii of one step share an index; the step's own value is its radius.
+        assert_eq!(index_radius(0.0101), index_radius(0.0118));
+        assert!(index_radius(1e100) >= 1e100 && index_radius(1e100).is_finite());
     }
 }
