@@ -50,8 +50,9 @@ pub struct BuildOptions {
     /// head table), so finer sub-cells only lengthen the file (`docs/reachability-map-format.md`).
     pub subdivisions: u32,
     /// The memory the sample buffer of one fill pass may use (bytes; 4 per sample, or 8 when a
-    /// block of heads spans too many samples for 32 bits: with 3 sub-cells per axis, maps of
-    /// more than about 8e9 samples). Default:
+    /// block of heads spans too many samples for the 32 bits beside its sub-cell: with 3
+    /// sub-cells per axis, maps of more than about 8e9 samples; with the default one, about 16
+    /// times more). Default:
     /// 4 GiB, which fills the Seednoid's 1e9-sample map in one pass. A single cell larger than
     /// the budget is filled alone.
     pub memory_budget: u64,

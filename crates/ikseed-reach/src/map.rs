@@ -34,8 +34,9 @@ pub struct QueryWorkspace {
     kept: Vec<u32>,
     /// The heads of a block's samples, while its head table is verified.
     heads: Vec<u64>,
-    /// The tail index last used, and the map it belongs to.
-    index: Option<(u64, Arc<TailIndex>)>,
+    /// The tail index last used: the map it belongs to, the query radius (`f64::to_bits`) it
+    /// served, and the index.
+    index: Option<(u64, u64, Arc<TailIndex>)>,
 }
 
 impl QueryWorkspace {
@@ -420,14 +421,16 @@ impl ReachabilityMap {
         Ok(())
     }
 
-    /// The tail index for `radius`: the workspace's, else the map's, else built and kept.
-    fn tail_index(&self, radius: f64, ws: &mut QueryWorkspace) -> Arc<TailIndex> {
-        if let Some((id, idx)) = &ws.index
+    /// The tail index for a query of `query_radius` (built for [`index_radius`] of it): the
+    /// workspace's, else the map's, else built and kept.
+    fn tail_index(&self, query_radius: f64, ws: &mut QueryWorkspace) -> Arc<TailIndex> {
+        if let Some((id, r, idx)) = &ws.index
             && *id == self.id
-            && idx.radius_bits() == radius.to_bits()
+            && *r == query_radius.to_bits()
         {
             return Arc::clone(idx);
         }
+        let radius = index_radius(query_radius);
         let bits = radius.to_bits();
         let found = {
             let list = self.indices.read().unwrap_or_else(PoisonError::into_inner);
@@ -445,7 +448,7 @@ impl ReachabilityMap {
             list.push(Arc::clone(&idx));
             idx
         });
-        ws.index = Some((self.id, Arc::clone(&idx)));
+        ws.index = Some((self.id, query_radius.to_bits(), Arc::clone(&idx)));
         idx
     }
 
@@ -563,7 +566,7 @@ impl ReachabilityMap {
             ws.bits[words.0..=words.1].fill(0);
             return Err(e);
         }
-        let index = self.tail_index(index_radius(radius), ws);
+        let index = self.tail_index(radius, ws);
         let (heads, tails) = self.kin.tables();
         let tail_n = self.kin.tail_count();
         // First every head's voxel (independent loads, each entry list prefetched), then the
