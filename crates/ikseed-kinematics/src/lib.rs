@@ -20,4 +20,4 @@ pub use lifter::Lifter;
 pub use model::{
     Joint, JointId, JointKind, Link, LinkId, LoadOptions, Mimic, Model, VarId, VarKind, Variable, VirtualBase,
 };
-pub use wrist::{PreparedHand, SphericalWrist, WristSolutions};
+pub use wrist::{PreparedHand, SphericalWrist, WristLimits, WristSolutions};

@@ -383,6 +383,123 @@ impl SphericalWrist {
 }
 
 impl SphericalWrist {
+    /// The solutions of [`solve_prepared`](Self::solve_prepared) that lie inside the joint
+    /// limits, in the same order, each angle replaced by its representative inside its range
+    /// ([`angle_within`]): the same values, to the bit, as solving and then filtering. An
+    /// Euler-type wrist checks as it goes: the middle angle's cosine first (one dot product,
+    /// against the bounds [`WristLimits::new`] derived), then each angle as soon as it is known,
+    /// so a sample whose wrist cannot reach the hand costs a fraction of a solve.
+    #[inline]
+    pub fn solve_within(&self, lower: &DMat3, hand: &PreparedHand, hint1: f64, limits: &WristLimits) -> WristSolutions {
+        let lim = &limits.limits;
+        let Some(e) = &self.euler else {
+            let all = self.solve_prepared(lower, hand, hint1);
+            let mut out = WristSolutions { sols: [[0.0; 3]; 2], len: 0, singular: all.singular };
+            for sol in all.as_slice() {
+                if let (Some(a), Some(b), Some(c)) = (
+                    angle_within(sol[0], lim[0].0, lim[0].1),
+                    angle_within(sol[1], lim[1].0, lim[1].1),
+                    angle_within(sol[2], lim[2].0, lim[2].1),
+                ) {
+                    out.sols[out.len as usize] = [a, b, c];
+                    out.len += 1;
+                }
+            }
+            return out;
+        };
+        let none = WristSolutions { sols: [[0.0; 3]; 2], len: 0, singular: false };
+        // The operations of `solve_euler`, in its order for each value, checked early.
+        let q = hand.q;
+        let p3 = *lower * e.a0ct.z_axis;
+        let m33 = p3.dot(q.z_axis);
+        if !(m33 >= limits.middle_cos.0 && m33 <= limits.middle_cos.1) {
+            return none;
+        }
+        let p1 = *lower * e.a0ct.x_axis;
+        let p2 = *lower * e.a0ct.y_axis;
+        let m13 = p1.dot(q.z_axis);
+        let m23 = p2.dot(q.z_axis);
+        let sb = (m13 * m13 + m23 * m23).sqrt();
+        let t2 = sb.atan2(m33);
+        let w2 = [
+            angle_within(wrap(t2), lim[1].0, lim[1].1),
+            if t2 != 0.0 { angle_within(wrap(-t2), lim[1].0, lim[1].1) } else { None },
+        ];
+        if w2 == [None, None] {
+            return none;
+        }
+        let singular = sb < 1e-12;
+        let t1 = if singular { hint1 } else { m13.atan2(-m23) };
+        let pi = std::f64::consts::PI;
+        let w1 = [
+            w2[0].and_then(|_| angle_within(wrap(t1), lim[0].0, lim[0].1)),
+            w2[1].and_then(|_| angle_within(wrap(t1 + pi), lim[0].0, lim[0].1)),
+        ];
+        if w1 == [None, None] {
+            return none;
+        }
+        let m11 = p1.dot(q.x_axis);
+        let m12 = p1.dot(q.y_axis);
+        let m21 = p2.dot(q.x_axis);
+        let m22 = p2.dot(q.y_axis);
+        let (s1, c1) = sin_cos(t1);
+        let n11 = c1 * m11 + s1 * m21;
+        let n12 = c1 * m12 + s1 * m22;
+        let t3 = e.s3 * (-n12).atan2(n11);
+        let mut out = WristSolutions { sols: [[0.0; 3]; 2], len: 0, singular };
+        for (b, t3b) in [wrap(t3), wrap(t3 + pi)].into_iter().enumerate() {
+            if let (Some(a), Some(m), Some(c)) = (w1[b], w2[b], angle_within(t3b, lim[2].0, lim[2].1)) {
+                out.sols[out.len as usize] = [a, m, c];
+                out.len += 1;
+            }
+        }
+        out
+    }
+}
+
+/// The joint limits `(lower, upper)` of a wrist's three free joints, in solution order,
+/// prepared for [`SphericalWrist::solve_within`]: with the bounds that the cosine of an
+/// Euler-type wrist's middle angle must keep for either branch to be inside its limits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WristLimits {
+    limits: [(f64, f64); 3],
+    /// `[cos(t_max) - 1e-9, cos(t_min) + 1e-9]` for the hull `[t_min, t_max]` of the middle
+    /// angles in `[0, pi]` that a branch admits (the first takes `t`, the second `-t`); empty
+    /// (`lower > upper`) when none does. The margin covers rounding: the exact check follows.
+    middle_cos: (f64, f64),
+}
+
+impl WristLimits {
+    /// The prepared limits. Any range is accepted; an empty one (`lower > upper`) admits no
+    /// solution.
+    pub fn new(limits: [(f64, f64); 3]) -> WristLimits {
+        use std::f64::consts::{PI, TAU};
+        let (lo, hi) = limits[1];
+        let (mut tmin, mut tmax) = (f64::INFINITY, f64::NEG_INFINITY);
+        // Every shift that `angle_within` tries (and one more each way): a superset of the
+        // admitted middle angles, so the bounds never reject a solution the exact check keeps.
+        for k in -3..=3 {
+            let shift = k as f64 * TAU;
+            for (a, b) in [(lo - shift, hi - shift), (shift - hi, shift - lo)] {
+                let (a, b) = (a.max(0.0), b.min(PI));
+                if a <= b {
+                    tmin = tmin.min(a);
+                    tmax = tmax.max(b);
+                }
+            }
+        }
+        let middle_cos =
+            if tmin <= tmax { (tmax.cos() - 1e-9, tmin.cos() + 1e-9) } else { (f64::INFINITY, f64::NEG_INFINITY) };
+        WristLimits { limits, middle_cos }
+    }
+
+    /// The limits, in solution order.
+    pub fn limits(&self) -> [(f64, f64); 3] {
+        self.limits
+    }
+}
+
+impl SphericalWrist {
     /// The closed form of an Euler-type wrist: with `M = C G C^T = Rz(t1) Rx(t2) Rz(s3 t3)`,
     /// `t2 = atan2(+-sqrt(m13^2 + m23^2), m33)`, `t1 = atan2(m13, -m23)` (the hint at the
     /// singularity), and `t3` from what remains after `t1`: the first row of

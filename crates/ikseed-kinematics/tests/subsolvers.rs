@@ -9,7 +9,7 @@ use ikseed_kinematics::glam::{DMat3, DVec3};
 use ikseed_kinematics::math::log3;
 use ikseed_kinematics::testing::{panda, seednoid};
 use ikseed_kinematics::wrist::{angle_within, wrap};
-use ikseed_kinematics::{Chain, Lifter, LoadOptions, Model, ModelError, SphericalWrist};
+use ikseed_kinematics::{Chain, Lifter, LoadOptions, Model, ModelError, SphericalWrist, WristLimits};
 use proptest::prelude::*;
 
 fn right_wrist(m: &Model) -> SphericalWrist {
@@ -82,6 +82,43 @@ proptest! {
         // Near wrist_r = 0 the first and last axes nearly line up; the rotation must still be
         // reproduced exactly, whatever split of t1 + t3 the solver picks.
         round_trip([t1, e, t3], false)?;
+    }
+
+    #[test]
+    fn solving_within_limits_is_solving_then_filtering(
+        t in prop::array::uniform3(-3.1f64..3.1),
+        near_singular in prop::bool::weighted(0.1),
+        lower_euler in prop::array::uniform3(-3.1f64..3.1),
+        centre in prop::array::uniform3(-4.0f64..4.0),
+        width in prop::array::uniform3(0.0f64..7.0),
+        general in prop::bool::ANY,
+    ) {
+        // Random ranges: narrow to wider than a turn, some beyond +-pi (the check moves angles
+        // by whole turns), some empty-free. The early checks must keep exactly the solutions
+        // that survive the per-angle check after a full solve, with the same bits.
+        let limits: [(f64, f64); 3] = std::array::from_fn(|k| (centre[k] - width[k] / 2.0, centre[k] + width[k] / 2.0));
+        let (m, names, lower_link, hand_link, held): (Model, [&str; 3], &str, &str, &[(&str, f64)]) = if general {
+            (oblique_wrist(), ["w1", "w2", "w3"], "arm", "hand", &[])
+        } else {
+            (seednoid(), NAMES, "r_elbow_link", "r_hand_link", &[("r_wrist_p_joint", 0.0)])
+        };
+        let w = SphericalWrist::from_names(&m, lower_link, hand_link, names, held).unwrap();
+        let t = if near_singular { [t[0], t[1] * 1e-7, t[2]] } else { t };
+        let lower = DMat3::from_euler(glam::EulerRot::ZYX, lower_euler[0], lower_euler[1] / 2.0, lower_euler[2]);
+        let hand = lower * w.forward(t);
+        let prepared = w.prepare_hand(&hand);
+        let all = w.solve_prepared(&lower, &prepared, 0.1);
+        let expected: Vec<[u64; 3]> = all
+            .as_slice()
+            .iter()
+            .filter_map(|s| {
+                let a: Option<Vec<f64>> = (0..3).map(|k| angle_within(s[k], limits[k].0, limits[k].1)).collect();
+                a.map(|a| [a[0].to_bits(), a[1].to_bits(), a[2].to_bits()])
+            })
+            .collect();
+        let within = w.solve_within(&lower, &prepared, 0.1, &WristLimits::new(limits));
+        let got: Vec<[u64; 3]> = within.as_slice().iter().map(|s| s.map(f64::to_bits)).collect();
+        prop_assert_eq!(got, expected, "limits {:?}, all {:?}", limits, all.as_slice());
     }
 
     #[test]
@@ -182,6 +219,29 @@ fn lifter_rejects_other_mechanisms() {
     let m = seednoid();
     let err = Lifter::from_names(&m, "waist_y_joint", "waist_p_joint", "waist_link", "hip_center").unwrap_err();
     assert!(err.to_string().contains("parallelogram"), "{err}");
+}
+
+/// The Seednoid's wrist limits (wrist_r in [-0.436, 1.484]) reject a middle angle beyond them
+/// (1.6 rad fits neither 1.6 nor -1.6; the middle-cosine bound rejects it before the solve) and
+/// keep one just inside.
+#[test]
+fn solving_within_limits_rejects_an_out_of_range_middle_angle() {
+    let m = seednoid();
+    let w = right_wrist(&m);
+    let limits = WristLimits::new([(-1.5707, 1.5707), (-0.436, 1.484), (-2.0, 2.0)]);
+    let lower = DMat3::from_euler(glam::EulerRot::ZYX, 0.4, -0.2, 1.0);
+    // Of the two branches, (0.2, t2, 0.5) and (0.2 + pi, -t2, 0.5 + pi), the second always has
+    // wrist_y outside +-1.5707: the solution itself survives when t2 is within wrist_r's limits.
+    for (t2, expect) in [(1.6, 0), (1.48, 1), (0.3, 1), (-0.3, 1), (-0.43, 1), (-0.45, 0), (-1.6, 0)] {
+        let hand = w.prepare_hand(&(lower * w.forward([0.2, t2, 0.5])));
+        let got = w.solve_within(&lower, &hand, 0.0, &limits);
+        assert_eq!(got.len(), expect, "t2 = {t2}: {:?}", got.as_slice());
+        if expect == 1 {
+            let s = got.as_slice()[0];
+            assert!(same_angle(s[0], 0.2) && same_angle(s[1], t2) && same_angle(s[2], 0.5), "{s:?}");
+        }
+    }
+    assert_eq!(limits.limits()[1], (-0.436, 1.484));
 }
 
 #[test]

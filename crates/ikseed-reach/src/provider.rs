@@ -3,9 +3,8 @@
 
 use std::ops::ControlFlow;
 
-use ikseed_kinematics::PreparedHand;
 use ikseed_kinematics::glam::{DAffine3, DMat3};
-use ikseed_kinematics::wrist::angle_within;
+use ikseed_kinematics::{PreparedHand, WristLimits};
 
 use crate::arm::{Arm, MAX_STATE, WristSlot};
 use crate::error::MapError;
@@ -108,6 +107,8 @@ pub struct ArmInitialGuessProvider {
     arm: Arm,
     map: ReachabilityMap,
     hint: f64,
+    /// The wrist's joint limits, prepared for `solve_within`.
+    limits: WristLimits,
 }
 
 impl ArmInitialGuessProvider {
@@ -156,7 +157,8 @@ impl ArmInitialGuessProvider {
         }
         let (lo, hi) = arm.wrist_limits()[0];
         let hint = 0f64.clamp(lo, hi);
-        Ok(ArmInitialGuessProvider { arm, map, hint })
+        let limits = WristLimits::new(*arm.wrist_limits());
+        Ok(ArmInitialGuessProvider { arm, map, hint, limits })
     }
 
     /// The arm.
@@ -196,26 +198,14 @@ impl ArmInitialGuessProvider {
     pub fn for_each_candidate(&self, ws: &ProviderWorkspace, mut f: impl FnMut(&[f64]) -> ControlFlow<()>) -> usize {
         let n = self.arm.joints().len();
         let width = self.state_len();
-        let limits = self.arm.wrist_limits();
         let slots = self.arm.wrist_slots();
         let Some(hand) = &ws.hand else { return 0 };
         let mut state = [0.0; MAX_STATE];
         let mut seen = 0;
         for hit in &ws.hits {
             let lower: DMat3 = self.map.kinematics().values_and_lower_arm_pose(hit.linear, &mut state[..n]).matrix3;
-            let sols = self.arm.wrist().solve_prepared(&lower, hand, self.hint);
-            for sol in sols.as_slice() {
-                let mut t = [0.0; 3];
-                let inside = (0..3).all(|k| match angle_within(sol[k], limits[k].0, limits[k].1) {
-                    Some(x) => {
-                        t[k] = x;
-                        true
-                    }
-                    None => false,
-                });
-                if !inside {
-                    continue;
-                }
+            let sols = self.arm.wrist().solve_within(&lower, hand, self.hint, &self.limits);
+            for t in sols.as_slice() {
                 for (v, slot) in state[n..width].iter_mut().zip(slots) {
                     *v = match *slot {
                         WristSlot::Held(x) => x,
