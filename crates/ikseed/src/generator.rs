@@ -284,8 +284,12 @@ pub struct Scratch {
     /// The candidates of the targets of multi-target steps, row after row.
     states: Vec<Vec<f64>>,
     scored: Vec<Vec<(f64, u32)>>,
-    /// The order in which steps are scored.
-    order: Vec<(usize, usize)>,
+    /// The order in which steps are scored: `(key, step)`, lowest key first.
+    order: Vec<(f64, usize)>,
+    /// Per target: the goodness of the first batch of its candidates (how many, and their
+    /// values), when the step order's estimate computed them for the current gene and the
+    /// target's search has not used them yet.
+    first_batch: Vec<Option<(usize, [f64; BATCH])>>,
     /// The chosen candidates of a step's targets, row after row.
     chosen: Vec<f64>,
     /// The map samples each target's last query found.
@@ -318,6 +322,10 @@ pub struct Scratch {
 
 /// How many candidates of a target are scored together.
 const BATCH: usize = 4;
+
+/// The weight of the goodness estimate against the candidate count in the order of the steps
+/// (see [`SeedGenerator::fitness_above`]).
+const ORDER_GAMMA: f64 = 8.0;
 
 /// How many candidates of a target are tried against collisions before giving up on it.
 const MAX_COLLISION_TRIES: usize = 48;
@@ -744,6 +752,7 @@ impl SeedGenerator {
             states: vec![Vec::new(); targets],
             scored: vec![Vec::new(); targets],
             order: Vec::with_capacity(self.steps.len()),
+            first_batch: vec![None; targets],
             chosen: Vec::new(),
             hits: vec![0; targets],
             hands: vec![DAffine3::IDENTITY; targets],
@@ -790,9 +799,11 @@ impl SeedGenerator {
 
     /// The fitness of a gene: the minimum over all targets of the best collision-free goodness.
     ///
-    /// Every target's candidates are listed first; the steps are then scored from the one with
-    /// the fewest candidates up, and a target stops searching at the first collision-free
-    /// candidate that reaches the minimum found so far (it cannot lower the minimum). The result
+    /// Every target's candidates are listed first; the steps are then scored, the one likely
+    /// to be the minimum first (from the goodness of each target's first batch of candidates,
+    /// weighed against the list lengths), and a target stops searching at the first
+    /// collision-free candidate that reaches the minimum found so far (it cannot lower the
+    /// minimum). The result
     /// is the same as an exhaustive search ([`seeds`](Self::seeds)), to the bit, except in one
     /// corner: the exhaustive search tries at most 48 candidates per target, best first, while
     /// the early stop checks every candidate above the minimum found so far, in map order, then
@@ -824,11 +835,24 @@ impl SeedGenerator {
         for (k, plan) in self.steps.iter().enumerate() {
             let hits = &s.hits[first..first + plan.targets.len()];
             if hits.iter().all(|&n| n > 0) {
-                order.push((hits.iter().sum::<usize>(), k));
+                order.push((hits.iter().sum::<usize>() as f64, k));
             }
             first += plan.targets.len();
         }
-        order.sort_unstable();
+        if order.len() > 1 {
+            // The first step is searched in full, the others only until a candidate reaches the
+            // minimum so far: the cheapest order puts first the step likely to be the minimum,
+            // unless its list is much longer. Each step's goodness is estimated from the first
+            // batch of each target's candidates (kept for the search, so not computed twice);
+            // the key `ln(count) + gamma ln(estimate)` trades the two, as the odds that another
+            // step is lower against the ratio of the list lengths. The order changes no value
+            // except in the corner described at `fitness`.
+            for o in order.iter_mut() {
+                let estimate = self.first_batch_estimate(o.1, genes, s);
+                o.0 = o.0.ln() + ORDER_GAMMA * estimate.max(f64::MIN_POSITIVE).ln();
+            }
+        }
+        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let mut fitness = f64::INFINITY;
         let mut failed = unreached;
         for &(_, k) in &order {
@@ -845,6 +869,66 @@ impl SeedGenerator {
         }
         s.order = order;
         if failed > 0 { -(failed as f64) / self.num_targets() as f64 } else { fitness }
+    }
+
+    /// An estimate of step `k`'s goodness for a gene whose candidates are listed: the minimum
+    /// over its targets of the best goodness among the first batch of candidates (taken from
+    /// the cached list when there is one, else computed and kept in `s.first_batch` for the
+    /// target's search).
+    fn first_batch_estimate(&self, k: usize, genes: &[f64], s: &mut Scratch) -> f64 {
+        let plan = &self.steps[k];
+        if !self.decode(genes, plan.index, &mut s.q) {
+            return 0.0;
+        }
+        let mut value = f64::INFINITY;
+        for (t, target) in plan.targets.iter().enumerate() {
+            let gt = plan.first + t;
+            let values = match self.replay_list(s, gt) {
+                Some(list) => {
+                    let m = list.goodness.len().min(BATCH);
+                    let mut g = [0.0; BATCH];
+                    g[..m].copy_from_slice(&list.goodness[..m]);
+                    (m, g)
+                }
+                None => {
+                    let lanes = &mut s.lanes;
+                    for lane in lanes.iter_mut() {
+                        lane.clear();
+                        lane.extend_from_slice(&s.q);
+                    }
+                    let mut m = 0;
+                    self.arms[target.arm].provider.for_each_candidate(&s.queries[s.query_of[gt]], |values| {
+                        apply(&mut lanes[m], &target.arm_vars, values);
+                        m += 1;
+                        if m < BATCH { std::ops::ControlFlow::Continue(()) } else { std::ops::ControlFlow::Break(()) }
+                    });
+                    let g = self.score_batch(target, &s.lanes, m, &mut s.goodness);
+                    s.first_batch[gt] = Some((m, g));
+                    (m, g)
+                }
+            };
+            value = value.min(values.1[..values.0].iter().fold(0.0, |a: f64, &b| a.max(b)));
+        }
+        value
+    }
+
+    /// The goodness of the first `m` lanes (as [`GoodnessEvaluator::evaluate_many`]; a
+    /// configuration the measure rejects scores 0, as alone).
+    fn score_batch(
+        &self,
+        target: &TargetPlan,
+        lanes: &[Vec<f64>; BATCH],
+        m: usize,
+        ws: &mut GoodnessWorkspace,
+    ) -> [f64; BATCH] {
+        let mut g = [0.0; BATCH];
+        let refs: [&[f64]; BATCH] = std::array::from_fn(|l| lanes[l].as_slice());
+        if target.goodness.evaluate_many(&refs[..m], ws, &mut g[..m]).is_err() {
+            for (gl, lane) in g.iter_mut().zip(&refs[..m]) {
+                *gl = target.goodness.evaluate(lane, ws).unwrap_or(0.0);
+            }
+        }
+        g
     }
 
     /// The cached candidate list with this key, if any.
@@ -935,6 +1019,7 @@ impl SeedGenerator {
             for target in &plan.targets {
                 s.query_of[g] = g;
                 s.lists[g] = None;
+                s.first_batch[g] = None;
                 let n = if ok {
                     let slot = &self.arms[target.arm];
                     let base = slot.base_chain.fk(&s.q);
@@ -1122,19 +1207,19 @@ impl SeedGenerator {
                     // The candidates are scored four at a time (`GoodnessEvaluator::evaluate_many`,
                     // the same values as one by one), then visited in provider order. A visit
                     // that ends the search leaves the rest of its batch unvisited.
+                    // The first batch may have been scored already by the step order's estimate.
+                    let mut known = s.first_batch[gt].take();
                     let mut i = 0;
                     let mut flush = |pending: &[f64], m: usize| -> std::ops::ControlFlow<()> {
-                        let mut g = [0.0; BATCH];
-                        for (lane, values) in lanes.iter_mut().zip(pending.chunks_exact(width)).take(m) {
-                            apply(lane, &target.arm_vars, values);
-                        }
-                        let refs: [&[f64]; BATCH] = std::array::from_fn(|l| lanes[l].as_slice());
-                        if target.goodness.evaluate_many(&refs[..m], gws, &mut g[..m]).is_err() {
-                            // A configuration the measure rejects scores 0, as alone.
-                            for (gl, lane) in g.iter_mut().zip(&refs[..m]) {
-                                *gl = target.goodness.evaluate(lane, gws).unwrap_or(0.0);
+                        let g = match known.take() {
+                            Some((km, kg)) if km == m && i == 0 => kg,
+                            _ => {
+                                for (lane, values) in lanes.iter_mut().zip(pending.chunks_exact(width)).take(m) {
+                                    apply(lane, &target.arm_vars, values);
+                                }
+                                self.score_batch(target, lanes, m, gws)
                             }
-                        }
+                        };
                         for (values, &gl) in pending.chunks_exact(width).zip(&g).take(m) {
                             if recording {
                                 rec_values.extend_from_slice(values);
