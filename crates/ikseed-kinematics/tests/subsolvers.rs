@@ -97,12 +97,11 @@ proptest! {
         // by whole turns), some empty-free. The early checks must keep exactly the solutions
         // that survive the per-angle check after a full solve, with the same bits.
         let limits: [(f64, f64); 3] = std::array::from_fn(|k| (centre[k] - width[k] / 2.0, centre[k] + width[k] / 2.0));
-        let (m, names, lower_link, hand_link, held): (Model, [&str; 3], &str, &str, &[(&str, f64)]) = if general {
-            (oblique_wrist(), ["w1", "w2", "w3"], "arm", "hand", &[])
+        let w = if general {
+            SphericalWrist::from_names(&oblique_wrist(), "arm", "hand", ["w1", "w2", "w3"], &[]).unwrap()
         } else {
-            (seednoid(), NAMES, "r_elbow_link", "r_hand_link", &[("r_wrist_p_joint", 0.0)])
+            right_wrist(&seednoid())
         };
-        let w = SphericalWrist::from_names(&m, lower_link, hand_link, names, held).unwrap();
         let t = if near_singular { [t[0], t[1] * 1e-7, t[2]] } else { t };
         let lower = DMat3::from_euler(glam::EulerRot::ZYX, lower_euler[0], lower_euler[1] / 2.0, lower_euler[2]);
         let hand = lower * w.forward(t);
