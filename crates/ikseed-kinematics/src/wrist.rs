@@ -501,7 +501,7 @@ impl WristLimits {
 
 impl SphericalWrist {
     /// The closed form of an Euler-type wrist: with `M = C G C^T = Rz(t1) Rx(t2) Rz(s3 t3)`,
-    /// `t2 = atan2(+-sqrt(m13^2 + m23^2), m33)`, `t1 = atan2(m13, -m23)` (the hint at the
+    /// `t2 = atan2(+-sqrt(m13^2 + m23^2), m33)`, `t1 = m13.atan2(-m23)` (the hint at the
     /// singularity), and `t3` from what remains after `t1`: the first row of
     /// `Rz(-t1) M = Rx(t2) Rz(s3 t3)` is `(cos, -sin, 0)` of `s3 t3`, which absorbs any error of
     /// `t1` near the singularity. The second branch is `(t1 + pi, -t2, t3 + pi)`.
@@ -551,7 +551,8 @@ fn subproblem1(a: DVec3, p: DVec3, c: DVec3) -> f64 {
 /// Wraps an angle into (-pi, pi].
 pub fn wrap(t: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
-    let mut x = t % TAU;
+    // `t % TAU` is exact, and `t` itself below one turn: the library call only beyond.
+    let mut x = if t.abs() < TAU { t } else { t % TAU };
     if x > PI {
         x -= TAU;
     } else if x <= -PI {
