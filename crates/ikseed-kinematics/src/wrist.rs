@@ -501,7 +501,7 @@ impl WristLimits {
 
 impl SphericalWrist {
     /// The closed form of an Euler-type wrist: with `M = C G C^T = Rz(t1) Rx(t2) Rz(s3 t3)`,
-    /// `t2 = atan2(+-sqrt(m13^2 + m23^2), m33)`, `t1 = m13.atan2(-m23)` (the hint at the
+    /// `t2 = atan2(+-sqrt(m13^2 + m23^2), m33)`, `t1 = atan2(m13, -m23)` (the hint at the
     /// singularity), and `t3` from what remains after `t1`: the first row of
     /// `Rz(-t1) M = Rx(t2) Rz(s3 t3)` is `(cos, -sin, 0)` of `s3 t3`, which absorbs any error of
     /// `t1` near the singularity. The second branch is `(t1 + pi, -t2, t3 + pi)`.
