@@ -873,8 +873,8 @@ impl SeedGenerator {
 
     /// An estimate of step `k`'s goodness for a gene whose candidates are listed: the minimum
     /// over its targets of the best goodness among the first batch of candidates (taken from
-    /// the cached list when there is one, else computed and kept in `s.first_batch` for the
-    /// target's search).
+    /// the list found in the cache when the candidates were listed, else computed and kept in
+    /// `s.first_batch` for the target's search).
     fn first_batch_estimate(&self, k: usize, genes: &[f64], s: &mut Scratch) -> f64 {
         let plan = &self.steps[k];
         if !self.decode(genes, plan.index, &mut s.q) {
@@ -883,7 +883,8 @@ impl SeedGenerator {
         let mut value = f64::INFINITY;
         for (t, target) in plan.targets.iter().enumerate() {
             let gt = plan.first + t;
-            let values = match self.replay_list(s, gt) {
+            // The list found when the candidates were listed (no second look into the shared cache).
+            let values = match s.lists[gt].clone() {
                 Some(list) => {
                     let m = list.goodness.len().min(BATCH);
                     let mut g = [0.0; BATCH];
