@@ -803,12 +803,12 @@ impl SeedGenerator {
     /// to be the minimum first (from the goodness of each target's first batch of candidates,
     /// weighed against the list lengths), and a target stops searching at the first
     /// collision-free candidate that reaches the minimum found so far (it cannot lower the
-    /// minimum). The result
-    /// is the same as an exhaustive search ([`seeds`](Self::seeds)), to the bit, except in one
-    /// corner: the exhaustive search tries at most 48 candidates per target, best first, while
-    /// the early stop checks every candidate above the minimum found so far, in map order, then
-    /// at most 48 below it; when candidates above the minimum fail their checks the two may try
-    /// different candidates.
+    /// minimum). The result is the same as an exhaustive search ([`seeds`](Self::seeds)), to the
+    /// bit, except in one corner: the exhaustive search tries at most 48 candidates per target,
+    /// best first, while the early stop checks every candidate above the minimum found so far,
+    /// in map order, then at most 48 below it; when candidates above the minimum fail their
+    /// checks the two may try different candidates (so the step order, a function of the gene,
+    /// can change a value there).
     pub fn fitness(&self, genes: &[f64], s: &mut Scratch) -> f64 {
         self.fitness_above(genes, s, f64::NEG_INFINITY)
     }
