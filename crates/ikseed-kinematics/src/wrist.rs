@@ -328,7 +328,7 @@ impl SphericalWrist {
     #[inline]
     pub fn solve_prepared(&self, lower: &DMat3, hand: &PreparedHand, hint1: f64) -> WristSolutions {
         if let Some(e) = &self.euler {
-            return self.solve_euler(e, lower, hand, hint1);
+            return self.solve_euler(e, lower, hand, hint1, &WristLimits::UNBOUNDED);
         }
         // R(u,t1) R(b2,t2) R(b3,t3) = A0^T L^T H A3^T (A1 A2)^T =: G.
         let g = self.a0.transpose() * lower.transpose() * hand.q;
@@ -407,8 +407,77 @@ impl SphericalWrist {
             }
             return out;
         };
+        self.solve_euler(e, lower, hand, hint1, limits)
+    }
+}
+
+/// The joint limits `(lower, upper)` of a wrist's three free joints, in solution order,
+/// prepared for [`SphericalWrist::solve_within`]: with the bounds that the cosine of an
+/// Euler-type wrist's middle angle must keep for either branch to be inside its limits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WristLimits {
+    limits: [(f64, f64); 3],
+    /// `[cos(t_max) - 1e-9, cos(t_min) + 1e-9]` for the hull `[t_min, t_max]` of the middle
+    /// angles in `[0, pi]` that a branch admits (the first takes `t`, the second `-t`); empty
+    /// (`lower > upper`) when none does. The margin covers rounding: the exact check follows.
+    middle_cos: (f64, f64),
+}
+
+impl WristLimits {
+    /// No limits: every solution, its angles in (-pi, pi] as solved.
+    pub const UNBOUNDED: WristLimits =
+        WristLimits { limits: [(f64::NEG_INFINITY, f64::INFINITY); 3], middle_cos: (f64::NEG_INFINITY, f64::INFINITY) };
+
+    /// The prepared limits. Any range is accepted; an empty one (`lower > upper`) admits no
+    /// solution.
+    pub fn new(limits: [(f64, f64); 3]) -> WristLimits {
+        use std::f64::consts::{PI, TAU};
+        let (lo, hi) = limits[1];
+        let (mut tmin, mut tmax) = (f64::INFINITY, f64::NEG_INFINITY);
+        // Every shift that `angle_within` tries (and one more each way): a superset of the
+        // admitted middle angles, so the bounds never reject a solution the exact check keeps.
+        for k in -3..=3 {
+            let shift = k as f64 * TAU;
+            for (a, b) in [(lo - shift, hi - shift), (shift - hi, shift - lo)] {
+                let (a, b) = (a.max(0.0), b.min(PI));
+                if a <= b {
+                    tmin = tmin.min(a);
+                    tmax = tmax.max(b);
+                }
+            }
+        }
+        let middle_cos =
+            if tmin <= tmax { (tmax.cos() - 1e-9, tmin.cos() + 1e-9) } else { (f64::INFINITY, f64::NEG_INFINITY) };
+        WristLimits { limits, middle_cos }
+    }
+
+    /// The limits, in solution order.
+    pub fn limits(&self) -> [(f64, f64); 3] {
+        self.limits
+    }
+}
+
+impl SphericalWrist {
+    /// The closed form of an Euler-type wrist: with `M = C G C^T = Rz(t1) Rx(t2) Rz(s3 t3)`,
+    /// `t2 = atan2(+-sqrt(m13^2 + m23^2), m33)`, `t1 = atan2(m13, -m23)` (the hint at the
+    /// singularity), and `t3` from what remains after `t1`: the first row of
+    /// `Rz(-t1) M = Rx(t2) Rz(s3 t3)` is `(cos, -sin, 0)` of `s3 t3`, which absorbs any error of
+    /// `t1` near the singularity. The second branch is `(t1 + pi, -t2, t3 + pi)`. Only the
+    /// solutions inside `limits` are returned (each angle moved into its range, as
+    /// [`angle_within`]); the middle angle's cosine is checked first, then each angle as it comes.
+    #[inline]
+    fn solve_euler(
+        &self,
+        e: &EulerFrame,
+        lower: &DMat3,
+        hand: &PreparedHand,
+        hint1: f64,
+        limits: &WristLimits,
+    ) -> WristSolutions {
+        let lim = &limits.limits;
         let none = WristSolutions { sols: [[0.0; 3]; 2], len: 0, singular: false };
-        // The operations of `solve_euler`, in its order for each value, checked early.
+        // M = (L A0 C^T)^T (H (A1 A2 A3)^T C^T): entry (i, j) is column i of P = L A0 C^T dotted
+        // with column j of Q. Each angle is checked against the limits as soon as it is known.
         let q = hand.q;
         let p3 = *lower * e.a0ct.z_axis;
         let m33 = p3.dot(q.z_axis);
@@ -452,85 +521,6 @@ impl SphericalWrist {
                 out.sols[out.len as usize] = [a, m, c];
                 out.len += 1;
             }
-        }
-        out
-    }
-}
-
-/// The joint limits `(lower, upper)` of a wrist's three free joints, in solution order,
-/// prepared for [`SphericalWrist::solve_within`]: with the bounds that the cosine of an
-/// Euler-type wrist's middle angle must keep for either branch to be inside its limits.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct WristLimits {
-    limits: [(f64, f64); 3],
-    /// `[cos(t_max) - 1e-9, cos(t_min) + 1e-9]` for the hull `[t_min, t_max]` of the middle
-    /// angles in `[0, pi]` that a branch admits (the first takes `t`, the second `-t`); empty
-    /// (`lower > upper`) when none does. The margin covers rounding: the exact check follows.
-    middle_cos: (f64, f64),
-}
-
-impl WristLimits {
-    /// The prepared limits. Any range is accepted; an empty one (`lower > upper`) admits no
-    /// solution.
-    pub fn new(limits: [(f64, f64); 3]) -> WristLimits {
-        use std::f64::consts::{PI, TAU};
-        let (lo, hi) = limits[1];
-        let (mut tmin, mut tmax) = (f64::INFINITY, f64::NEG_INFINITY);
-        // Every shift that `angle_within` tries (and one more each way): a superset of the
-        // admitted middle angles, so the bounds never reject a solution the exact check keeps.
-        for k in -3..=3 {
-            let shift = k as f64 * TAU;
-            for (a, b) in [(lo - shift, hi - shift), (shift - hi, shift - lo)] {
-                let (a, b) = (a.max(0.0), b.min(PI));
-                if a <= b {
-                    tmin = tmin.min(a);
-                    tmax = tmax.max(b);
-                }
-            }
-        }
-        let middle_cos =
-            if tmin <= tmax { (tmax.cos() - 1e-9, tmin.cos() + 1e-9) } else { (f64::INFINITY, f64::NEG_INFINITY) };
-        WristLimits { limits, middle_cos }
-    }
-
-    /// The limits, in solution order.
-    pub fn limits(&self) -> [(f64, f64); 3] {
-        self.limits
-    }
-}
-
-impl SphericalWrist {
-    /// The closed form of an Euler-type wrist: with `M = C G C^T = Rz(t1) Rx(t2) Rz(s3 t3)`,
-    /// `t2 = atan2(+-sqrt(m13^2 + m23^2), m33)`, `t1 = atan2(m13, -m23)` (the hint at the
-    /// singularity), and `t3` from what remains after `t1`: the first row of
-    /// `Rz(-t1) M = Rx(t2) Rz(s3 t3)` is `(cos, -sin, 0)` of `s3 t3`, which absorbs any error of
-    /// `t1` near the singularity. The second branch is `(t1 + pi, -t2, t3 + pi)`.
-    #[inline]
-    fn solve_euler(&self, e: &EulerFrame, lower: &DMat3, hand: &PreparedHand, hint1: f64) -> WristSolutions {
-        // M = (L A0 C^T)^T (H (A1 A2 A3)^T C^T): entry (i, j) is column i of P dotted with column j of Q.
-        let p = *lower * e.a0ct;
-        let q = hand.q;
-        let (p1, p2, p3) = (p.x_axis, p.y_axis, p.z_axis);
-        let m11 = p1.dot(q.x_axis);
-        let m12 = p1.dot(q.y_axis);
-        let m13 = p1.dot(q.z_axis);
-        let m21 = p2.dot(q.x_axis);
-        let m22 = p2.dot(q.y_axis);
-        let m23 = p2.dot(q.z_axis);
-        let m33 = p3.dot(q.z_axis);
-        let sb = (m13 * m13 + m23 * m23).sqrt();
-        let t2 = sb.atan2(m33);
-        let singular = sb < 1e-12;
-        let t1 = if singular { hint1 } else { m13.atan2(-m23) };
-        let (s1, c1) = sin_cos(t1);
-        let n11 = c1 * m11 + s1 * m21;
-        let n12 = c1 * m12 + s1 * m22;
-        let t3 = e.s3 * (-n12).atan2(n11);
-        let pi = std::f64::consts::PI;
-        let mut out = WristSolutions { sols: [[wrap(t1), wrap(t2), wrap(t3)], [0.0; 3]], len: 1, singular };
-        if t2 != 0.0 {
-            out.sols[1] = [wrap(t1 + pi), wrap(-t2), wrap(t3 + pi)];
-            out.len = 2;
         }
         out
     }
