@@ -20,7 +20,9 @@
 //! block the samples are visited in increasing linear order, so each cell's samples arrive
 //! sorted: the file is byte-identical for any number of threads (and any memory budget).
 //! Centres come from [`CentreKinematics`]' head and tail tables: one affine transform of a
-//! point per sample, and cells and sub-cells by multiplications and floors.
+//! point per sample, and cells and sub-cells by multiplications and floors, four tails at a time
+//! (`CellGrid::locate_head`, AVX2 where the processor has it; the same bits as the scalar
+//! arithmetic).
 
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Seek, SeekFrom, Write};
@@ -249,6 +251,27 @@ impl MapBuilder {
         if !(far.is_finite() && far / cell < (KEY_BIAS - 2) as f64) {
             return Err(BuildError::OutOfRange { distance: far });
         }
+        // The counting sweep keeps a count per cell of this box (eight bytes each, per block of
+        // heads) and numbers the cells in 31 bits: cells much smaller than the arm do not fit.
+        let dense = [0, 1, 2].map(|k| ((bhi[k] / cell).floor() - (blo[k] / cell).floor() + 3.0) * s as f64);
+        let dense_cells = dense.iter().product::<f64>() / (s as f64).powi(3);
+        if dense.iter().any(|&d| d >= i32::MAX as f64)
+            || dense_cells >= i32::MAX as f64
+            || dense_cells * 8.0 > self.options.memory_budget as f64
+        {
+            return Err(option_err(
+                "cell_size",
+                format!(
+                    "{cell} m cells are too small for this arm: its wrist centres span a box of {:.3} x {:.3} x \
+                     {:.3} m, {dense_cells:.3e} cells, whose counts (8 bytes each) would not fit the memory budget \
+                     of {} bytes",
+                    bhi.x - blo.x,
+                    bhi.y - blo.y,
+                    bhi.z - blo.z,
+                    self.options.memory_budget
+                ),
+            ));
+        }
         let grid = CellGrid::new(blo, bhi, cell, s);
 
         // 1. Samples per (block, cell) and the exact bounds. The counts size every block's
@@ -263,21 +286,20 @@ impl MapBuilder {
         let slot_bytes = if narrow { 4 } else { 8 };
         let mut counts: Vec<u64> = vec![0; blocks.len() * dense_n];
         let done = AtomicU64::new(0);
+        let tails = TailLanes::new(kin.tables().1);
         let (lo, hi) = counts
             .par_chunks_mut(dense_n)
             .zip(blocks.par_iter())
             .map(|(count, &(a, b))| {
-                let mut lo = DVec3::splat(f64::INFINITY);
-                let mut hi = DVec3::splat(f64::NEG_INFINITY);
+                let mut located = Located::new(&tails);
                 for h in a..b {
-                    kin.for_each_in_head(h, |_, p| {
-                        lo = lo.min(p);
-                        hi = hi.max(p);
-                        count[grid.locate(p).0] += 1;
-                    });
+                    grid.locate_head(&kin.tables().0[h as usize], &tails, &mut located);
+                    for &i in &located.cells[..tails.n] {
+                        count[i as usize] += 1;
+                    }
                 }
                 report(BuildStage::Count, &done, b - a);
-                (lo, hi)
+                located.bounds()
             })
             .reduce(
                 || (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
@@ -341,6 +363,7 @@ impl MapBuilder {
             let done = AtomicU64::new(0);
             let fill = Fill {
                 kin,
+                tails: &tails,
                 grid: &grid,
                 blocks: &blocks,
                 counts: &counts,
@@ -456,6 +479,7 @@ impl Slot for u64 {
 /// One group's fill sweep and encoding (steps 3 and 4 of [`MapBuilder::build`]).
 struct Fill<'a> {
     kin: &'a CentreKinematics,
+    tails: &'a TailLanes,
     grid: &'a CellGrid,
     blocks: &'a [(u64, u64)],
     /// Samples per (block, dense cell), block-major.
@@ -495,18 +519,20 @@ impl Fill<'_> {
         }
         let tail_n = self.kin.tail_count();
         pieces.par_iter_mut().zip(self.blocks.par_iter()).for_each(|(mine, &(a, b))| {
-            let base = a * tail_n;
+            let mut located = Located::new(self.tails);
             for h in a..b {
-                self.kin.for_each_in_head(h, |lin, p| {
-                    let (i, sub) = self.grid.locate(p);
+                self.grid.locate_head(&self.kin.tables().0[h as usize], self.tails, &mut located);
+                let rel = (h - a) * tail_n;
+                for (t, (&i, &sub)) in located.cells[..self.tails.n].iter().zip(&located.subs).enumerate() {
+                    let i = i as usize;
                     if self.group_of[i] == self.group {
                         let slot = &mut mine[self.local_of[i] as usize];
                         // The counting sweep sized every piece for exactly these samples.
                         let (first, tail) = std::mem::take(slot).split_first_mut().expect("a counted sample");
-                        *first = T::pack(sub, lin - base, shift);
+                        *first = T::pack(sub as usize, rel + t as u64, shift);
                         *slot = tail;
                     }
-                });
+                }
             }
             (self.report)(b - a);
         });
@@ -523,41 +549,66 @@ impl Fill<'_> {
             .into_par_iter()
             .map(|k| {
                 let slice = &buf[starts[k]..starts[k + 1]];
-                let mut first = vec![0usize; s3 + 1];
-                for v in slice {
-                    first[v.split(shift).0 + 1] += 1;
-                }
-                for i in 0..s3 {
-                    first[i + 1] += first[i];
-                }
-                let mut sorted = vec![0u64; slice.len()];
-                let mut next = first.clone();
+                let i = self.cells[k].3;
                 // The cell's slice is its blocks' pieces in block order, so its linear indices
                 // ascend: the distinct heads come in order, with a division only per new head.
                 let mut heads = Vec::new();
                 let mut head_end = 0u64;
-                let i = self.cells[k].3;
-                let mut at = 0;
-                for (b, &(a, _)) in self.blocks.iter().enumerate() {
-                    let len = self.counts[b * dense_n + i] as usize;
-                    let base = a * tail_n;
-                    for v in &slice[at..at + len] {
-                        let (sub, rel) = v.split(shift);
-                        let lin = base + rel;
-                        if lin >= head_end {
-                            let h = lin / tail_n;
-                            heads.push(h);
-                            head_end = (h + 1) * tail_n;
-                        }
+                let mut new_head = |lin: u64| {
+                    if lin >= head_end {
+                        let h = lin / tail_n;
+                        heads.push(h);
+                        head_end = (h + 1) * tail_n;
+                    }
+                };
+                let (sorted, first) = if s3 == 1 {
+                    // One sub-cell: the slice is already in order.
+                    let mut sorted = Vec::with_capacity(slice.len());
+                    self.for_each_sample(slice, i, shift, |_, lin| {
+                        new_head(lin);
+                        sorted.push(lin);
+                    });
+                    (sorted, vec![0, slice.len()])
+                } else {
+                    let mut first = vec![0usize; s3 + 1];
+                    for v in slice {
+                        first[v.split(shift).0 + 1] += 1;
+                    }
+                    for i in 0..s3 {
+                        first[i + 1] += first[i];
+                    }
+                    let mut sorted = vec![0u64; slice.len()];
+                    let mut next = first.clone();
+                    self.for_each_sample(slice, i, shift, |sub, lin| {
+                        new_head(lin);
                         sorted[next[sub]] = lin;
                         next[sub] += 1;
-                    }
-                    at += len;
-                }
+                    });
+                    (sorted, first)
+                };
                 let subs: Vec<&[u64]> = (0..s3).map(|i| &sorted[first[i]..first[i + 1]]).collect();
                 encode_block(&heads, &subs)
             })
             .collect()
+    }
+}
+
+impl Fill<'_> {
+    /// Calls `f(sub-cell, linear index)` for each sample of the slice of dense cell `i`, in
+    /// order (its blocks' pieces one after the other).
+    #[inline(always)]
+    fn for_each_sample<T: Slot>(&self, slice: &[T], i: usize, shift: u32, mut f: impl FnMut(usize, u64)) {
+        let (dense_n, tail_n) = (self.group_of.len(), self.kin.tail_count());
+        let mut at = 0;
+        for (b, &(a, _)) in self.blocks.iter().enumerate() {
+            let len = self.counts[b * dense_n + i] as usize;
+            let base = a * tail_n;
+            for v in &slice[at..at + len] {
+                let (sub, rel) = v.split(shift);
+                f(sub, base + rel);
+            }
+            at += len;
+        }
     }
 }
 
@@ -598,8 +649,81 @@ impl CellGrid {
         self.dims.iter().product()
     }
 
+    /// The cells of every sample of one head: [`CellGrid::locate`] of each centre
+    /// `head * tail`, and the box of those centres, into `out`.
+    ///
+    /// The same arithmetic as `DAffine3::transform_point3` and `locate`, operation by operation
+    /// (multiplications and additions in the same order, no fused multiply-add; the clamp to the
+    /// grid done before the truncation, which gives the same integer), so the same bits, but
+    /// [`LANES`] tails at a time: compiled for AVX2 where the processor has it, the lanes are one
+    /// vector each.
+    fn locate_head(&self, head: &DAffine3, tails: &TailLanes, out: &mut Located) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above).
+            unsafe { self.locate_head_avx2(head, tails, out) };
+            return;
+        }
+        self.locate_head_lanes(head, tails, out);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn locate_head_avx2(&self, head: &DAffine3, tails: &TailLanes, out: &mut Located) {
+        self.locate_head_lanes(head, tails, out);
+    }
+
+    #[inline(always)]
+    fn locate_head_lanes(&self, head: &DAffine3, tails: &TailLanes, out: &mut Located) {
+        let (m, t) = (head.matrix3, head.translation);
+        let rows = [
+            [m.x_axis.x, m.y_axis.x, m.z_axis.x, t.x],
+            [m.x_axis.y, m.y_axis.y, m.z_axis.y, t.y],
+            [m.x_axis.z, m.y_axis.z, m.z_axis.z, t.z],
+        ];
+        let off = self.offset.to_array();
+        let top = [0, 1, 2].map(|k| (self.dims[k] * self.s - 1) as f64);
+        let (inv, s) = (self.inv_sub, self.s);
+        let [d0, d1] = [self.dims[0] as i32, self.dims[1] as i32];
+        let chunks = tails.x.chunks_exact(LANES).zip(tails.y.chunks_exact(LANES)).zip(tails.z.chunks_exact(LANES));
+        let outs = out.cells.chunks_exact_mut(LANES).zip(out.coords.chunks_exact_mut(LANES));
+        for (((xs, ys), zs), (cells, coords)) in chunks.zip(outs) {
+            let mut v = [[0i32; LANES]; 3];
+            for (k, row) in rows.iter().enumerate() {
+                for l in 0..LANES {
+                    let c = row[0] * xs[l] + row[1] * ys[l] + row[2] * zs[l] + row[3];
+                    out.lo[k][l] = if c < out.lo[k][l] { c } else { out.lo[k][l] };
+                    out.hi[k][l] = if c > out.hi[k][l] { c } else { out.hi[k][l] };
+                    let x = c * inv + off[k];
+                    let x = if x > 0.0 { x } else { 0.0 };
+                    let x = if x < top[k] { x } else { top[k] };
+                    // SAFETY: `x` is in [0, top], top < 2^31 (`CellGrid::new`), not NaN.
+                    v[k][l] = unsafe { x.to_int_unchecked::<i32>() };
+                }
+            }
+            if s == 1 {
+                for l in 0..LANES {
+                    cells[l] = ((v[2][l] * d1 + v[1][l]) * d0 + v[0][l]) as u32;
+                }
+            } else {
+                for l in 0..LANES {
+                    coords[l] = [v[0][l] as u32, v[1][l] as u32, v[2][l] as u32];
+                }
+            }
+        }
+        if s > 1 {
+            for ((cell, sub), c) in out.cells.iter_mut().zip(&mut out.subs).zip(&out.coords) {
+                let look = |k: usize| self.tables[k][c[k] as usize];
+                let ((cx, sx), (cy, sy), (cz, sz)) = (look(0), look(1), look(2));
+                *cell = (cz * self.dims[1] as u32 + cy) * self.dims[0] as u32 + cx;
+                *sub = (sz * s as u32 + sy) * s as u32 + sx;
+            }
+        }
+    }
+
     /// The dense index of a point's cell and its sub-cell `(sz * S + sy) * S + sx`. A point
     /// lies within rounding of its cell's box; a query grows its boxes by more than that.
+    #[cfg(test)]
     #[inline(always)]
     fn locate(&self, p: DVec3) -> (usize, usize) {
         let v = p * self.inv_sub + self.offset;
@@ -622,6 +746,61 @@ impl CellGrid {
         let y = (i / self.dims[0]) % self.dims[1];
         let z = i / (self.dims[0] * self.dims[1]);
         [x as i64 + self.lo[0], y as i64 + self.lo[1], z as i64 + self.lo[2]]
+    }
+}
+
+/// The lanes of the builder's cell pass (four `f64`, one AVX2 vector).
+const LANES: usize = 4;
+
+/// The tail points, one array per axis, padded to a multiple of [`LANES`] with copies of the
+/// last point (which do not move a box of centres).
+struct TailLanes {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    /// The number of tails (without the padding).
+    n: usize,
+}
+
+impl TailLanes {
+    fn new(tails: &[DVec3]) -> TailLanes {
+        let n = tails.len();
+        let padded = n.div_ceil(LANES) * LANES;
+        let last = tails.last().copied().unwrap_or(DVec3::ZERO);
+        let axis = |k: usize| (0..padded).map(|i| tails.get(i).unwrap_or(&last)[k]).collect();
+        TailLanes { x: axis(0), y: axis(1), z: axis(2), n }
+    }
+}
+
+/// A worker's output of [`CellGrid::locate_head`]: per tail its dense cell and sub-cell, and
+/// the box of the centres located so far, per lane.
+struct Located {
+    cells: Vec<u32>,
+    subs: Vec<u32>,
+    /// Sub-cell coordinates per tail (only with sub-cells).
+    coords: Vec<[u32; 3]>,
+    lo: [[f64; LANES]; 3],
+    hi: [[f64; LANES]; 3],
+}
+
+impl Located {
+    fn new(tails: &TailLanes) -> Located {
+        let padded = tails.x.len();
+        Located {
+            cells: vec![0; padded],
+            subs: vec![0; padded],
+            coords: vec![[0; 3]; padded],
+            lo: [[f64::INFINITY; LANES]; 3],
+            hi: [[f64::NEG_INFINITY; LANES]; 3],
+        }
+    }
+
+    /// The box of every centre located.
+    fn bounds(&self) -> (DVec3, DVec3) {
+        let fold = |v: &[[f64; LANES]; 3], f: fn(f64, f64) -> f64| {
+            DVec3::from_array([0, 1, 2].map(|k| v[k].iter().copied().reduce(f).unwrap_or(f64::NAN)))
+        };
+        (fold(&self.lo, f64::min), fold(&self.hi, f64::max))
     }
 }
 
@@ -694,6 +873,42 @@ impl Drop for AtomicFile {
 mod tests {
     use super::*;
     use crate::arm::ArmsFile;
+    use ikseed_kinematics::glam::{DMat3, DQuat};
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The lane-wise cell pass gives, for every tail, the cell and sub-cell that the
+        /// scalar transform and `locate` give, and the same box of centres, also for points off
+        /// the grid (clamped to its border: the grid's box here is random, not the centres').
+        #[test]
+        fn the_lane_pass_locates_like_the_scalar_one(
+            q in prop::array::uniform4(-1.0f64..1.0),
+            t in prop::array::uniform3(-0.5f64..0.5),
+            tails in prop::collection::vec(prop::array::uniform3(-0.8f64..0.8), 1..40),
+            lo in prop::array::uniform3(-0.6f64..0.0),
+            size in prop::array::uniform3(0.01f64..1.0),
+            cell in 0.02f64..0.3,
+            s in 1u32..5,
+        ) {
+            let q = DQuat::from_array(q);
+            prop_assume!(q.length() > 0.1);
+            let head = DAffine3::from_mat3_translation(DMat3::from_quat(q.normalize()), DVec3::from_array(t));
+            let lo = DVec3::from_array(lo);
+            let grid = CellGrid::new(lo, lo + DVec3::from_array(size), cell, s);
+            let points: Vec<DVec3> = tails.iter().map(|&p| DVec3::from_array(p)).collect();
+            let lanes = TailLanes::new(&points);
+            let mut out = Located::new(&lanes);
+            grid.locate_head(&head, &lanes, &mut out);
+            let (mut blo, mut bhi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+            for (k, p) in points.iter().enumerate() {
+                let c = head.transform_point3(*p);
+                (blo, bhi) = (blo.min(c), bhi.max(c));
+                let (cell, sub) = grid.locate(c);
+                prop_assert_eq!((out.cells[k] as usize, out.subs[k] as usize), (cell, sub), "tail {}", k);
+            }
+            prop_assert_eq!(out.bounds(), (blo, bhi));
+        }
+    }
 
     /// Four- and eight-byte fill slots give the same file, byte for byte, in one or several
     /// fill passes (the bundled maps use four bytes, a map whose blocks of heads span more

@@ -140,3 +140,22 @@ fn bad_build_options_are_reported() {
         ikseed_reach::BuildError::TooManySamples { .. }
     ));
 }
+
+/// Cells so small that the counting sweep's per-cell counts would not fit the memory budget are
+/// refused before anything is allocated or written, naming the option.
+#[test]
+fn cells_too_small_for_the_arm_are_refused() {
+    let arm = common::arm("right");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("tiny-cells.ikmap");
+    let o = BuildOptions { step_rad: 20f64.to_radians(), cell_size: 1e-4, ..Default::default() };
+    let e = MapBuilder::new(&arm, &o).unwrap().build(&out, &|_| {}).unwrap_err();
+    assert!(matches!(e, ikseed_reach::BuildError::Option { option: "cell_size", .. }), "{e}");
+    assert!(e.to_string().contains("too small for this arm"), "{e}");
+    assert!(!out.exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "no temporary file is left");
+    // The same budget takes 1 cm cells.
+    let o = BuildOptions { cell_size: 0.01, ..o };
+    MapBuilder::new(&arm, &o).unwrap().build(&out, &|_| {}).unwrap();
+    assert!(out.exists());
+}
