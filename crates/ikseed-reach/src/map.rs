@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU8, AtomicU64, Ordering};
-use std::sync::{Arc, PoisonError, RwLock};
+use std::sync::{Arc, OnceLock, PoisonError, RwLock};
 
 use ikseed_kinematics::glam::{DAffine3, DVec3};
 
@@ -30,6 +30,8 @@ pub struct QueryWorkspace {
     bits: Vec<u64>,
     /// The heads to test: head, the query point in its frame, its voxel's entries.
     jobs: Vec<(u32, DVec3, (u32, u32))>,
+    /// The order in which the jobs are tested.
+    order: Vec<u32>,
     /// The tails of one head that pass the prefilter.
     kept: Vec<u32>,
     /// The heads of a block's samples, while its head table is verified.
@@ -102,6 +104,9 @@ pub struct ReachabilityMap {
     keys: Vec<u64>,
     entries: Vec<DirEntry>,
     state: Vec<AtomicU8>,
+    /// Per cell, once a query has read its (verified) head table: the table as a bitmap over
+    /// the head indices, from word `.0` on (memory only; a query ORs it into its own).
+    head_bits: Vec<OnceLock<(usize, Box<[u64]>)>>,
     kin: CentreKinematics,
     cell_lo: [i64; 3],
     cell_hi: [i64; 3],
@@ -245,6 +250,7 @@ impl ReachabilityMap {
         }
         let keys = entries.iter().map(|e| e.key).collect();
         let state = (0..entries.len()).map(|_| AtomicU8::new(UNCHECKED)).collect();
+        let head_bits = (0..entries.len()).map(|_| OnceLock::new()).collect();
         Ok(ReachabilityMap {
             storage,
             path: None,
@@ -252,6 +258,7 @@ impl ReachabilityMap {
             keys,
             entries,
             state,
+            head_bits,
             kin,
             cell_lo,
             cell_hi,
@@ -453,23 +460,42 @@ impl ReachabilityMap {
     }
 
     /// Sets the bit of every head in cell `i`'s head table; `words` tracks the lowest and
-    /// highest word set.
+    /// highest word set. The table is decoded once per cell into a bitmap that later queries
+    /// OR into theirs.
     fn mark_heads(&self, i: usize, ws: &mut QueryWorkspace, words: &mut (usize, usize)) -> Result<(), MapError> {
-        let block = self.block(i, ws).map_err(|e| self.wrap(e))?;
-        let cell = key_cell(self.keys[i]);
-        let bad =
-            |f: BlockFault| self.wrap(MapError::Invalid { section: Section::Block, cell, message: f.message().into() });
-        let (count, deltas, _) = head_table(block).map_err(bad)?;
-        let bits = &mut ws.bits;
+        let (first, cell_bits) = match self.head_bits[i].get() {
+            Some(b) => b,
+            None => {
+                let block = self.block(i, ws).map_err(|e| self.wrap(e))?;
+                let cell = key_cell(self.keys[i]);
+                let bad = |f: BlockFault| {
+                    self.wrap(MapError::Invalid { section: Section::Block, cell, message: f.message().into() })
+                };
+                let (count, deltas, _) = head_table(block).map_err(bad)?;
+                let mut heads = Vec::with_capacity(count.min(1 << 20) as usize);
+                // The block was verified: its heads are in range.
+                for_each_head(count, deltas, self.kin.head_count(), |h| heads.push(h)).map_err(bad)?;
+                let (lo, hi) = match (heads.first(), heads.last()) {
+                    (Some(&a), Some(&b)) => ((a >> 6) as usize, (b >> 6) as usize),
+                    _ => (0, 0),
+                };
+                let mut bits = vec![0u64; hi + 1 - lo];
+                for h in heads {
+                    bits[(h >> 6) as usize - lo] |= 1 << (h & 63);
+                }
+                let _ = self.head_bits[i].set((lo, bits.into_boxed_slice()));
+                self.head_bits[i].get().expect("set just above, by this thread or another")
+            }
+        };
         let (lo, hi) = words;
-        // The block was verified: its heads are in range.
-        for_each_head(count, deltas, self.kin.head_count(), |h| {
-            let w = (h >> 6) as usize;
-            bits[w] |= 1 << (h & 63);
-            *lo = (*lo).min(w);
-            *hi = (*hi).max(w);
-        })
-        .map_err(bad)
+        for (w, &b) in ws.bits[*first..*first + cell_bits.len()].iter_mut().zip(cell_bits.iter()) {
+            *w |= b;
+        }
+        if cell_bits.iter().any(|&b| b != 0) {
+            *lo = (*lo).min(*first);
+            *hi = (*hi).max(*first + cell_bits.len() - 1);
+        }
+        Ok(())
     }
 
     /// Every sample whose wrist centre lies within `radius` of `point` (arm-base frame), written
@@ -571,7 +597,11 @@ impl ReachabilityMap {
         let tail_n = self.kin.tail_count();
         // First every head's voxel (independent loads, each entry list prefetched), then the
         // tests, so that the memory reads of many heads overlap.
-        ws.jobs.clear();
+        // Every head gets a slot, kept when its voxel's list is not empty (no branch on that).
+        if ws.jobs.len() < heads_n {
+            ws.jobs.resize(heads_n, (0, DVec3::ZERO, (0, 0)));
+        }
+        let mut jn = 0;
         for w in words.0..=words.1 {
             let mut bits = std::mem::take(&mut ws.bits[w]);
             while bits != 0 {
@@ -579,9 +609,9 @@ impl ReachabilityMap {
                 bits &= bits - 1;
                 let head = &heads[h];
                 let local = head.matrix3.transpose() * (point - head.translation);
-                if let Some(range) = index.lookup(local) {
-                    ws.jobs.push((h as u32, local, range));
-                }
+                let range = index.lookup_range(local);
+                ws.jobs[jn] = (h as u32, local, range);
+                jn += (range.0 < range.1) as usize;
             }
         }
         let r2 = radius * radius;
@@ -589,14 +619,23 @@ impl ReachabilityMap {
         // Heads in bit-reversed rank order (see above): on the front-grasp benchmark, linear
         // order made the seed generator's early-stopping searches 12% slower than the version-1
         // map's spatial order, this order 6-8% faster.
-        let jn = ws.jobs.len();
         let bits_n = jn.next_power_of_two().trailing_zeros();
-        for i in 0..jn.next_power_of_two() {
+        let p2 = jn.next_power_of_two();
+        if ws.order.len() < p2 {
+            ws.order.resize(p2, 0);
+        }
+        let mut on = 0;
+        for i in 0..p2 {
             let j = if bits_n == 0 { i } else { i.reverse_bits() >> (usize::BITS - bits_n) };
-            if j >= jn {
-                continue;
+            ws.order[on] = j as u32;
+            on += (j < jn) as usize;
+        }
+        const AHEAD: usize = 6;
+        for m in 0..on {
+            if let Some(&next) = ws.order.get(m + AHEAD).filter(|_| m + AHEAD < on) {
+                index.prefetch(ws.jobs[next as usize].2);
             }
-            let (h, local, range) = ws.jobs[j];
+            let (h, local, range) = ws.jobs[ws.order[m] as usize];
             let head = &heads[h as usize];
             let base = h as u64 * tail_n;
             let n = index.near(range, local, &mut ws.kept);

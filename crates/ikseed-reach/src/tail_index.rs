@@ -41,7 +41,8 @@ pub(crate) struct TailIndex {
     /// any list is read.
     occupied: Vec<u64>,
     rank: Vec<u32>,
-    /// `start[k]..start[k + 1]`: the entries of the `k`-th non-empty voxel.
+    /// `start[k]..start[k + 1]`: the entries of the `k`-th non-empty voxel (and a last, empty
+    /// list).
     start: Vec<u32>,
     entries: Vec<Entry>,
     /// The longest list.
@@ -143,6 +144,8 @@ impl TailIndex {
         }
         compact.push(start[n]);
         let longest = compact.windows(2).map(|w| (w[1] - w[0]) as usize).max().unwrap_or(0);
+        // An empty list after the last, so that `start[0..2]` exists even without tails.
+        compact.push(start[n]);
         TailIndex {
             longest,
             radius_bits: radius.to_bits(),
@@ -165,29 +168,61 @@ impl TailIndex {
 
     /// The range of the entries of the voxel holding `local` (none outside the index: no tail
     /// lies within the radius of it), and a prefetch of the first.
-    #[inline]
+    #[cfg(test)]
     pub(crate) fn lookup(&self, local: DVec3) -> Option<(u32, u32)> {
+        let r = self.lookup_range(local);
+        (r.0 < r.1).then_some(r)
+    }
+
+    /// The range of the entries of the voxel holding `local`, empty outside the index (no tail
+    /// lies within the radius of it), and a prefetch of the first entry. Without a branch on
+    /// the outcome, which is unpredictable in a query (about half the heads' voxels are empty).
+    #[inline]
+    pub(crate) fn lookup_range(&self, local: DVec3) -> (u32, u32) {
         let u = (local - self.origin) * self.inv_g;
         // Also false for NaN.
-        if !(u.min_element() >= 0.0 && (u - self.dimf).max_element() < 0.0) {
-            return None;
-        }
-        let v = (u.z as usize * self.dims[1] + u.y as usize) * self.dims[0] + u.x as usize;
+        let inside = (u.cmpge(DVec3::ZERO) & u.cmplt(self.dimf)).all();
+        // Clamped to the grid (NaN to 0), so that the voxel read below exists either way.
+        let c = u.max(DVec3::ZERO).min(self.dimf - 1.0);
+        // SAFETY: each coordinate is in [0, dims - 1] and the dimensions are below 2^22
+        // (`MAX_VOXELS`): a plain truncation, one instruction, where `as usize` is a longer
+        // saturating sequence.
+        let [x, y, z] = c.to_array().map(|c| unsafe { c.to_int_unchecked::<u32>() } as usize);
+        let v = (z * self.dims[1] + y) * self.dims[0] + x;
         let word = self.occupied[v / 64];
+        let hit = inside & ((word >> (v % 64)) & 1 != 0);
         let below = word & ((1u64 << (v % 64)) - 1);
-        if word & (1 << (v % 64)) == 0 {
-            return None;
-        }
-        let k = (self.rank[v / 64] + below.count_ones()) as usize;
+        // A miss reads the first list's bounds (`start` has at least two entries), in cache.
+        let k = if hit { (self.rank[v / 64] + below.count_ones()) as usize } else { 0 };
         let (s, e) = (self.start[k], self.start[k + 1]);
         #[cfg(target_arch = "x86_64")]
         // SAFETY: a prefetch is only a hint: it never faults, whatever the address (which here
-        // is an entry of the slice anyway, `s < e <= len`).
+        // is an entry of the slice or its end, `s <= len`).
         unsafe {
             use core::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
             _mm_prefetch(self.entries.as_ptr().add(s as usize).cast::<i8>(), _MM_HINT_T0);
         }
-        Some((s, e))
+        if hit { (s, e) } else { (s, s) }
+    }
+
+    /// Prefetches the cache lines of the entries of `range`.
+    #[inline]
+    pub(crate) fn prefetch(&self, range: (u32, u32)) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let (a, b) = (range.0 as usize, range.1 as usize);
+            let mut i = a;
+            while i < b {
+                // SAFETY: a prefetch is only a hint and never faults; `i` is an entry anyway.
+                unsafe {
+                    use core::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+                    _mm_prefetch(self.entries.as_ptr().add(i).cast::<i8>(), _MM_HINT_T0);
+                }
+                i += 4;
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = range;
     }
 
     /// Writes the tail of each entry of `range` whose point lies within the prefilter radius of
