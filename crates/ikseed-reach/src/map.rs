@@ -273,6 +273,13 @@ impl ReachabilityMap {
         self.indices.read().unwrap_or_else(PoisonError::into_inner).iter().map(|i| i.memory()).sum()
     }
 
+    /// The memory held by the head tables decoded so far (bytes): each cell's table is decoded
+    /// into a bitmap over the head indices on the first query that reads it, and kept (at most
+    /// the cell count times the head count / 8).
+    pub fn head_bitmap_bytes(&self) -> usize {
+        self.head_bits.iter().filter_map(OnceLock::get).map(|(_, b)| b.len() * 8).sum()
+    }
+
     /// The file the map was opened from, if any.
     pub fn path(&self) -> Option<&Path> {
         self.path.as_deref()

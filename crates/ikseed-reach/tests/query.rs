@@ -114,6 +114,33 @@ fn workspace_and_output_are_reused() {
     assert_eq!(out.capacity(), cap, "no reallocation");
 }
 
+/// A cell's head table is decoded once, by the first query that reads it, and kept: the memory
+/// grows with the cells read, within its bound, and the answers do not change once it is kept.
+#[test]
+fn head_tables_are_decoded_once_and_kept() {
+    let map = coarse();
+    assert_eq!(map.head_bitmap_bytes(), 0, "opening reads no block");
+    let mut ws = QueryWorkspace::new();
+    let (mut first, mut again) = (Vec::new(), Vec::new());
+    let a = map.kinematics().centre(12345);
+    map.query(a, 0.01, &mut ws, &mut first).unwrap();
+    let after_one = map.head_bitmap_bytes();
+    assert!(after_one > 0);
+    map.query(a, 0.01, &mut QueryWorkspace::new(), &mut again).unwrap();
+    assert_eq!(map.head_bitmap_bytes(), after_one, "the same cells: nothing decoded again");
+    assert_eq!(again, first);
+    let mut found: Vec<u64> = first.iter().map(|c| c.linear).collect();
+    found.sort_unstable();
+    assert_eq!(found, brute_force(&map, a, 0.01));
+    // A sphere over the whole map reads every cell.
+    let (lo, hi) = (map.header().bounds_min, map.header().bounds_max);
+    map.query((lo + hi) * 0.5, (hi - lo).length(), &mut ws, &mut again).unwrap();
+    let words = map.kinematics().head_count().div_ceil(64) as usize;
+    let all = map.head_bitmap_bytes();
+    assert!(all > after_one && all <= map.header().cells as usize * words * 8, "{all} bytes");
+    assert_eq!(again.len() as u64, map.header().samples, "every sample");
+}
+
 /// Every sub-division (1 to 4 sub-cells per axis: streams grouped differently, the same head
 /// tables) gives the brute-force answer, at sample centres and beside them, for radii below and
 /// above a sub-cell.
