@@ -56,7 +56,9 @@ pub struct BuildOptions {
     /// sub-cells per axis, maps of more than about 8e9 samples; with the default one, about 16
     /// times more). Default:
     /// 4 GiB, which fills the Seednoid's 1e9-sample map in one pass. A single cell larger than
-    /// the budget is filled alone.
+    /// the budget is filled alone. The counting sweep's table of per-cell counts (8 bytes per
+    /// cell of the box around the wrist centres) must fit it too: a build whose cells are too
+    /// small for that is refused ([`BuildError::Option`] naming `cell_size`).
     pub memory_budget: u64,
 }
 
@@ -264,7 +266,7 @@ impl MapBuilder {
                 format!(
                     "{cell} m cells are too small for this arm: its wrist centres span a box of {:.3} x {:.3} x \
                      {:.3} m, {dense_cells:.3e} cells, whose counts (8 bytes each) would not fit the memory budget \
-                     of {} bytes",
+                     of {} bytes: use larger cells or a larger budget",
                     bhi.x - blo.x,
                     bhi.y - blo.y,
                     bhi.z - blo.z,

@@ -71,7 +71,9 @@ pub struct BuildArgs {
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub subdivisions: u32,
     /// The memory of one fill pass's sample buffer, in GiB (4 bytes per sample; 8 for maps of
-    /// more than about 8e9 samples); larger maps take several passes.
+    /// more than about 8e9 samples); larger maps take several passes. It also bounds the table
+    /// of per-cell counts (8 bytes per cell of the box around the wrist centres): cells too small
+    /// for it are refused.
     #[arg(long, value_name = "GIB", default_value_t = 4.0)]
     pub memory_gib: f64,
     /// Worker threads (default: all cores). The file is byte-identical for any number.
