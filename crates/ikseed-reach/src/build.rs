@@ -254,27 +254,21 @@ impl MapBuilder {
             return Err(BuildError::OutOfRange { distance: far });
         }
         // The counting sweep keeps a count per cell of this box (eight bytes each, per block of
-        // heads) and numbers the cells in 31 bits: cells much smaller than the arm do not fit.
-        let dense = [0, 1, 2].map(|k| ((bhi[k] / cell).floor() - (blo[k] / cell).floor() + 3.0) * s as f64);
-        let dense_cells = dense.iter().product::<f64>() / (s as f64).powi(3);
-        if dense.iter().any(|&d| d >= i32::MAX as f64)
-            || dense_cells >= i32::MAX as f64
-            || dense_cells * 8.0 > self.options.memory_budget as f64
-        {
-            return Err(option_err(
+        // heads): cells much smaller than the arm do not fit.
+        let grid = CellGrid::new(blo, bhi, cell, s, self.options.memory_budget / 8).map_err(|cells| {
+            option_err(
                 "cell_size",
                 format!(
                     "{cell} m cells are too small for this arm: its wrist centres span a box of {:.3} x {:.3} x \
-                     {:.3} m, {dense_cells:.3e} cells, whose counts (8 bytes each) would not fit the memory budget \
-                     of {} bytes: use larger cells or a larger budget",
+                     {:.3} m, {cells:.3e} cells, whose counts (8 bytes each) would not fit the memory budget of {} \
+                     bytes: use larger cells or a larger budget",
                     bhi.x - blo.x,
                     bhi.y - blo.y,
                     bhi.z - blo.z,
                     self.options.memory_budget
                 ),
-            ));
-        }
-        let grid = CellGrid::new(blo, bhi, cell, s);
+            )
+        })?;
 
         // 1. Samples per (block, cell) and the exact bounds. The counts size every block's
         //    slice of each cell below.
@@ -593,9 +587,7 @@ impl Fill<'_> {
             })
             .collect()
     }
-}
 
-impl Fill<'_> {
     /// Calls `f(sub-cell, linear index)` for each sample of the slice of dense cell `i`, in
     /// order (its blocks' pieces one after the other).
     #[inline(always)]
@@ -629,22 +621,30 @@ struct CellGrid {
 }
 
 impl CellGrid {
-    fn new(lo: DVec3, hi: DVec3, cell: f64, s: u32) -> CellGrid {
+    /// The grid over the box `lo..hi`, or the number of its cells when they are more than
+    /// `max_cells`, or too many to number in 31 bits (also per axis in sub-cells).
+    fn new(lo: DVec3, hi: DVec3, cell: f64, s: u32, max_cells: u64) -> Result<CellGrid, f64> {
         // One cell of margin on each side covers rounding in the box and in `locate`.
-        let a = (lo / cell).floor().to_array().map(|v| v as i64 - 1);
-        let b = (hi / cell).floor().to_array().map(|v| v as i64 + 1);
-        let dims = [0, 1, 2].map(|k| (b[k] - a[k] + 1) as usize);
-        debug_assert!(dims.iter().all(|&d| d * (s as usize) < i32::MAX as usize));
+        let a = (lo / cell).floor().to_array().map(|v| v - 1.0);
+        let b = (hi / cell).floor().to_array().map(|v| v + 1.0);
+        let dims_f = [0, 1, 2].map(|k| b[k] - a[k] + 1.0);
+        let cells = dims_f.iter().product::<f64>();
+        let limit = (max_cells as f64).min(i32::MAX as f64);
+        if cells >= limit || dims_f.iter().any(|&d| d * s as f64 >= i32::MAX as f64) {
+            return Err(cells);
+        }
+        let a = a.map(|v| v as i64);
+        let dims = dims_f.map(|d| d as usize);
         let su = s as usize;
         let tables = dims.map(|d| (0..d * su).map(|v| ((v / su) as u32, (v % su) as u32)).collect());
-        CellGrid {
+        Ok(CellGrid {
             lo: a,
             dims,
             inv_sub: s as f64 / cell,
             offset: DVec3::from_array(a.map(|v| -(v as f64) * s as f64)),
             tables,
             s: su,
-        }
+        })
     }
 
     fn len(&self) -> usize {
@@ -896,7 +896,7 @@ mod tests {
             prop_assume!(q.length() > 0.1);
             let head = DAffine3::from_mat3_translation(DMat3::from_quat(q.normalize()), DVec3::from_array(t));
             let lo = DVec3::from_array(lo);
-            let grid = CellGrid::new(lo, lo + DVec3::from_array(size), cell, s);
+            let grid = CellGrid::new(lo, lo + DVec3::from_array(size), cell, s, u64::MAX).unwrap();
             let points: Vec<DVec3> = tails.iter().map(|&p| DVec3::from_array(p)).collect();
             let lanes = TailLanes::new(&points);
             let mut out = Located::new(&lanes);

@@ -195,34 +195,31 @@ impl TailIndex {
         // A miss reads the first list's bounds (`start` has at least two entries), in cache.
         let k = if hit { (self.rank[v / 64] + below.count_ones()) as usize } else { 0 };
         let (s, e) = (self.start[k], self.start[k + 1]);
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: a prefetch is only a hint: it never faults, whatever the address (which here
-        // is an entry of the slice or its end, `s <= len`).
-        unsafe {
-            use core::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            _mm_prefetch(self.entries.as_ptr().add(s as usize).cast::<i8>(), _MM_HINT_T0);
-        }
+        self.prefetch_entry(s as usize);
         if hit { (s, e) } else { (s, s) }
     }
 
-    /// Prefetches the cache lines of the entries of `range`.
+    /// Prefetches the cache lines of the entries of `range` (four entries per line).
     #[inline]
     pub(crate) fn prefetch(&self, range: (u32, u32)) {
+        for i in (range.0 as usize..range.1 as usize).step_by(4) {
+            self.prefetch_entry(i);
+        }
+    }
+
+    /// Prefetches the cache line of entry `i` (`i <= entries.len()`).
+    #[inline(always)]
+    fn prefetch_entry(&self, i: usize) {
+        debug_assert!(i <= self.entries.len());
         #[cfg(target_arch = "x86_64")]
-        {
-            let (a, b) = (range.0 as usize, range.1 as usize);
-            let mut i = a;
-            while i < b {
-                // SAFETY: a prefetch is only a hint and never faults; `i` is an entry anyway.
-                unsafe {
-                    use core::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-                    _mm_prefetch(self.entries.as_ptr().add(i).cast::<i8>(), _MM_HINT_T0);
-                }
-                i += 4;
-            }
+        // SAFETY: a prefetch is only a hint: it never faults, whatever the address; the pointer
+        // is an entry of the slice or its end (`i <= len`), so forming it is sound.
+        unsafe {
+            use core::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            _mm_prefetch(self.entries.as_ptr().add(i).cast::<i8>(), _MM_HINT_T0);
         }
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = range;
+        let _ = i;
     }
 
     /// Writes the tail of each entry of `range` whose point lies within the prefilter radius of
