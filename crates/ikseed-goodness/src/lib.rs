@@ -3,9 +3,11 @@
 
 mod error;
 mod evaluator;
+mod gram;
 mod linalg;
 mod measure;
 
 pub use error::GoodnessError;
 pub use evaluator::GoodnessEvaluator;
+pub use gram::Gram6;
 pub use measure::{GoodnessParams, GoodnessWorkspace, Measure, limit_distance};

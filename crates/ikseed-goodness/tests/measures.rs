@@ -4,6 +4,7 @@
 
 use faer::Mat;
 use ikseed_goodness::{GoodnessError, GoodnessEvaluator, GoodnessParams, GoodnessWorkspace, Measure, limit_distance};
+use ikseed_kinematics::glam::DVec3;
 use ikseed_kinematics::testing::{configuration, panda, seednoid};
 use ikseed_kinematics::{Chain, JacobianFrame, LoadOptions, Model, VarSubset};
 use proptest::prelude::*;
@@ -470,4 +471,79 @@ fn bad_input_is_an_error_naming_it() {
     let jac = [[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]];
     check(Measure::PAPER.of_jacobian(&jac, &[0.0, 1.0], &[0.0], &[1.0], &mut ws).unwrap_err(), "joint values");
     check(Measure::PAPER.of_jacobian(&jac, &[f64::NAN], &[0.0], &[1.0], &mut ws).unwrap_err(), "column 0");
+}
+
+/// Columns of a random 6 x n Jacobian: the first `lin` with a linear part, the others angular only.
+fn random_columns(n: usize, lin: usize, seed: u64) -> Vec<[f64; 6]> {
+    let mut x = seed | 1;
+    let mut next = move || {
+        // xorshift64*, mapped to [-1, 1).
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        (x.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    };
+    (0..n).map(|c| std::array::from_fn(|r| if r < 3 && c >= lin { 0.0 } else { next() })).collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    /// The Gram matrix's volume is the product of the singular values (faer's SVD), whether a
+    /// column with no linear part is added whole or as an angular term; an added `s I` never
+    /// lowers it and bounds the term `s w w^T` of any unit `w`.
+    #[test]
+    fn gram_volume_is_the_product_of_singular_values(n in 6usize..11, lin in 4usize..7, seed in any::<u64>(), s in 0.01f64..1.0) {
+        let lin = lin.min(n);
+        let cols = random_columns(n, lin, seed);
+        let sv = faer_singular_values(&cols, None, 1.0);
+        let reference: f64 = sv.iter().product();
+        let mut whole = ikseed_goodness::Gram6::new();
+        let mut split = ikseed_goodness::Gram6::new();
+        for (c, col) in cols.iter().enumerate() {
+            let v = DVec3::new(col[0], col[1], col[2]);
+            let w = DVec3::new(col[3], col[4], col[5]);
+            whole.add_column(v, w);
+            if c < lin {
+                split.add_column(v, w);
+            } else {
+                split.add_angular(w, 1.0);
+            }
+        }
+        for i in 0..6 {
+            for j in 0..6 {
+                let direct: f64 = cols.iter().map(|c| c[i] * c[j]).sum();
+                prop_assert!((whole.get(i, j) - direct).abs() <= 1e-12 * (1.0 + direct.abs()), "entry ({i}, {j})");
+            }
+        }
+        // Ill-conditioned draws may be refused (None); a value must then be right.
+        for (g, what) in [(whole, "whole"), (split, "split")] {
+            if let Some(v) = g.volume() {
+                prop_assert!(close(v, reference, 1e-8), "{what}: {v:e} against {reference:e}");
+            } else {
+                prop_assert!(sv[5] < 1e-6 * sv[0], "{what}: refused a well-conditioned matrix ({sv:?})");
+            }
+        }
+        let w = DVec3::new(cols[0][3], cols[0][4], cols[0][5]).normalize();
+        let (mut with_term, mut with_identity) = (split, split);
+        with_term.add_angular(w, s);
+        with_identity.add_angular_identity(s);
+        if let (Some(a), Some(b), Some(c)) = (split.volume(), with_term.volume(), with_identity.volume()) {
+            prop_assert!(a <= b * (1.0 + 1e-12) && b <= c * (1.0 + 1e-12), "{a:e} <= {b:e} <= {c:e}");
+        }
+    }
+}
+
+#[test]
+fn gram_volume_refuses_a_singular_matrix() {
+    let mut g = ikseed_goodness::Gram6::new();
+    // Five columns: rank 5.
+    for col in random_columns(5, 5, 7) {
+        g.add_column(DVec3::new(col[0], col[1], col[2]), DVec3::new(col[3], col[4], col[5]));
+    }
+    assert_eq!(g.volume(), None);
+    // No linear part at all: the linear block is zero.
+    let mut g = ikseed_goodness::Gram6::new();
+    g.add_angular_identity(1.0);
+    assert_eq!(g.volume(), None);
 }

@@ -298,6 +298,20 @@ impl SphericalWrist {
         self.a0 * r(self.u, t[0]) * r(self.b2, t[1]) * r(self.b3, t[2]) * self.a12 * self.a3
     }
 
+    /// The first wrist joint's axis in the lower-arm frame and the last one's in the hand frame.
+    /// Both are constant (each joint turns about its own axis): in any frame they are the
+    /// lower-arm and the hand rotation times these.
+    pub fn outer_axes(&self) -> (DVec3, DVec3) {
+        (self.a0 * self.u, self.a3.transpose() * (self.a12.transpose() * self.b3))
+    }
+
+    /// True for an Euler-type wrist (the first and last axes equal at zero angles, the middle
+    /// one orthogonal to them). The middle axis is then orthogonal to the other two in every
+    /// configuration: their normalised cross product, up to its sign.
+    pub fn is_euler(&self) -> bool {
+        self.euler.is_some()
+    }
+
     /// The pose of the hand relative to the lower-arm link at zero wrist angles.
     pub fn zero_offset(&self) -> DAffine3 {
         self.lower_to_hand_zero
@@ -408,6 +422,23 @@ impl SphericalWrist {
             return out;
         };
         self.solve_euler(e, lower, hand, hint1, limits)
+    }
+}
+
+impl SphericalWrist {
+    /// False when [`solve_within`](Self::solve_within) certainly finds no solution, from the
+    /// first check it makes (an Euler-type wrist's middle-angle cosine against the limits: one
+    /// dot product); true otherwise. For a cheap test before work that only a solvable wrist
+    /// needs.
+    #[inline]
+    pub fn may_solve_within(&self, lower: &DMat3, hand: &PreparedHand, limits: &WristLimits) -> bool {
+        match &self.euler {
+            Some(e) => {
+                let m33 = (*lower * e.a0ct.z_axis).dot(hand.q.z_axis);
+                m33 >= limits.middle_cos.0 && m33 <= limits.middle_cos.1
+            }
+            None => true,
+        }
     }
 }
 

@@ -117,7 +117,11 @@ proptest! {
             .collect();
         let within = w.solve_within(&lower, &prepared, 0.1, &WristLimits::new(limits));
         let got: Vec<[u64; 3]> = within.as_slice().iter().map(|s| s.map(f64::to_bits)).collect();
-        prop_assert_eq!(got, expected, "limits {:?}, all {:?}", limits, all.as_slice());
+        prop_assert_eq!(&got, &expected, "limits {:?}, all {:?}", limits, all.as_slice());
+        // The cheap first check never rejects a wrist with solutions.
+        if !w.may_solve_within(&lower, &prepared, &WristLimits::new(limits)) {
+            prop_assert!(got.is_empty(), "rejected, yet {:?}", got);
+        }
     }
 
     #[test]
@@ -267,4 +271,37 @@ fn oblique_wrist() -> Model {
     <origin xyz="0 0 0.05" rpy="0.3 0 0"/></joint>
 </robot>"#;
     Model::from_urdf_str(urdf, &LoadOptions::default()).unwrap()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// The first wrist axis turns with the lower arm and the last with the hand (the model's
+    /// Jacobian columns, in the lower-arm frame); for the Seednoid's Euler-type wrist the middle
+    /// axis is orthogonal to both.
+    #[test]
+    fn outer_axes_turn_with_the_lower_arm_and_the_hand(t1 in -3.1f64..3.1, t2 in -3.1f64..3.1, t3 in -3.1f64..3.1) {
+        let m = seednoid();
+        let w = right_wrist(&m);
+        prop_assert!(w.is_euler());
+        let names = ["r_wrist_y_joint", "r_wrist_r_joint", "r_hand_y_joint"];
+        let q = m.configuration_from_named(&m.zero_configuration(), names.iter().copied().zip([t1, t2, t3])).unwrap();
+        let chain = Chain::from_names(&m, "r_elbow_link", "r_hand_link").unwrap();
+        let cols = ikseed_kinematics::VarSubset::from_names(&m, &names).unwrap();
+        let mut jac = [[0.0; 6]; 3];
+        let hand = chain.jacobian(&q, &cols, ikseed_kinematics::JacobianFrame::Base, &mut jac);
+        let axis = |c: &[f64; 6]| DVec3::new(c[3], c[4], c[5]);
+        let (first, last) = w.outer_axes();
+        prop_assert!((axis(&jac[0]) - first).length() < 1e-12, "first axis");
+        prop_assert!((axis(&jac[2]) - hand.matrix3 * last).length() < 1e-12, "last axis");
+        prop_assert!(axis(&jac[1]).dot(first).abs() < 1e-12 && axis(&jac[1]).dot(hand.matrix3 * last).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn an_oblique_wrist_is_not_of_euler_type() {
+    let w = SphericalWrist::from_names(&oblique_wrist(), "arm", "hand", ["w1", "w2", "w3"], &[]).unwrap();
+    assert!(!w.is_euler());
+    let (first, last) = w.outer_axes();
+    assert!((first.length() - 1.0).abs() < 1e-12 && (last.length() - 1.0).abs() < 1e-12);
 }

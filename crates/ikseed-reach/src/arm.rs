@@ -220,10 +220,12 @@ pub struct Arm {
     robot: String,
 }
 
-/// What fills one wrist joint of a full arm state.
+/// What fills one wrist joint of a full arm state ([`Arm::wrist_slots`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum WristSlot {
+pub enum WristSlot {
+    /// A held joint, at this value.
     Held(f64),
+    /// A free joint: this index of the spherical wrist's solution.
     Free(usize),
 }
 
@@ -546,7 +548,9 @@ impl Arm {
         self.fingerprint
     }
 
-    pub(crate) fn wrist_slots(&self) -> &[WristSlot] {
+    /// What fills each wrist joint of a state ([`Arm::state_variables`] after the sampled
+    /// joints), in chain order.
+    pub fn wrist_slots(&self) -> &[WristSlot] {
         &self.wrist_slots
     }
 

@@ -340,6 +340,21 @@ impl CentreKinematics {
         t * self.tail_pose
     }
 
+    /// The child frame of every sampled joint of the sample with this linear index, in the
+    /// arm-base frame: `frames[k]` is the frame after joint `k` moved, so its rotation applied to
+    /// the joint's axis is the axis in the arm-base frame, and its translation the joint's
+    /// origin. The products are those of [`CentreKinematics::lower_arm_pose`].
+    #[inline]
+    pub fn joint_frames(&self, linear: u64, frames: &mut [DAffine3; MAX_ARM_JOINTS]) {
+        let mut idx = [0u32; MAX_ARM_JOINTS];
+        self.unpack(linear, &mut idx);
+        let mut t = DAffine3::IDENTITY;
+        for ((k, table), f) in self.locals.iter().enumerate().zip(frames.iter_mut()) {
+            t *= table[idx[k] as usize];
+            *f = t;
+        }
+    }
+
     /// Calls `f(linear, centre)` for every sample of head index `head`, in increasing linear
     /// order (the builder's inner loop).
     #[inline]

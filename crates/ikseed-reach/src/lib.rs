@@ -11,12 +11,12 @@ pub mod map;
 pub mod provider;
 mod tail_index;
 
-pub use arm::{Arm, ArmDescription, ArmJoint, ArmJointKind, ArmsFile, MAX_STATE};
+pub use arm::{Arm, ArmDescription, ArmJoint, ArmJointKind, ArmsFile, MAX_STATE, WristSlot};
 pub use build::{BuildOptions, BuildProgress, BuildReport, BuildStage, MapBuilder};
 pub use error::{ArmError, BuildError, MapError, Section};
 pub use grid::{CentreKinematics, JointGrid, JointSpec, MAX_ARM_JOINTS, MAX_SAMPLES};
 pub use map::{Candidate, CellInfo, QueryWorkspace, ReachabilityMap};
-pub use provider::{ArmInitialGuessProvider, ArmStates, ProviderWorkspace};
+pub use provider::{ArmInitialGuessProvider, ArmStates, ProviderWorkspace, SampleView};
 /// The thread-pool crate the builder runs on: build in a pool of your own with
 /// `rayon::ThreadPoolBuilder::new().num_threads(n).build()?.install(|| builder.build(..))`.
 pub use rayon;

@@ -154,3 +154,68 @@ fn lazy_listing_matches_the_full_list_and_stops_early() {
     // A fresh workspace has no query: no candidates.
     assert_eq!(p.for_each_candidate(&ProviderWorkspace::new(), |_| std::ops::ControlFlow::Continue(())), 0);
 }
+
+/// `for_each_candidate_where` gives the states of the samples it keeps, in order, which are those
+/// of `for_each_candidate_of_sample`; `keep` sees the sample's joint values, lower-arm pose and
+/// joint frames as the model's FK gives them.
+#[test]
+fn filtered_listing_keeps_the_chosen_samples_in_order() {
+    let model = common::model();
+    let p = provider(8.0);
+    let mut q = model.mid_configuration();
+    let hand = target(model, &mut q);
+    let (mut ws, mut all) = (ProviderWorkspace::new(), ArmStates::new());
+    p.candidates(&hand, 0.04, &mut ws, &mut all).unwrap();
+    let samples: Vec<u64> = ws.samples().iter().map(|c| c.linear).collect();
+    let per_sample = |linear: u64| {
+        let mut out = Vec::new();
+        p.for_each_candidate_of_sample(&hand, linear, |s| {
+            out.extend_from_slice(s);
+            std::ops::ControlFlow::Continue(())
+        });
+        out
+    };
+    let whole: Vec<f64> = samples.iter().flat_map(|&l| per_sample(l)).collect();
+    assert_eq!(whole, all.as_flat(), "sample by sample, the same states");
+    assert_eq!(p.for_each_candidate_of_sample(&hand, u64::MAX, |_| std::ops::ControlFlow::Continue(())), 0);
+    let even: Vec<f64> = samples.iter().filter(|&&l| l % 2 == 0).flat_map(|&l| per_sample(l)).collect();
+    assert!(!even.is_empty() && even.len() < whole.len());
+    let arm = p.arm();
+    let links: Vec<Chain> = arm
+        .joints()
+        .iter()
+        .map(|j| {
+            let child = model.joint(model.joint_id(&j.name).unwrap()).child;
+            Chain::new(model, arm.base_link(), child).unwrap()
+        })
+        .collect();
+    let lower_chain = Chain::new(model, arm.base_link(), arm.lower_arm_link()).unwrap();
+    let (mut shown, mut got) = (0, Vec::new());
+    p.for_each_candidate_where(
+        &ws,
+        |view| {
+            shown += 1;
+            let mut qs = q.clone();
+            for (j, x) in arm.joints().iter().zip(view.values) {
+                qs[j.var.index()] = *x;
+            }
+            let mut frames = [DAffine3::IDENTITY; ikseed_reach::MAX_ARM_JOINTS];
+            view.joint_frames(&mut frames);
+            for ((j, chain), f) in arm.joints().iter().zip(&links).zip(&frames) {
+                let want = chain.fk(&qs);
+                assert!((f.translation - want.translation).length() < 1e-12, "joint '{}' origin", j.name);
+                assert!((f.matrix3 * j.axis - want.matrix3 * j.axis).length() < 1e-12, "joint '{}' axis", j.name);
+            }
+            let lower = lower_chain.fk(&qs);
+            assert!((view.lower.translation - lower.translation).length() < 1e-12);
+            assert!(view.lower.matrix3.abs_diff_eq(lower.matrix3, 1e-12));
+            view.linear() % 2 == 0
+        },
+        |s| {
+            got.extend_from_slice(s);
+            std::ops::ControlFlow::Continue(())
+        },
+    );
+    assert_eq!(got, even);
+    assert!(shown > 0 && shown <= samples.len());
+}

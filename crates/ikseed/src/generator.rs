@@ -19,8 +19,10 @@ use ikseed_ik::{IkConfig, IkSolver, IkTip, IkWorkspace, Target};
 use ikseed_kinematics::{Chain, Lifter, LinkId, LoadOptions, Model, VarId, VarSubset};
 use ikseed_reach::{
     Arm, ArmInitialGuessProvider, ArmsFile, BuildOptions, MapBuilder, MapError, ProviderWorkspace, ReachabilityMap,
+    SampleView,
 };
 
+use crate::bound::{BOUND_MARGIN, BoundPlan, BoundState};
 use crate::scenario::{GeneScope, LifterMode, Scenario, TargetFrame};
 
 /// Errors of setting up or running the seed generator; each names the scenario field, joint,
@@ -169,6 +171,9 @@ struct TargetPlan {
     verifier: Option<IkSolver>,
     /// The target pose of the verifier (the target frame in the world).
     target_world: DAffine3,
+    /// The goodness bound that lets a search with a cutoff skip samples before their wrist is
+    /// solved (`None` when the online variables are not of the kinds it handles).
+    bound: Option<BoundPlan>,
 }
 
 impl TargetPlan {
@@ -309,6 +314,8 @@ pub struct Scratch {
     /// The check outcomes of the list being recorded (1 yes, 2 no, 0 not asked), and the list
     /// position of each row of a target's kept candidates.
     rec_accepted: Vec<u8>,
+    /// The samples the list being recorded skipped (see [`CandidateList::skipped`]).
+    rec_skipped: Vec<(u32, u64, f64)>,
     row_index: Vec<u32>,
     /// The reach check's workspaces, per target, and its output buffer.
     ik: Vec<Option<IkWorkspace>>,
@@ -318,6 +325,7 @@ pub struct Scratch {
     lanes: [Vec<f64>; BATCH],
     pending: Vec<f64>,
     collision: Option<CollisionWorkspace>,
+    bound: BoundState,
 }
 
 /// How many candidates of a target are scored together.
@@ -347,6 +355,11 @@ struct CandidateList {
     /// 0 not yet, 1 yes, 2 no. The checks are pure functions of the key and the candidate (the
     /// other arms are at rest), so any thread may fill them in.
     accepted: Vec<AtomicU8>,
+    /// The map samples the recording search skipped, their goodness bound below its cutoff
+    /// (never in the first batch): `(position, linear index, bound)`, the position being the
+    /// number of candidates before the sample's. A replay with a lower cutoff solves those
+    /// whose bound reaches it, in their place, so any search may replay any list.
+    skipped: Vec<(u32, u64, f64)>,
 }
 
 /// The candidate lists computed recently, shared by the threads, oldest evicted first. GA
@@ -364,7 +377,7 @@ struct ListCache {
 impl CandidateList {
     /// Its size in `f64`s (the check outcomes rounded up to whole `f64`s).
     fn size(&self) -> usize {
-        self.values.len() + self.goodness.len() + self.accepted.len().div_ceil(8)
+        self.values.len() + self.goodness.len() + self.accepted.len().div_ceil(8) + 3 * self.skipped.len()
     }
 }
 
@@ -609,6 +622,7 @@ impl SeedGenerator {
                     classes.push(class);
                     classes.len() - 1
                 });
+                let cols_vars = cols.clone();
                 let cols = VarSubset::new(&model, &cols)?;
                 let goodness = GoodnessEvaluator::new(
                     &model,
@@ -631,6 +645,16 @@ impl SeedGenerator {
                 } else {
                     None
                 };
+                let bound = BoundPlan::new(
+                    &model,
+                    arm,
+                    &arms[a].base_chain,
+                    tip,
+                    &cols_vars,
+                    &rest,
+                    scenario.d_max,
+                    scenario.w,
+                );
                 targets.push(TargetPlan {
                     arm: a,
                     list_class,
@@ -640,6 +664,7 @@ impl SeedGenerator {
                     name: t.arm.clone(),
                     verifier,
                     target_world: target,
+                    bound,
                 });
             }
             let first = steps.iter().map(|p: &StepPlan| p.targets.len()).sum();
@@ -762,6 +787,7 @@ impl SeedGenerator {
             rec_values: Vec::new(),
             rec_goodness: Vec::new(),
             rec_accepted: Vec::new(),
+            rec_skipped: Vec::new(),
             row_index: Vec::new(),
             ik: self
                 .steps
@@ -773,6 +799,7 @@ impl SeedGenerator {
             lanes: std::array::from_fn(|_| Vec::new()),
             pending: Vec::new(),
             collision: self.checker.as_ref().map(|c| c.workspace()),
+            bound: BoundState::default(),
         }
     }
 
@@ -818,7 +845,10 @@ impl SeedGenerator {
     ///
     /// A positive cutoff lets the search skip every candidate whose goodness is below it (no
     /// collision or reach check: a target whose chosen candidate is below the cutoff makes the
-    /// fitness so) and stop at the first target or step found below it. The candidates at or
+    /// fitness so) and stop at the first target or step found below it. Where the online
+    /// variables allow (the trunk before the arm base, the arm's joints, wrist axes through the
+    /// wrist centre), a map sample whose goodness bound is below the cutoff is skipped before its
+    /// wrist is solved (see the `bound` module): its candidates would be skipped anyway. The candidates at or
     /// above the cutoff come in the same order as in the exhaustive search, so whenever the
     /// fitness is at least `cutoff` the same candidates are chosen and the value is the same, to
     /// the bit. A cutoff of 0 or below changes nothing.
@@ -941,6 +971,51 @@ impl SeedGenerator {
     /// were listed, or cached since (by another target of this gene or another thread).
     fn replay_list(&self, s: &Scratch, g: usize) -> Option<Arc<CandidateList>> {
         s.lists[g].clone().or_else(|| self.cached_list(&s.keys[g]))
+    }
+
+    /// Calls `visit(i, values, goodness)` for the candidates of a cached list in provider order
+    /// with the candidates of its skipped samples whose bound reaches `cutoff` solved and scored
+    /// in their place (`i` is `usize::MAX` for those: they have no slot in the list), until
+    /// `visit` breaks. `lanes` hold the target's state. Returns `Break` when `visit` did.
+    #[allow(clippy::too_many_arguments)]
+    fn replay(
+        &self,
+        list: &CandidateList,
+        target: &TargetPlan,
+        hand: &DAffine3,
+        cutoff: f64,
+        lanes: &mut [Vec<f64>; BATCH],
+        ws: &mut GoodnessWorkspace,
+        mut visit: impl FnMut(usize, &[f64], f64) -> std::ops::ControlFlow<()>,
+    ) -> std::ops::ControlFlow<()> {
+        let width = target.arm_vars.len();
+        let provider = &self.arms[target.arm].provider;
+        let mut skipped = list.skipped.iter().peekable();
+        let len = list.goodness.len();
+        for i in 0..=len {
+            while let Some(&(_, linear, bound)) = skipped.next_if(|e| e.0 as usize == i) {
+                if bound * (1.0 + BOUND_MARGIN) < cutoff {
+                    continue;
+                }
+                // A sample has at most two candidates (the wrist's branches).
+                let mut states = [[0.0; ikseed_reach::MAX_STATE]; 2];
+                let mut m = 0;
+                provider.for_each_candidate_of_sample(hand, linear, |values| {
+                    states[m][..width].copy_from_slice(values);
+                    apply(&mut lanes[m], &target.arm_vars, values);
+                    m += 1;
+                    if m < 2 { std::ops::ControlFlow::Continue(()) } else { std::ops::ControlFlow::Break(()) }
+                });
+                let g = self.score_batch(target, lanes, m, ws);
+                for (state, &gl) in states.iter().zip(&g).take(m) {
+                    visit(usize::MAX, &state[..width], gl)?;
+                }
+            }
+            if i < len {
+                visit(i, &list.values[i * width..(i + 1) * width], list.goodness[i])?;
+            }
+        }
+        std::ops::ControlFlow::Continue(())
     }
 
     /// Target `g` in the global target order.
@@ -1104,10 +1179,18 @@ impl SeedGenerator {
             // provider's counts).
             let cached = if record.is_none() { self.replay_list(s, gt) } else { None };
             let recording = cached.is_none() && record.is_none();
+            // With a cutoff, the samples whose goodness bound is below it are skipped before their
+            // wrist is solved: their candidates would be skipped anyway.
+            let bound = target.bound.as_ref().filter(|_| cached.is_none() && record.is_none() && cutoff > 0.0);
+            if let Some(b) = bound {
+                b.prepare(&self.arms[target.arm].base_chain, &q, &s.hands[gt], &mut s.bound);
+            }
             let rec_values = &mut s.rec_values;
             let rec_goodness = &mut s.rec_goodness;
             let rec_accepted = &mut s.rec_accepted;
+            let rec_skipped = &mut s.rec_skipped;
             let row_index = &mut s.row_index;
+            rec_skipped.clear();
             rec_values.clear();
             rec_goodness.clear();
             rec_accepted.clear();
@@ -1143,8 +1226,10 @@ impl SeedGenerator {
             // known, else computed (and kept, in the replayed list or in the recording).
             let memo = cached.as_deref().map(|l| l.accepted.as_slice());
             let mut accept_at = |q: &[f64], i: usize| -> bool {
-                if let Some(m) = memo {
-                    match m[i].load(Ordering::Relaxed) {
+                // A candidate replayed from a skipped sample has no slot (`i` past the list).
+                let slot = memo.and_then(|m| m.get(i));
+                if let Some(a) = slot {
+                    match a.load(Ordering::Relaxed) {
                         1 => return true,
                         2 => return false,
                         _ => {}
@@ -1153,7 +1238,11 @@ impl SeedGenerator {
                 let ok = accept(q);
                 let code = if ok { 1 } else { 2 };
                 match memo {
-                    Some(m) => m[i].store(code, Ordering::Relaxed),
+                    Some(_) => {
+                        if let Some(a) = slot {
+                            a.store(code, Ordering::Relaxed);
+                        }
+                    }
                     None if recording => {
                         if rec_accepted.len() <= i {
                             rec_accepted.resize(i + 1, 0);
@@ -1169,11 +1258,9 @@ impl SeedGenerator {
             let mut early: Option<f64> = None;
             // The batch lanes start from this target's state (its arm's values set per candidate).
             let lanes = &mut s.lanes;
-            if cached.is_none() {
-                for lane in lanes.iter_mut() {
-                    lane.clear();
-                    lane.extend_from_slice(&q);
-                }
+            for lane in lanes.iter_mut() {
+                lane.clear();
+                lane.extend_from_slice(&q);
             }
             let mut visit = |i: usize, values: &[f64], g: f64| {
                 apply(&mut q, &target.arm_vars, values);
@@ -1196,12 +1283,8 @@ impl SeedGenerator {
             let mut complete = true;
             let count = match &cached {
                 Some(list) => {
-                    for (i, (values, &g)) in list.values.chunks_exact(width).zip(&list.goodness).enumerate() {
-                        if visit(i, values, g).is_break() {
-                            complete = false;
-                            break;
-                        }
-                    }
+                    let flow = self.replay(list, target, &s.hands[gt], cutoff, lanes, gws, &mut visit);
+                    complete = flow.is_continue();
                     list.goodness.len()
                 }
                 None => {
@@ -1237,7 +1320,24 @@ impl SeedGenerator {
                     let pending = &mut s.pending;
                     pending.resize(BATCH * width, 0.0);
                     let mut m = 0;
-                    let produced = provider.for_each_candidate(&s.queries[s.query_of[gt]], |values| {
+                    // The first batch is never skipped: it is the step order's estimate. A skipped
+                    // sample is recorded in its place, for replays with a lower cutoff.
+                    let seen = std::cell::Cell::new(0usize);
+                    let bound_state = &s.bound;
+                    let keep = |view: &SampleView<'_>| match bound {
+                        Some(b) if seen.get() >= BATCH => {
+                            let value = b.bound(bound_state, view);
+                            let kept = value.is_nan() || value * (1.0 + BOUND_MARGIN) >= cutoff;
+                            if !kept && recording {
+                                rec_skipped.push((seen.get() as u32, view.linear(), value));
+                            }
+                            kept
+                        }
+                        _ => true,
+                    };
+                    let ws = &s.queries[s.query_of[gt]];
+                    let produced = provider.for_each_candidate_where(ws, keep, |values| {
+                        seen.set(seen.get() + 1);
                         pending[m * width..(m + 1) * width].copy_from_slice(values);
                         m += 1;
                         if m < BATCH {
@@ -1281,6 +1381,7 @@ impl SeedGenerator {
                     values: std::mem::replace(&mut s.rec_values, Vec::with_capacity(count * width)),
                     goodness: std::mem::replace(&mut s.rec_goodness, Vec::with_capacity(count)),
                     accepted,
+                    skipped: std::mem::take(&mut s.rec_skipped),
                 };
                 self.lists.lock().unwrap_or_else(std::sync::PoisonError::into_inner).insert(&s.keys[gt], list);
             }
@@ -1356,13 +1457,20 @@ impl SeedGenerator {
             let scored = &mut s.scored[gt];
             scored.clear();
             if let Some(list) = cached {
-                // The same candidates in the same order, with their goodness.
-                flat.extend_from_slice(&list.values);
-                for (c, &g) in list.goodness.iter().enumerate() {
-                    if g > 0.0 && g >= cutoff {
-                        scored.push((g, c as u32));
-                    }
+                // The same candidates in the same order, with their goodness (those of skipped
+                // samples solved again where their bound reaches the cutoff).
+                let lanes = &mut s.lanes;
+                for lane in lanes.iter_mut() {
+                    lane.clear();
+                    lane.extend_from_slice(q);
                 }
+                let _ = self.replay(&list, target, &s.hands[gt], cutoff, lanes, &mut s.goodness, |_, values, g| {
+                    if g > 0.0 && g >= cutoff {
+                        scored.push((g, (flat.len() / width) as u32));
+                    }
+                    flat.extend_from_slice(values);
+                    std::ops::ControlFlow::Continue(())
+                });
             } else {
                 provider.for_each_candidate(&s.queries[s.query_of[gt]], |values| {
                     flat.extend_from_slice(values);

@@ -13,6 +13,7 @@ pub use ikseed_kinematics as kinematics;
 /// Reachability maps and the arm-initial-guess provider (`ikseed-reach`).
 pub use ikseed_reach as reach;
 
+mod bound;
 pub mod eval;
 pub mod generator;
 pub mod plot;

@@ -32,11 +32,23 @@ fn random_genes(g: &SeedGenerator, rng: &mut impl Rng) -> Vec<f64> {
 }
 
 /// The pruned fitness (steps reordered, early stops) is the exhaustive one, to the bit, and so is
-/// the fitness above a cutoff whenever it reaches the cutoff.
+/// the fitness above a cutoff whenever it reaches the cutoff: with the candidate lists streamed
+/// from the provider (no cache: the samples whose goodness bound is below the cutoff skipped), and
+/// replayed from lists recorded at a higher cutoff (the skipped samples solved again in their
+/// place where the lower cutoff needs them).
 #[test]
 fn fitness_equals_the_exhaustive_search() {
     for name in ["front-grasp.toml", "pouring.toml"] {
         let g = load(name);
+        let scenario = || Scenario::load(data().join("scenarios").join(name)).unwrap();
+        let uncached = GeneratorOptions { candidate_cache_mib: Some(0), ..options() };
+        let mut others: Vec<(SeedGenerator, &str)> = vec![
+            (SeedGenerator::new(scenario(), &uncached, &|_| {}).unwrap(), "no cache"),
+            (SeedGenerator::new(scenario(), &options(), &|_| {}).unwrap(), "cutoffs in descending order"),
+        ];
+        let mut other_scratch: Vec<_> = others.iter().map(|(o, _)| o.scratch()).collect();
+        others.push((load(name), "cached"));
+        other_scratch.push(others[2].0.scratch());
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         let mut s = g.scratch();
         // Random genes (mostly infeasible: negative fitness) and genes near a feasible one (mostly
@@ -76,13 +88,23 @@ fn fitness_equals_the_exhaustive_search() {
             let seeds = g.seeds(&genes, &mut s);
             assert_eq!(f.to_bits(), seeds.fitness.to_bits(), "{name}: {genes:?}");
             // With a cutoff: exact at or above it, below it otherwise.
-            for cutoff in [f, 0.5 * f, 1.01 * f + 1e-9, 1e-7, 1e-5, 0.0, -1.0] {
-                let cut = g.fitness_above(&genes, &mut s, cutoff);
-                if f >= cutoff {
-                    assert_eq!(cut.to_bits(), f.to_bits(), "{name}: cutoff {cutoff:e}, {genes:?}");
-                } else {
-                    assert!(cut < cutoff, "{name}: {cut:e} not below the cutoff {cutoff:e} (fitness {f:e})");
+            let mut cutoffs = [f, 0.5 * f, 1.01 * f + 1e-9, 1e-7, 1e-5, 0.0, -1.0];
+            cutoffs.sort_by(|a, b| b.total_cmp(a));
+            // The last generator already has the complete lists: `g.fitness` above filled them.
+            let _ = others[2].0.fitness(&genes, &mut other_scratch[2]);
+            for ((o, what), scratch) in others.iter().zip(other_scratch.iter_mut()) {
+                for &cutoff in &cutoffs {
+                    let cut = o.fitness_above(&genes, scratch, cutoff);
+                    if f >= cutoff {
+                        assert_eq!(cut.to_bits(), f.to_bits(), "{name}, {what}: cutoff {cutoff:e}, {genes:?}");
+                    } else {
+                        assert!(
+                            cut < cutoff,
+                            "{name}, {what}: {cut:e} not below the cutoff {cutoff:e} (fitness {f:e})"
+                        );
+                    }
                 }
+                assert_eq!(o.fitness(&genes, scratch).to_bits(), f.to_bits(), "{name}, {what}: after the cutoffs");
             }
             if f > 0.0 {
                 feasible += 1;
