@@ -340,19 +340,26 @@ impl CentreKinematics {
         t * self.tail_pose
     }
 
-    /// The child frame of every sampled joint of the sample with this linear index, in the
-    /// arm-base frame: `frames[k]` is the frame after joint `k` moved, so its rotation applied to
-    /// the joint's axis is the axis in the arm-base frame, and its translation the joint's
-    /// origin. The products are those of [`CentreKinematics::lower_arm_pose`].
+    /// [`CentreKinematics::values_and_lower_arm_pose`], also keeping the child frame of every
+    /// sampled joint in the arm-base frame: `frames[k]` is the frame after joint `k` moved, so
+    /// its rotation applied to the joint's axis is the axis in the arm-base frame, and its
+    /// translation the joint's origin. The lower-arm pose is the same, to the bit.
     #[inline]
-    pub fn joint_frames(&self, linear: u64, frames: &mut [DAffine3; MAX_ARM_JOINTS]) {
+    pub fn values_frames_and_lower_arm_pose(
+        &self,
+        linear: u64,
+        out: &mut [f64],
+        frames: &mut [DAffine3; MAX_ARM_JOINTS],
+    ) -> DAffine3 {
         let mut idx = [0u32; MAX_ARM_JOINTS];
         self.unpack(linear, &mut idx);
+        self.values_of(&idx, out);
         let mut t = DAffine3::IDENTITY;
         for ((k, table), f) in self.locals.iter().enumerate().zip(frames.iter_mut()) {
             t *= table[idx[k] as usize];
             *f = t;
         }
+        t * self.tail_pose
     }
 
     /// Calls `f(linear, centre)` for every sample of head index `head`, in increasing linear

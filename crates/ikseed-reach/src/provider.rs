@@ -10,7 +10,7 @@ use ikseed_kinematics::{PreparedHand, WristLimits};
 
 use crate::arm::{Arm, MAX_STATE, WristSlot};
 use crate::error::MapError;
-use crate::grid::{CentreKinematics, MAX_ARM_JOINTS};
+use crate::grid::MAX_ARM_JOINTS;
 use crate::map::{Candidate, QueryWorkspace, ReachabilityMap};
 
 /// A map sample as [`ArmInitialGuessProvider::for_each_candidate_where`] shows it, before its
@@ -19,28 +19,17 @@ use crate::map::{Candidate, QueryWorkspace, ReachabilityMap};
 pub struct SampleView<'a> {
     /// The sampled joints' values, in [`Arm::joints`] order.
     pub values: &'a [f64],
+    /// The child frame of each sampled joint (the frame after the joint moved), in
+    /// [`Arm::joints`] order: its rotation times the joint's axis ([`crate::ArmJoint`]'s `axis`,
+    /// in the joint frame) is the axis, its translation the joint's origin.
+    pub frames: &'a [DAffine3],
     /// The lower-arm link's pose.
     pub lower: &'a DAffine3,
     /// The wrist centre.
     pub centre: DVec3,
-    linear: u64,
-    kinematics: &'a CentreKinematics,
-}
-
-impl SampleView<'_> {
     /// The sample's linear index in the map ([`crate::grid`]), for
     /// [`ArmInitialGuessProvider::for_each_candidate_of_sample`].
-    pub fn linear(&self) -> u64 {
-        self.linear
-    }
-
-    /// The child frame of each sampled joint (the frame after the joint moved) into the first
-    /// [`Arm::joints`]`.len()` entries of `out`: its rotation times the joint's axis
-    /// ([`crate::ArmJoint`]'s `axis`, in the joint frame) is the axis, its translation the
-    /// joint's origin. Computed on demand: a few affine products.
-    pub fn joint_frames(&self, out: &mut [DAffine3; MAX_ARM_JOINTS]) {
-        self.kinematics.joint_frames(self.linear, out);
-    }
+    pub linear: u64,
 }
 
 /// Full arm joint states, one row per candidate, in [`Arm::state_variables`] order (sampled
@@ -228,16 +217,54 @@ impl ArmInitialGuessProvider {
     /// [`Arm::state_variables`] order, until `f` breaks. At the wrist singularity the first
     /// wrist joint takes 0 (or the limit nearest to it). Returns the number of states `f` saw.
     /// Allocates nothing.
-    pub fn for_each_candidate(&self, ws: &ProviderWorkspace, f: impl FnMut(&[f64]) -> ControlFlow<()>) -> usize {
-        self.for_each_candidate_where(ws, |_| true, f)
+    pub fn for_each_candidate(&self, ws: &ProviderWorkspace, mut f: impl FnMut(&[f64]) -> ControlFlow<()>) -> usize {
+        let n = self.arm.joints().len();
+        let Some(hand) = &ws.hand else { return 0 };
+        let mut state = [0.0; MAX_STATE];
+        let mut seen = 0;
+        for hit in &ws.hits {
+            let lower = self.map.kinematics().values_and_lower_arm_pose(hit.linear, &mut state[..n]);
+            if self.solve_sample(&lower, hand, &mut state, &mut seen, &mut f).is_break() {
+                break;
+            }
+        }
+        seen
+    }
+
+    /// Solves the wrist of one sample (its joint values in `state`) and calls `f` with each
+    /// state inside the limits, counting them in `seen`, until `f` breaks.
+    #[inline]
+    fn solve_sample(
+        &self,
+        lower: &DAffine3,
+        hand: &PreparedHand,
+        state: &mut [f64; MAX_STATE],
+        seen: &mut usize,
+        f: &mut impl FnMut(&[f64]) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        let n = self.arm.joints().len();
+        let width = self.state_len();
+        let sols = self.arm.wrist().solve_within(&lower.matrix3, hand, self.hint, &self.limits);
+        for t in sols.as_slice() {
+            for (v, slot) in state[n..width].iter_mut().zip(self.arm.wrist_slots()) {
+                *v = match *slot {
+                    WristSlot::Held(x) => x,
+                    WristSlot::Free(k) => t[k],
+                };
+            }
+            *seen += 1;
+            f(&state[..width])?;
+        }
+        ControlFlow::Continue(())
     }
 
     /// [`for_each_candidate`](Self::for_each_candidate) for the samples that `keep` accepts:
-    /// `keep` sees each map sample before its wrist is solved ([`SampleView`]: its joint
-    /// values, lower-arm pose and wrist centre, and its joint frames on demand), and a sample it rejects gives no
-    /// state and costs no wrist solve. A sample whose wrist fails the solver's first, cheap
-    /// check ([`SphericalWrist::may_solve_within`]) is not shown to `keep`: it has no state. The states of the kept samples are the same, to the bit,
-    /// and in the same order. Returns the number of states `f` saw.
+    /// `keep` sees each map sample before its wrist is solved ([`SampleView`]: its joint values
+    /// and frames, lower-arm pose and wrist centre), and a sample it rejects gives no state and
+    /// costs no wrist solve. A sample whose wrist fails the solver's first, cheap check
+    /// ([`SphericalWrist::may_solve_within`]) has no state and is not shown. The states of the
+    /// kept samples are the same, to the bit, and in the same order. Returns the number of states
+    /// `f` saw.
     pub fn for_each_candidate_where(
         &self,
         ws: &ProviderWorkspace,
@@ -245,26 +272,26 @@ impl ArmInitialGuessProvider {
         mut f: impl FnMut(&[f64]) -> ControlFlow<()>,
     ) -> usize {
         let n = self.arm.joints().len();
-        let width = self.state_len();
         let Some(hand) = &ws.hand else { return 0 };
-        let mut state = [0.0; MAX_STATE];
         let kinematics = self.map.kinematics();
+        let mut state = [0.0; MAX_STATE];
+        let mut frames = [DAffine3::IDENTITY; MAX_ARM_JOINTS];
         let mut seen = 0;
         for hit in &ws.hits {
-            let lower = kinematics.values_and_lower_arm_pose(hit.linear, &mut state[..n]);
-            let view =
-                SampleView { values: &state[..n], lower: &lower, centre: hit.centre, linear: hit.linear, kinematics };
+            let lower = kinematics.values_frames_and_lower_arm_pose(hit.linear, &mut state[..n], &mut frames);
             // The wrist's cheap first check before `keep`, which may cost more.
-            if !self.arm.wrist().may_solve_within(&lower.matrix3, hand, &self.limits) || !keep(&view) {
+            if !self.arm.wrist().may_solve_within(&lower.matrix3, hand, &self.limits) {
                 continue;
             }
-            let sols = self.arm.wrist().solve_within(&lower.matrix3, hand, self.hint, &self.limits);
-            for t in sols.as_slice() {
-                self.fill_wrist(&mut state[n..width], t);
-                seen += 1;
-                if f(&state[..width]).is_break() {
-                    return seen;
-                }
+            let view = SampleView {
+                values: &state[..n],
+                frames: &frames[..n],
+                lower: &lower,
+                centre: hit.centre,
+                linear: hit.linear,
+            };
+            if keep(&view) && self.solve_sample(&lower, hand, &mut state, &mut seen, &mut f).is_break() {
+                break;
             }
         }
         seen
@@ -286,29 +313,12 @@ impl ArmInitialGuessProvider {
             return 0;
         }
         let n = self.arm.joints().len();
-        let width = self.state_len();
         let mut state = [0.0; MAX_STATE];
         let lower = kinematics.values_and_lower_arm_pose(linear, &mut state[..n]);
         let prepared = self.arm.wrist().prepare_hand(&hand.matrix3);
-        let sols = self.arm.wrist().solve_within(&lower.matrix3, &prepared, self.hint, &self.limits);
         let mut seen = 0;
-        for t in sols.as_slice() {
-            self.fill_wrist(&mut state[n..width], t);
-            seen += 1;
-            if f(&state[..width]).is_break() {
-                break;
-            }
-        }
+        let _ = self.solve_sample(&lower, &prepared, &mut state, &mut seen, &mut f);
         seen
-    }
-
-    fn fill_wrist(&self, out: &mut [f64], t: &[f64; 3]) {
-        for (v, slot) in out.iter_mut().zip(self.arm.wrist_slots()) {
-            *v = match *slot {
-                WristSlot::Held(x) => x,
-                WristSlot::Free(k) => t[k],
-            };
-        }
     }
 
     /// The arm states for a pose of the hand link in the arm-base frame, all of them, written

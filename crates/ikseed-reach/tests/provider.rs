@@ -156,8 +156,8 @@ fn lazy_listing_matches_the_full_list_and_stops_early() {
 }
 
 /// `for_each_candidate_where` gives the states of the samples it keeps, in order, which are those
-/// of `for_each_candidate_of_sample`; `keep` sees the sample's joint values, lower-arm pose and
-/// joint frames as the model's FK gives them.
+/// of `for_each_candidate_of_sample`; `keep` sees the sample's joint values, joint frames and
+/// lower-arm pose as the model's FK gives them.
 #[test]
 fn filtered_listing_keeps_the_chosen_samples_in_order() {
     let model = common::model();
@@ -199,9 +199,8 @@ fn filtered_listing_keeps_the_chosen_samples_in_order() {
             for (j, x) in arm.joints().iter().zip(view.values) {
                 qs[j.var.index()] = *x;
             }
-            let mut frames = [DAffine3::IDENTITY; ikseed_reach::MAX_ARM_JOINTS];
-            view.joint_frames(&mut frames);
-            for ((j, chain), f) in arm.joints().iter().zip(&links).zip(&frames) {
+            assert_eq!(view.frames.len(), arm.joints().len());
+            for ((j, chain), f) in arm.joints().iter().zip(&links).zip(view.frames) {
                 let want = chain.fk(&qs);
                 assert!((f.translation - want.translation).length() < 1e-12, "joint '{}' origin", j.name);
                 assert!((f.matrix3 * j.axis - want.matrix3 * j.axis).length() < 1e-12, "joint '{}' axis", j.name);
@@ -209,7 +208,7 @@ fn filtered_listing_keeps_the_chosen_samples_in_order() {
             let lower = lower_chain.fk(&qs);
             assert!((view.lower.translation - lower.translation).length() < 1e-12);
             assert!(view.lower.matrix3.abs_diff_eq(lower.matrix3, 1e-12));
-            view.linear() % 2 == 0
+            view.linear % 2 == 0
         },
         |s| {
             got.extend_from_slice(s);

@@ -22,7 +22,7 @@
 use glam::{DAffine3, DMat3, DVec3};
 use ikseed_goodness::{Gram6, limit_distance};
 use ikseed_kinematics::{Chain, JacobianFrame, LinkId, Model, VarId, VarSubset};
-use ikseed_reach::{Arm, ArmJointKind, MAX_ARM_JOINTS, SampleView, WristSlot};
+use ikseed_reach::{Arm, ArmJointKind, SampleView, WristSlot};
 
 /// Relative margin of the bound over the goodness value computed the usual way (a modified
 /// Gram-Schmidt on the whole Jacobian): both round differently, by about the condition number
@@ -212,8 +212,6 @@ impl BoundPlan {
         }
         let p = view.centre;
         let iw = self.inv_w;
-        let mut frames = [DAffine3::IDENTITY; MAX_ARM_JOINTS];
-        view.joint_frames(&mut frames);
         let mut g = Gram6::new();
         for &(v0, om, d) in &st.trunk {
             g.add_column((v0 + om.cross(p)) * d, om * (d * iw));
@@ -228,7 +226,7 @@ impl BoundPlan {
                 // At (or beyond) a limit: every candidate of the sample has goodness 0.
                 return 0.0;
             }
-            let f = &frames[k];
+            let f = &view.frames[k];
             let om = f.matrix3 * col.axis;
             match col.kind {
                 ArmJointKind::Revolute => g.add_column(om.cross(p - f.translation) * d, om * (d * iw)),

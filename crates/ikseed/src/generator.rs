@@ -1329,14 +1329,14 @@ impl SeedGenerator {
                             let value = b.bound(bound_state, view);
                             let kept = value.is_nan() || value * (1.0 + BOUND_MARGIN) >= cutoff;
                             if !kept && recording {
-                                rec_skipped.push((seen.get() as u32, view.linear(), value));
+                                rec_skipped.push((seen.get() as u32, view.linear, value));
                             }
                             kept
                         }
                         _ => true,
                     };
                     let ws = &s.queries[s.query_of[gt]];
-                    let produced = provider.for_each_candidate_where(ws, keep, |values| {
+                    let mut emit = |values: &[f64]| {
                         seen.set(seen.get() + 1);
                         pending[m * width..(m + 1) * width].copy_from_slice(values);
                         m += 1;
@@ -1347,7 +1347,11 @@ impl SeedGenerator {
                         let flow = flush(pending, BATCH);
                         complete &= flow.is_continue();
                         flow
-                    });
+                    };
+                    let produced = match bound {
+                        Some(_) => provider.for_each_candidate_where(ws, keep, &mut emit),
+                        None => provider.for_each_candidate(ws, &mut emit),
+                    };
                     if complete && m > 0 {
                         complete &= flush(pending, m).is_continue();
                     }
