@@ -335,6 +335,11 @@ const BATCH: usize = 4;
 /// (see [`SeedGenerator::fitness_above`]).
 const ORDER_GAMMA: f64 = 8.0;
 
+/// How many map samples of a list have their goodness bound computed before the list may stop:
+/// it goes on while at least a third of them are skipped (a bound costs about half of what a
+/// skipped sample saves; ad-hoc runs with 8 to 32 here and a half or a third, `docs/benchmarks.md`).
+const BOUND_TRIAL: usize = 32;
+
 /// How many candidates of a target are tried against collisions before giving up on it.
 const MAX_COLLISION_TRIES: usize = 48;
 
@@ -1321,13 +1326,18 @@ impl SeedGenerator {
                     pending.resize(BATCH * width, 0.0);
                     let mut m = 0;
                     // The first batch is never skipped: it is the step order's estimate. A skipped
-                    // sample is recorded in its place, for replays with a lower cutoff.
+                    // sample is recorded in its place, for replays with a lower cutoff. A list
+                    // whose bounds rarely fall below the cutoff (a target far above the fitness)
+                    // stops computing them, which changes no candidate, only the time.
                     let seen = std::cell::Cell::new(0usize);
                     let bound_state = &s.bound;
+                    let (mut bounded, mut skipped) = (0usize, 0usize);
                     let keep = |view: &SampleView<'_>| match bound {
-                        Some(b) if seen.get() >= BATCH => {
+                        Some(b) if seen.get() >= BATCH && (bounded < BOUND_TRIAL || 3 * skipped >= bounded) => {
                             let value = b.bound(bound_state, view);
                             let kept = value.is_nan() || value * (1.0 + BOUND_MARGIN) >= cutoff;
+                            bounded += 1;
+                            skipped += usize::from(!kept);
                             if !kept && recording {
                                 rec_skipped.push((seen.get() as u32, view.linear, value));
                             }
