@@ -8,9 +8,10 @@
 //! which the sample fixes (its sampled joints, and the step's trunk), plus `d_j^2 / w^2 w_j w_j^T`
 //! on the angular block for each wrist joint `j`. An Euler-type wrist's axes are known without
 //! solving it: the first turns with the lower arm, the last with the hand, and the middle one
-//! is orthogonal to both. Only the wrist angles' limit distances `d_j` need the solve: each is
-//! at most `min(d_max, half its range)`, and a larger positive semi-definite term never lowers
-//! the determinant. So the bound is exact when the wrist joints are far from their limits. A held
+//! is orthogonal to both. Only the wrist angles' limit distances `d_j` need the solve: the first
+//! and last are at most `min(d_max, half the range)`, the middle angle is known up to its sign
+//! (its cosine is the first and last axes' dot product) so its distance is at most the larger of
+//! the two branches', and a larger positive semi-definite term never lowers the determinant. So the bound is exact when the wrist joints are far from their limits. A held
 //! wrist joint turns with the frame of the free joint before it: its axis is a fixed combination
 //! of two known axes (the first and middle ones when it sits between them), the same for both
 //! branches up to its sign where the branches' frames differ by a half turn about an axis the
@@ -21,6 +22,7 @@
 
 use glam::{DAffine3, DMat3, DVec3};
 use ikseed_goodness::{Gram6, limit_distance};
+use ikseed_kinematics::wrist::angle_within;
 use ikseed_kinematics::{Chain, JacobianFrame, LinkId, Model, VarId, VarSubset};
 use ikseed_reach::{Arm, ArmJointKind, SampleView, WristSlot};
 
@@ -47,6 +49,9 @@ pub(crate) struct BoundPlan {
     first_axis: DVec3,
     last_axis: DVec3,
     euler: bool,
+    /// For an Euler-type wrist whose middle joint is online: the sign that makes `s w1 . w3` the
+    /// cosine of the middle angle, and the joint's limits.
+    middle: Option<(f64, f64, f64)>,
     d_max: f64,
     inv_w: f64,
 }
@@ -172,6 +177,12 @@ impl BoundPlan {
         }
         let trunk_limits = trunk.iter().map(|&v| (model.variable(v).lower, model.variable(v).upper)).collect();
         let (first_axis, last_axis) = arm.wrist().outer_axes();
+        // At zero wrist angles the middle angle's cosine is 1.
+        let s3 = first_axis.dot(arm.wrist().zero_offset().matrix3 * last_axis).signum();
+        let middle = (arm.wrist().is_euler() && wrist[1] > 0.0).then(|| {
+            let v = model.variable(free[1]);
+            (s3, v.lower, v.upper)
+        });
         Some(BoundPlan {
             trunk: VarSubset::new(model, &trunk).ok()?,
             trunk_limits,
@@ -182,6 +193,7 @@ impl BoundPlan {
             first_axis,
             last_axis,
             euler: arm.wrist().is_euler(),
+            middle,
             d_max,
             inv_w: 1.0 / w,
         })
@@ -259,8 +271,27 @@ impl BoundPlan {
             g.add_angular(w1, s(self.wrist[0]));
         }
         if self.wrist[1] > 0.0 {
+            // The middle angle is known up to its sign (the branches): its limit distance is
+            // the larger of the two branches' (with a little slack for the arc cosine's
+            // rounding), and a sample with neither branch inside the limits has no candidate.
+            let e2 = match self.middle {
+                Some((s3, lo, hi)) => {
+                    const SLACK: f64 = 1e-6;
+                    let t = (s3 * w1.dot(w3)).clamp(-1.0, 1.0).acos();
+                    let e = [t, -t]
+                        .into_iter()
+                        .filter_map(|a| angle_within(a, lo - SLACK, hi + SLACK))
+                        .map(|a| limit_distance(a.clamp(lo, hi), lo, hi, self.d_max) + SLACK)
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    if e == f64::NEG_INFINITY {
+                        return 0.0;
+                    }
+                    e.min(self.wrist[1])
+                }
+                None => self.wrist[1],
+            };
             match w2 {
-                Some(w2) => g.add_angular(w2, s(self.wrist[1])),
+                Some(w2) => g.add_angular(w2, s(e2)),
                 None => identity += self.wrist[1] * self.wrist[1],
             }
         }
