@@ -433,13 +433,18 @@ impl SphericalWrist {
     #[inline]
     pub fn may_solve_within(&self, lower: &DMat3, hand: &PreparedHand, limits: &WristLimits) -> bool {
         match &self.euler {
-            Some(e) => {
-                let m33 = (*lower * e.a0ct.z_axis).dot(hand.q.z_axis);
-                m33 >= limits.middle_cos.0 && m33 <= limits.middle_cos.1
-            }
+            Some(e) => middle_cosine_within(e, lower, hand, limits).is_some(),
             None => true,
         }
     }
+}
+
+/// An Euler-type wrist's middle-angle cosine `m33` (entry (3, 3) of `M`, see `solve_euler`), when
+/// it lies within the bounds the limits admit for either branch.
+#[inline(always)]
+fn middle_cosine_within(e: &EulerFrame, lower: &DMat3, hand: &PreparedHand, limits: &WristLimits) -> Option<f64> {
+    let m33 = (*lower * e.a0ct.z_axis).dot(hand.q.z_axis);
+    (m33 >= limits.middle_cos.0 && m33 <= limits.middle_cos.1).then_some(m33)
 }
 
 /// The joint limits `(lower, upper)` of a wrist's three free joints, in solution order,
@@ -510,11 +515,7 @@ impl SphericalWrist {
         // M = (L A0 C^T)^T (H (A1 A2 A3)^T C^T): entry (i, j) is column i of P = L A0 C^T dotted
         // with column j of Q. Each angle is checked against the limits as soon as it is known.
         let q = hand.q;
-        let p3 = *lower * e.a0ct.z_axis;
-        let m33 = p3.dot(q.z_axis);
-        if !(m33 >= limits.middle_cos.0 && m33 <= limits.middle_cos.1) {
-            return none;
-        }
+        let Some(m33) = middle_cosine_within(e, lower, hand, limits) else { return none };
         let p1 = *lower * e.a0ct.x_axis;
         let p2 = *lower * e.a0ct.y_axis;
         let m13 = p1.dot(q.z_axis);

@@ -333,9 +333,17 @@ impl CentreKinematics {
 
     #[inline]
     fn lower_arm_pose_of(&self, idx: &[u32; MAX_ARM_JOINTS]) -> DAffine3 {
+        self.walk(idx, |_, _| {})
+    }
+
+    /// The lower-arm pose of grid indices `idx`, calling `frame(k, t)` with each sampled joint's
+    /// child frame on the way.
+    #[inline(always)]
+    fn walk(&self, idx: &[u32; MAX_ARM_JOINTS], mut frame: impl FnMut(usize, &DAffine3)) -> DAffine3 {
         let mut t = DAffine3::IDENTITY;
         for (k, table) in self.locals.iter().enumerate() {
             t *= table[idx[k] as usize];
+            frame(k, &t);
         }
         t * self.tail_pose
     }
@@ -354,12 +362,7 @@ impl CentreKinematics {
         let mut idx = [0u32; MAX_ARM_JOINTS];
         self.unpack(linear, &mut idx);
         self.values_of(&idx, out);
-        let mut t = DAffine3::IDENTITY;
-        for ((k, table), f) in self.locals.iter().enumerate().zip(frames.iter_mut()) {
-            t *= table[idx[k] as usize];
-            *f = t;
-        }
-        t * self.tail_pose
+        self.walk(&idx, |k, t| frames[k] = *t)
     }
 
     /// Calls `f(linear, centre)` for every sample of head index `head`, in increasing linear

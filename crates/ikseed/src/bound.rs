@@ -11,12 +11,12 @@
 //! is orthogonal to both. Only the wrist angles' limit distances `d_j` need the solve: the first
 //! and last are at most `min(d_max, half the range)`, the middle angle is known up to its sign
 //! (its cosine is the first and last axes' dot product) so its distance is at most the larger of
-//! the two branches', and a larger positive semi-definite term never lowers the determinant. So the bound is exact when the wrist joints are far from their limits. A held
-//! wrist joint turns with the frame of the free joint before it: its axis is a fixed combination
-//! of two known axes (the first and middle ones when it sits between them), the same for both
-//! branches up to its sign where the branches' frames differ by a half turn about an axis the
-//! held one is orthogonal to; otherwise (or for a wrist that is not of Euler type) it adds its
-//! `d^2 / w^2 I`.
+//! the two branches', and a larger positive semi-definite term never lowers the determinant. So
+//! the bound is exact when the wrist joints are far from their limits. A held wrist joint turns
+//! with the frame of the free joint before it: its axis is a fixed combination of two known axes
+//! (the first and middle ones when it sits between them), the same for both branches up to its
+//! sign where the branches' frames differ by a half turn about an axis the held one is
+//! orthogonal to; otherwise (or for a wrist that is not of Euler type) it adds its `d^2 / w^2 I`.
 //!
 //! [`Measure::Goodness`]: ikseed_goodness::Measure::Goodness
 
@@ -29,7 +29,13 @@ use ikseed_reach::{Arm, ArmJointKind, SampleView, WristSlot};
 /// Relative margin of the bound over the goodness value computed the usual way (a modified
 /// Gram-Schmidt on the whole Jacobian): both round differently, by about the condition number
 /// times the machine epsilon.
-pub(crate) const BOUND_MARGIN: f64 = 1e-6;
+const BOUND_MARGIN: f64 = 1e-6;
+
+/// True when a sample with this bound certainly has no candidate at or above `cutoff` (with the
+/// margin; never for a NaN bound).
+pub(crate) fn below(bound: f64, cutoff: f64) -> bool {
+    bound * (1.0 + BOUND_MARGIN) < cutoff
+}
 
 /// What a target's bound needs from the robot, fixed at setup.
 #[derive(Debug)]
@@ -292,7 +298,7 @@ impl BoundPlan {
             };
             match w2 {
                 Some(w2) => g.add_angular(w2, s(e2)),
-                None => identity += self.wrist[1] * self.wrist[1],
+                None => identity += e2 * e2,
             }
         }
         if self.wrist[2] > 0.0 {

@@ -22,7 +22,7 @@ use ikseed_reach::{
     SampleView,
 };
 
-use crate::bound::{BOUND_MARGIN, BoundPlan, BoundState};
+use crate::bound::{BoundPlan, BoundState, below};
 use crate::scenario::{GeneScope, LifterMode, Scenario, TargetFrame};
 
 /// Errors of setting up or running the seed generator; each names the scenario field, joint,
@@ -627,7 +627,8 @@ impl SeedGenerator {
                     classes.push(class);
                     classes.len() - 1
                 });
-                let cols_vars = cols.clone();
+                let bound =
+                    BoundPlan::new(&model, arm, &arms[a].base_chain, tip, &cols, &rest, scenario.d_max, scenario.w);
                 let cols = VarSubset::new(&model, &cols)?;
                 let goodness = GoodnessEvaluator::new(
                     &model,
@@ -650,16 +651,6 @@ impl SeedGenerator {
                 } else {
                     None
                 };
-                let bound = BoundPlan::new(
-                    &model,
-                    arm,
-                    &arms[a].base_chain,
-                    tip,
-                    &cols_vars,
-                    &rest,
-                    scenario.d_max,
-                    scenario.w,
-                );
                 targets.push(TargetPlan {
                     arm: a,
                     list_class,
@@ -853,10 +844,10 @@ impl SeedGenerator {
     /// fitness so) and stop at the first target or step found below it. Where the online
     /// variables allow (the trunk before the arm base, the arm's joints, wrist axes through the
     /// wrist centre), a map sample whose goodness bound is below the cutoff is skipped before its
-    /// wrist is solved (see the `bound` module): its candidates would be skipped anyway. The candidates at or
-    /// above the cutoff come in the same order as in the exhaustive search, so whenever the
-    /// fitness is at least `cutoff` the same candidates are chosen and the value is the same, to
-    /// the bit. A cutoff of 0 or below changes nothing.
+    /// wrist is solved (see the `bound` module): its candidates would be skipped anyway. The
+    /// candidates at or above the cutoff come in the same order as in the exhaustive search, so
+    /// whenever the fitness is at least `cutoff` the same candidates are chosen and the value is
+    /// the same, to the bit. A cutoff of 0 or below changes nothing.
     pub fn fitness_above(&self, genes: &[f64], s: &mut Scratch, cutoff: f64) -> f64 {
         let cutoff = if cutoff > 0.0 { cutoff } else { f64::NEG_INFINITY };
         let unreached = self.list_candidates(genes, s, true, cutoff > 0.0);
@@ -999,7 +990,7 @@ impl SeedGenerator {
         let len = list.goodness.len();
         for i in 0..=len {
             while let Some(&(_, linear, bound)) = skipped.next_if(|e| e.0 as usize == i) {
-                if bound * (1.0 + BOUND_MARGIN) < cutoff {
+                if below(bound, cutoff) {
                     continue;
                 }
                 // A sample has at most two candidates (the wrist's branches).
@@ -1242,19 +1233,13 @@ impl SeedGenerator {
                 }
                 let ok = accept(q);
                 let code = if ok { 1 } else { 2 };
-                match memo {
-                    Some(_) => {
-                        if let Some(a) = slot {
-                            a.store(code, Ordering::Relaxed);
-                        }
+                if let Some(a) = slot {
+                    a.store(code, Ordering::Relaxed);
+                } else if memo.is_none() && recording {
+                    if rec_accepted.len() <= i {
+                        rec_accepted.resize(i + 1, 0);
                     }
-                    None if recording => {
-                        if rec_accepted.len() <= i {
-                            rec_accepted.resize(i + 1, 0);
-                        }
-                        rec_accepted[i] = code;
-                    }
-                    None => {}
+                    rec_accepted[i] = code;
                 }
                 ok
             };
@@ -1335,7 +1320,7 @@ impl SeedGenerator {
                     let keep = |view: &SampleView<'_>| match bound {
                         Some(b) if seen.get() >= BATCH && (bounded < BOUND_TRIAL || 3 * skipped >= bounded) => {
                             let value = b.bound(bound_state, view);
-                            let kept = value.is_nan() || value * (1.0 + BOUND_MARGIN) >= cutoff;
+                            let kept = !below(value, cutoff);
                             bounded += 1;
                             skipped += usize::from(!kept);
                             if !kept && recording {
