@@ -4,13 +4,13 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU8, AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock, PoisonError, RwLock};
 
-use ikseed_kinematics::glam::{DAffine3, DVec3};
+use ikseed_kinematics::glam::{DAffine3, DVec3, Vec3A};
 
 use crate::block::{BlockFault, for_each_head, for_each_run, head_table, stream_ranges};
 use crate::error::{MapError, Section};
 use crate::format::{DIR_ENTRY, DirEntry, FIXED_HEADER, MapHeader, cell_key, key_cell};
 use crate::grid::CentreKinematics;
-use crate::tail_index::TailIndex;
+use crate::tail_index::{HeadFrame, TailIndex};
 
 /// A sample found by a query: its linear grid index and its wrist centre (arm-base frame).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,7 +29,7 @@ pub struct QueryWorkspace {
     /// between queries).
     bits: Vec<u64>,
     /// The heads to test: head, the query point in its frame, its voxel's entries.
-    jobs: Vec<(u32, DVec3, (u32, u32))>,
+    jobs: Vec<(u32, Vec3A, (u32, u32))>,
     /// The order in which the jobs are tested.
     order: Vec<u32>,
     /// The tails of one head that pass the prefilter.
@@ -108,6 +108,8 @@ pub struct ReachabilityMap {
     /// the head indices, from word `.0` on (memory only; a query ORs it into its own).
     head_bits: Vec<OnceLock<(usize, Box<[u64]>)>>,
     kin: CentreKinematics,
+    /// The head table's frames in the lookup's single precision.
+    head_frames: Vec<HeadFrame>,
     cell_lo: [i64; 3],
     cell_hi: [i64; 3],
     /// Distinguishes this map from every other in a [`QueryWorkspace`]'s cached tail index.
@@ -251,6 +253,7 @@ impl ReachabilityMap {
         let keys = entries.iter().map(|e| e.key).collect();
         let state = (0..entries.len()).map(|_| AtomicU8::new(UNCHECKED)).collect();
         let head_bits = (0..entries.len()).map(|_| OnceLock::new()).collect();
+        let head_frames = kin.tables().0.iter().map(HeadFrame::new).collect();
         Ok(ReachabilityMap {
             storage,
             path: None,
@@ -260,6 +263,7 @@ impl ReachabilityMap {
             state,
             head_bits,
             kin,
+            head_frames,
             cell_lo,
             cell_hi,
             id: NEXT_MAP_ID.fetch_add(1, Ordering::Relaxed),
@@ -602,11 +606,12 @@ impl ReachabilityMap {
         let index = self.tail_index(radius, ws);
         let (heads, tails) = self.kin.tables();
         let tail_n = self.kin.tail_count();
-        // First every head's voxel (independent loads, each entry list prefetched), then the
-        // tests, so that the memory reads of many heads overlap.
+        // First every head's voxel (single precision, no memory read but the head's frame),
+        // then every voxel's list bounds (independent loads, each list's first entry
+        // prefetched), then the tests, so that the memory reads of many heads overlap.
         // Every head gets a slot, kept when its voxel's list is not empty (no branch on that).
         if ws.jobs.len() < heads_n {
-            ws.jobs.resize(heads_n, (0, DVec3::ZERO, (0, 0)));
+            ws.jobs.resize(heads_n, (0, Vec3A::ZERO, (0, 0)));
         }
         let mut jn = 0;
         for w in words.0..=words.1 {
@@ -614,13 +619,19 @@ impl ReachabilityMap {
             while bits != 0 {
                 let h = w * 64 + bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                let head = &heads[h];
-                let local = head.matrix3.transpose() * (point - head.translation);
-                let range = index.lookup_range(local);
-                ws.jobs[jn] = (h as u32, local, range);
-                jn += (range.0 < range.1) as usize;
+                let local = self.head_frames[h].local(point);
+                ws.jobs[jn] = (h as u32, local, (index.voxel(local), 0));
+                jn += 1;
             }
         }
+        let mut kept_jobs = 0;
+        for j in 0..jn {
+            let job = ws.jobs[j];
+            let range = index.range_of(job.2.0);
+            ws.jobs[kept_jobs] = (job.0, job.1, range);
+            kept_jobs += (range.0 < range.1) as usize;
+        }
+        let jn = kept_jobs;
         let r2 = radius * radius;
         ws.kept.resize(index.longest(), 0);
         // Heads in bit-reversed rank order (see above): on the front-grasp benchmark, linear

@@ -10,18 +10,60 @@
 //! one list. The index depends only on the tail table and the radius, so a map builds it the
 //! first time a radius is queried and keeps it.
 
-use ikseed_kinematics::glam::{DVec3, Vec3A};
+use ikseed_kinematics::glam::{DAffine3, DVec3, Mat3A, Vec3A};
 
 /// The most voxels and (estimated) list entries an index may have; beyond, its voxels grow.
 const MAX_VOXELS: f64 = (1u64 << 22) as f64;
 const MAX_ENTRIES: f64 = (1u64 << 24) as f64;
 
-/// A tail point, stored in single precision, and its tail index.
-#[derive(Clone, Copy, Debug, Default)]
-#[repr(C)]
-pub(crate) struct Entry {
-    p: [f32; 3],
-    tail: u32,
+/// The entries of the voxels' lists: tail numbers, in 16 bits when every tail number fits (the
+/// lists of a 2-degree Seednoid map then take about half a megabyte, which stays in a core's
+/// cache with the points they name), else in 32.
+#[derive(Debug)]
+enum Entries {
+    Narrow(Vec<u16>),
+    Wide(Vec<u32>),
+}
+
+/// A tail number of a list entry.
+trait Tail: Copy {
+    fn get(self) -> u32;
+}
+
+impl Tail for u16 {
+    #[inline(always)]
+    fn get(self) -> u32 {
+        self as u32
+    }
+}
+
+impl Tail for u32 {
+    #[inline(always)]
+    fn get(self) -> u32 {
+        self
+    }
+}
+
+/// A head's frame as the lookup uses it: the transpose of its rotation in single precision and
+/// its translation. [`HeadFrame::local`] moves a point into the head's frame within
+/// `2^-20 (|d| + 1e-30)` per coordinate of the exact result (`|d|` the point's distance from the
+/// head's origin), which [`TailIndex::new`]'s slack covers for every tail that matters.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct HeadFrame {
+    rt: Mat3A,
+    t: DVec3,
+}
+
+impl HeadFrame {
+    pub(crate) fn new(head: &DAffine3) -> HeadFrame {
+        HeadFrame { rt: head.matrix3.transpose().as_mat3().into(), t: head.translation }
+    }
+
+    /// `head^-1 p`, in single precision.
+    #[inline(always)]
+    pub(crate) fn local(&self, p: DVec3) -> Vec3A {
+        self.rt * (p - self.t).as_vec3a()
+    }
 }
 
 /// See the module documentation.
@@ -32,10 +74,13 @@ pub(crate) struct TailIndex {
     /// The squared radius of the single-precision prefilter: it passes every tail within the
     /// query's prefilter radius of the point, whatever the rounding.
     pre2: f32,
-    origin: DVec3,
-    inv_g: f64,
+    /// The grid in the lookup's single precision: voxel `(x, y, z)` is the one `origin +
+    /// (x, y, z) / inv_g` falls in (the lists were built on the same grid in double precision;
+    /// the slack covers the difference).
+    origin: Vec3A,
+    inv_g: f32,
     dims: [usize; 3],
-    dimf: DVec3,
+    dimf: Vec3A,
     /// One bit per voxel, set when its list is not empty; `rank[w]`: the set bits before word
     /// `w`. A query's voxel is tested here (a few hundred kilobytes, which stay in cache) before
     /// any list is read.
@@ -44,7 +89,9 @@ pub(crate) struct TailIndex {
     /// `start[k]..start[k + 1]`: the entries of the `k`-th non-empty voxel (and a last, empty
     /// list).
     start: Vec<u32>,
-    entries: Vec<Entry>,
+    entries: Entries,
+    /// The tail points in single precision, by tail number (the prefilter's).
+    points: Vec<Vec3A>,
     /// The longest list.
     longest: usize,
 }
@@ -53,6 +100,11 @@ impl TailIndex {
     /// The index of `tails` for queries within `pre` (the query radius plus the slack of the
     /// head-frame prefilter); `radius` is the query radius it is kept for.
     pub(crate) fn new(tails: &[DVec3], radius: f64, pre: f64) -> TailIndex {
+        Self::with_entries(tails, radius, pre, tails.len() <= 1 << 16)
+    }
+
+    /// [`TailIndex::new`], with 16-bit entries when `narrow` (every tail number must fit).
+    fn with_entries(tails: &[DVec3], radius: f64, pre: f64, narrow: bool) -> TailIndex {
         let mut lo = DVec3::splat(f64::INFINITY);
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
         for t in tails {
@@ -62,15 +114,21 @@ impl TailIndex {
         if tails.is_empty() {
             (lo, hi) = (DVec3::ZERO, DVec3::ZERO);
         }
-        // The prefilter runs in single precision: a tail's point and the query point in the
-        // head's frame are each within `(m + pre) 2^-23` of the exact ones where it matters
-        // (each coordinate within `(m + pre) 2^-24`, `m` the tails' largest magnitude), and the
-        // difference and its square add a few units of `2^-24` relative. The prefilter radius
-        // grows by four times that, and the voxels' lists by a further 1e-9 m for the rounding
-        // of the voxel a point falls in.
+        // The lookup and the prefilter run in single precision. Where it matters (a tail within
+        // `pre` of the exact point, so the point within `m + pre` of the head's origin, `m` the
+        // tails' largest magnitude), the point in the head's frame ([`HeadFrame::local`]: the
+        // offset rounded, then a product with a rounded rotation, about eight units of `2^-24`
+        // relative to `|d| <= m + pre` per coordinate) is within `(m + pre) 2^-20` of the
+        // exact one, a tail's point within `m 2^-24`, and the difference and its square add a
+        // few units of `2^-24` relative: the prefilter radius grows by `(m + pre) 2^-16`. The
+        // voxel a point falls in (its offset from the origin, at most `2 (m + reach)`, scaled
+        // in single precision, by the grid's origin and scale rounded to single precision) is
+        // off by less than `(m + reach) 2^-20`: the voxels' lists reach a further
+        // `(m + pre) 2^-16 + 1e-9` m.
         let m = lo.abs().max(hi.abs()).max_element();
-        let pre_f = pre + (m + pre) * 2f64.powi(-21) + 1e-12;
-        let reach = pre_f + 1e-9 + m * 1e-15;
+        let slack = (m + pre) * 2f64.powi(-16) + 1e-12;
+        let pre_f = pre + slack;
+        let reach = pre_f + slack + 1e-9;
         let ext = hi - lo + DVec3::splat(2.0 * reach);
         let mut g = (reach / 1.5).max(1e-4);
         let dims = loop {
@@ -121,23 +179,30 @@ impl TailIndex {
         for v in 0..n {
             start[v + 1] += start[v];
         }
-        let mut entries = vec![Entry::default(); start[n] as usize];
+        let mut entries = vec![0u32; start[n] as usize];
         let mut next = start.clone();
         for (b, t) in tails.iter().enumerate() {
-            let e = Entry { p: t.as_vec3().to_array(), tail: b as u32 };
             each_voxel(*t, &mut |v| {
-                entries[next[v] as usize] = e;
+                entries[next[v] as usize] = b as u32;
                 next[v] += 1;
             });
         }
-        let mut occupied = vec![0u64; n.div_ceil(64)];
+        let entries = if narrow {
+            debug_assert!(tails.len() <= 1 << 16);
+            Entries::Narrow(entries.into_iter().map(|b| b as u16).collect())
+        } else {
+            Entries::Wide(entries)
+        };
+        let points = tails.iter().map(|t| t.as_vec3a()).collect();
+        // One more voxel, `n`, always empty: the voxel of the points outside the grid.
+        let mut occupied = vec![0u64; (n + 1).div_ceil(64)];
         let mut rank = Vec::with_capacity(occupied.len());
         let mut compact = Vec::new();
-        for v in 0..n {
+        for v in 0..=n {
             if v % 64 == 0 {
                 rank.push(compact.len() as u32);
             }
-            if start[v + 1] > start[v] {
+            if v < n && start[v + 1] > start[v] {
                 occupied[v / 64] |= 1 << (v % 64);
                 compact.push(start[v]);
             }
@@ -150,14 +215,15 @@ impl TailIndex {
             longest,
             radius_bits: radius.to_bits(),
             pre2: (pre_f * pre_f * (1.0 + 2f64.powi(-19))) as f32,
-            origin,
-            inv_g,
+            origin: origin.as_vec3a(),
+            inv_g: inv_g as f32,
             dims,
-            dimf: DVec3::new(dims[0] as f64, dims[1] as f64, dims[2] as f64),
+            dimf: Vec3A::new(dims[0] as f32, dims[1] as f32, dims[2] as f32),
             occupied,
             rank,
             start: compact,
             entries,
+            points,
         }
     }
 
@@ -169,40 +235,63 @@ impl TailIndex {
     /// The range of the entries of the voxel holding `local` (none outside the index: no tail
     /// lies within the radius of it), and a prefetch of the first.
     #[cfg(test)]
-    pub(crate) fn lookup(&self, local: DVec3) -> Option<(u32, u32)> {
+    pub(crate) fn lookup(&self, local: Vec3A) -> Option<(u32, u32)> {
         let r = self.lookup_range(local);
         (r.0 < r.1).then_some(r)
     }
 
-    /// The range of the entries of the voxel holding `local`, empty outside the index (no tail
-    /// lies within the radius of it), and a prefetch of the first entry. Without a branch on
-    /// the outcome, which is unpredictable in a query (about half the heads' voxels are empty).
-    #[inline]
-    pub(crate) fn lookup_range(&self, local: DVec3) -> (u32, u32) {
-        let u = (local - self.origin) * self.inv_g;
-        // Also false for NaN.
-        let inside = (u.cmpge(DVec3::ZERO) & u.cmplt(self.dimf)).all();
-        // Clamped to the grid (NaN to 0), so that the voxel read below exists either way.
-        let c = u.max(DVec3::ZERO).min(self.dimf - 1.0);
-        // SAFETY: each coordinate is in [0, dims - 1] and the dimensions are below 2^22
-        // (`MAX_VOXELS`): a plain truncation, one instruction, where `as usize` is a longer
-        // saturating sequence.
-        let [x, y, z] = c.to_array().map(|c| unsafe { c.to_int_unchecked::<u32>() } as usize);
-        let v = (z * self.dims[1] + y) * self.dims[0] + x;
-        let word = self.occupied[v / 64];
-        let hit = inside & ((word >> (v % 64)) & 1 != 0);
-        let below = word & ((1u64 << (v % 64)) - 1);
-        // A miss reads the first list's bounds (`start` has at least two entries), in cache.
-        let k = if hit { (self.rank[v / 64] + below.count_ones()) as usize } else { 0 };
-        let (s, e) = (self.start[k], self.start[k + 1]);
-        self.prefetch_entry(s as usize);
-        if hit { (s, e) } else { (s, s) }
+    /// The range of the entries of the voxel holding `local`, empty outside the index.
+    #[cfg(test)]
+    pub(crate) fn lookup_range(&self, local: Vec3A) -> (u32, u32) {
+        self.range_of(self.voxel(local))
     }
 
-    /// Prefetches the cache lines of the entries of `range` (four entries per line).
+    /// The number of the voxel holding `local`, or of the empty voxel past the grid when
+    /// `local` lies outside it (no tail lies within the radius of it) or is not finite. Without
+    /// a branch, and without a memory read: a query finds every head's voxel first, then
+    /// [`TailIndex::range_of`] every voxel's list, so that many heads' reads are in flight at once.
+    #[inline]
+    pub(crate) fn voxel(&self, local: Vec3A) -> u32 {
+        let u = (local - self.origin) * self.inv_g;
+        // Per coordinate, in the grid; false for NaN.
+        let within = u.cmpge(Vec3A::ZERO) & u.cmplt(self.dimf);
+        // Coordinates outside the grid (NaN included) become 0, so that the conversion below
+        // is defined either way.
+        let c = Vec3A::select(within, u, Vec3A::ZERO);
+        // SAFETY: each coordinate is in [0, dims) and the dimensions are below 2^22
+        // (`MAX_VOXELS`), exact in single precision: a plain truncation, one instruction, where
+        // `as usize` is a longer saturating sequence.
+        let [x, y, z] = c.to_array().map(|c| unsafe { c.to_int_unchecked::<u32>() } as usize);
+        let v = (z * self.dims[1] + y) * self.dims[0] + x;
+        let outside = self.dims[0] * self.dims[1] * self.dims[2];
+        (if within.all() { v } else { outside }) as u32
+    }
+
+    /// The range of the entries of voxel `v` (from [`TailIndex::voxel`]), empty when its list
+    /// is, and a prefetch of the first entry. Without a branch on the outcome, which is
+    /// unpredictable in a query (about half the heads' voxels are empty).
+    #[inline]
+    pub(crate) fn range_of(&self, v: u32) -> (u32, u32) {
+        let v = v as usize;
+        let word = self.occupied[v / 64];
+        let hit = ((word >> (v % 64)) & 1) as usize;
+        let below = word & ((1u64 << (v % 64)) - 1);
+        // A miss reads the first list's bounds (`start` has at least two entries), in cache;
+        // by a mask, not a branch.
+        let k = (self.rank[v / 64] + below.count_ones()) as usize & hit.wrapping_neg();
+        let (s, e) = (self.start[k], self.start[k + 1]);
+        self.prefetch_entry(s as usize);
+        (s, if hit != 0 { e } else { s })
+    }
+
+    /// Prefetches the cache lines of the entries of `range`.
     #[inline]
     pub(crate) fn prefetch(&self, range: (u32, u32)) {
-        for i in (range.0 as usize..range.1 as usize).step_by(4) {
+        let per_line = match self.entries {
+            Entries::Narrow(_) => 32,
+            Entries::Wide(_) => 16,
+        };
+        for i in (range.0 as usize..range.1 as usize).step_by(per_line) {
             self.prefetch_entry(i);
         }
     }
@@ -210,13 +299,23 @@ impl TailIndex {
     /// Prefetches the cache line of entry `i` (`i <= entries.len()`).
     #[inline(always)]
     fn prefetch_entry(&self, i: usize) {
-        debug_assert!(i <= self.entries.len());
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: a prefetch is only a hint: it never faults, whatever the address; the pointer
-        // is an entry of the slice or its end (`i <= len`), so forming it is sound.
-        unsafe {
-            use core::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            _mm_prefetch(self.entries.as_ptr().add(i).cast::<i8>(), _MM_HINT_T0);
+        {
+            let at = match &self.entries {
+                Entries::Narrow(e) => {
+                    debug_assert!(i <= e.len());
+                    e.as_ptr().wrapping_add(i).cast::<i8>()
+                }
+                Entries::Wide(e) => {
+                    debug_assert!(i <= e.len());
+                    e.as_ptr().wrapping_add(i).cast::<i8>()
+                }
+            };
+            // SAFETY: a prefetch is only a hint: it never faults, whatever the address.
+            unsafe {
+                use core::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+                _mm_prefetch(at, _MM_HINT_T0);
+            }
         }
         #[cfg(not(target_arch = "x86_64"))]
         let _ = i;
@@ -226,12 +325,21 @@ impl TailIndex {
     /// `local` into `kept` (in ascending tail order) and returns how many. Without a branch per
     /// entry (about half pass, unpredictably): `kept` must hold the range's length.
     #[inline]
-    pub(crate) fn near(&self, range: (u32, u32), local: DVec3, kept: &mut [u32]) -> usize {
+    pub(crate) fn near(&self, range: (u32, u32), local: Vec3A, kept: &mut [u32]) -> usize {
+        let range = range.0 as usize..range.1 as usize;
+        match &self.entries {
+            Entries::Narrow(e) => self.near_in(&e[range], local, kept),
+            Entries::Wide(e) => self.near_in(&e[range], local, kept),
+        }
+    }
+
+    #[inline(always)]
+    fn near_in<T: Tail>(&self, list: &[T], l: Vec3A, kept: &mut [u32]) -> usize {
         let mut n = 0;
-        let l = local.as_vec3a();
-        for e in &self.entries[range.0 as usize..range.1 as usize] {
-            let d = Vec3A::from_array(e.p) - l;
-            kept[n] = e.tail;
+        for &t in list {
+            let t = t.get();
+            let d = self.points[t as usize] - l;
+            kept[n] = t;
             n += (d.length_squared() <= self.pre2) as usize;
         }
         n
@@ -244,7 +352,11 @@ impl TailIndex {
 
     /// Bytes of memory held.
     pub(crate) fn memory(&self) -> usize {
-        (self.occupied.len() * 2 + self.rank.len() + self.start.len()) * 4 + self.entries.len() * size_of::<Entry>()
+        let entries = match &self.entries {
+            Entries::Narrow(e) => e.len() * 2,
+            Entries::Wide(e) => e.len() * 4,
+        };
+        (self.occupied.len() * 2 + self.rank.len() + self.start.len()) * 4 + entries + self.points.len() * 16
     }
 }
 
@@ -267,7 +379,8 @@ mod tests {
             let pre = r + 1e-9;
             let idx = TailIndex::new(&tails, r, pre);
             assert!(idx.memory() > 0);
-            let g = 1.0 / idx.inv_g;
+            let g = 1.0 / f64::from(idx.inv_g);
+            let origin = idx.origin.as_dvec3();
             let mut checked = 0;
             for k in 0..4000u64 {
                 // Points near tails, some exactly on voxel faces.
@@ -279,10 +392,11 @@ mod tests {
                 ) * r;
                 let mut p = t + off;
                 if k % 3 == 0 {
-                    p = idx.origin + ((p - idx.origin) / g).round() * g;
+                    p = origin + ((p - origin) / g).round() * g;
                 }
                 let mut near = vec![0; idx.longest()];
-                let n = idx.lookup(p).map_or(0, |range| idx.near(range, p, &mut near));
+                let pf = p.as_vec3a();
+                let n = idx.lookup(pf).map_or(0, |range| idx.near(range, pf, &mut near));
                 near.truncate(n);
                 let want: Vec<u32> =
                     (0..tails.len() as u32).filter(|&b| (tails[b as usize] - p).length() <= pre).collect();
@@ -300,16 +414,43 @@ mod tests {
         }
     }
 
+    /// 16-bit and 32-bit entries give the same lists and the same prefilter results.
+    #[test]
+    fn narrow_and_wide_entries_agree() {
+        let tails: Vec<DVec3> = (0..3000)
+            .map(|i| {
+                let (a, b) = (i as f64 * 0.037, i as f64 * 0.011);
+                DVec3::new(0.3 * a.cos() * b.sin(), 0.3 * a.sin() * b.sin(), 0.3 * b.cos())
+            })
+            .collect();
+        let narrow = TailIndex::with_entries(&tails, 0.01, 0.01, true);
+        let wide = TailIndex::with_entries(&tails, 0.01, 0.01, false);
+        assert!(matches!(narrow.entries, Entries::Narrow(_)) && matches!(wide.entries, Entries::Wide(_)));
+        assert!(narrow.memory() < wide.memory());
+        let (mut a, mut b) = (vec![0; narrow.longest()], vec![0; wide.longest()]);
+        let mut found = 0;
+        for k in 0..2000 {
+            let p = (tails[k * 7 % tails.len()] + DVec3::new(0.004, -0.003, 0.002) * ((k % 5) as f64 - 2.0)).as_vec3a();
+            let (ra, rb) = (narrow.lookup_range(p), wide.lookup_range(p));
+            assert_eq!(ra, rb);
+            let (na, nb) = (narrow.near(ra, p, &mut a), wide.near(rb, p, &mut b));
+            assert_eq!(a[..na], b[..nb]);
+            found += na;
+        }
+        assert!(found > 2000, "{found}");
+    }
+
     #[test]
     fn points_outside_or_not_finite_find_nothing() {
         let tails = [DVec3::new(0.1, 0.2, 0.3), DVec3::new(0.12, 0.2, 0.3)];
         let idx = TailIndex::new(&tails, 0.01, 0.01);
         for p in [DVec3::splat(5.0), DVec3::splat(-5.0), DVec3::splat(f64::NAN), DVec3::new(0.1, f64::INFINITY, 0.3)] {
-            assert_eq!(idx.lookup(p), None, "{p}");
+            assert_eq!(idx.lookup(p.as_vec3a()), None, "{p}");
         }
         let mut near = vec![0; idx.longest()];
-        let n = idx.near(idx.lookup(tails[0]).unwrap(), tails[0], &mut near);
+        let t0 = tails[0].as_vec3a();
+        let n = idx.near(idx.lookup(t0).unwrap(), t0, &mut near);
         assert_eq!(near[..n], [0]);
-        assert!(TailIndex::new(&[], 0.01, 0.01).lookup(DVec3::ZERO).is_none());
+        assert!(TailIndex::new(&[], 0.01, 0.01).lookup(Vec3A::ZERO).is_none());
     }
 }
