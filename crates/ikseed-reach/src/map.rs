@@ -624,14 +624,7 @@ impl ReachabilityMap {
                 jn += 1;
             }
         }
-        let mut kept_jobs = 0;
-        for j in 0..jn {
-            let job = ws.jobs[j];
-            let range = index.range_of(job.2.0);
-            ws.jobs[kept_jobs] = (job.0, job.1, range);
-            kept_jobs += (range.0 < range.1) as usize;
-        }
-        let jn = kept_jobs;
+        let jn = locate(&index, &mut ws.jobs[..jn]);
         let r2 = radius * radius;
         ws.kept.resize(index.longest(), 0);
         // Heads in bit-reversed rank order (see above): on the front-grasp benchmark, linear
@@ -668,9 +661,65 @@ impl ReachabilityMap {
     }
 }
 
+/// Replaces each job's voxel by its list's entries and keeps the jobs whose list is not empty,
+/// in order; returns how many. With the processor's population count when it has one (the list
+/// bounds need one per head).
+fn locate(index: &TailIndex, jobs: &mut [(u32, Vec3A, (u32, u32))]) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("popcnt") {
+        /// [`locate_with`], compiled for processors with `popcnt`.
+        #[target_feature(enable = "popcnt")]
+        fn with_popcnt(index: &TailIndex, jobs: &mut [(u32, Vec3A, (u32, u32))]) -> usize {
+            locate_with(index, jobs)
+        }
+        // SAFETY: the processor has `popcnt` (checked just above).
+        return unsafe { with_popcnt(index, jobs) };
+    }
+    locate_with(index, jobs)
+}
+
+#[inline(always)]
+fn locate_with(index: &TailIndex, jobs: &mut [(u32, Vec3A, (u32, u32))]) -> usize {
+    let mut kept = 0;
+    for j in 0..jobs.len() {
+        let (h, local, (v, _)) = jobs[j];
+        let range = index.range_of(v);
+        jobs[kept] = (h, local, range);
+        kept += (range.0 < range.1) as usize;
+    }
+    kept
+}
+
 #[cfg(test)]
 mod tests {
-    use super::index_radius;
+    use super::{Vec3A, index_radius, locate, locate_with};
+    use crate::tail_index::TailIndex;
+    use ikseed_kinematics::glam::DVec3;
+
+    /// The dispatched list lookup (with `popcnt` where the processor has it) keeps the same
+    /// jobs with the same ranges as the portable one, and keeps exactly those with tails.
+    #[test]
+    fn the_list_lookup_is_the_same_with_and_without_popcnt() {
+        let tails: Vec<DVec3> = (0..2000)
+            .map(|i| {
+                let (a, b) = (i as f64 * 0.05, i as f64 * 0.013);
+                DVec3::new(0.3 * a.cos() * b.sin(), 0.3 * a.sin() * b.sin(), 0.3 * b.cos())
+            })
+            .collect();
+        let index = TailIndex::new(&tails, 0.01, 0.01);
+        let jobs: Vec<(u32, Vec3A, (u32, u32))> = (0..3000u32)
+            .map(|h| {
+                let p = tails[(h as usize * 7) % tails.len()] + DVec3::splat(0.0004 * (h % 50) as f64 - 0.01);
+                (h, p.as_vec3a(), (index.voxel(p.as_vec3a()), 0))
+            })
+            .collect();
+        let (mut a, mut b) = (jobs.clone(), jobs.clone());
+        let (na, nb) = (locate(&index, &mut a), locate_with(&index, &mut b));
+        assert_eq!(a[..na], b[..nb]);
+        let want: Vec<u32> = jobs.iter().filter(|j| index.lookup(j.1).is_some()).map(|j| j.0).collect();
+        assert_eq!(a[..na].iter().map(|j| j.0).collect::<Vec<_>>(), want);
+        assert!(na > 100 && na < jobs.len(), "{na}");
+    }
 
     #[test]
     fn index_radii_are_steps_just_above_the_query_radius() {

@@ -270,7 +270,7 @@ impl TailIndex {
     /// The range of the entries of voxel `v` (from [`TailIndex::voxel`]), empty when its list
     /// is, and a prefetch of the first entry. Without a branch on the outcome, which is
     /// unpredictable in a query (about half the heads' voxels are empty).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn range_of(&self, v: u32) -> (u32, u32) {
         let v = v as usize;
         let word = self.occupied[v / 64];
@@ -284,16 +284,12 @@ impl TailIndex {
         (s, if hit != 0 { e } else { s })
     }
 
-    /// Prefetches the cache lines of the entries of `range`.
+    /// Prefetches the cache lines of the entries of `range`: its first and its last (a list
+    /// spans one or two lines but for the longest few).
     #[inline]
     pub(crate) fn prefetch(&self, range: (u32, u32)) {
-        let per_line = match self.entries {
-            Entries::Narrow(_) => 32,
-            Entries::Wide(_) => 16,
-        };
-        for i in (range.0 as usize..range.1 as usize).step_by(per_line) {
-            self.prefetch_entry(i);
-        }
+        self.prefetch_entry(range.0 as usize);
+        self.prefetch_entry(range.1.saturating_sub(1).max(range.0) as usize);
     }
 
     /// Prefetches the cache line of entry `i` (`i <= entries.len()`).
