@@ -32,6 +32,8 @@ pub struct QueryWorkspace {
     jobs: Vec<(u32, Vec3A, (u32, u32))>,
     /// The order in which the jobs are tested.
     order: Vec<u32>,
+    /// The bit-reversal permutation of the last power of two the order was made from.
+    reversed: Vec<u32>,
     /// The tails of one head that pass the prefilter.
     kept: Vec<u32>,
     /// The heads of a block's samples, while its head table is verified.
@@ -459,7 +461,8 @@ impl ReachabilityMap {
             if let Some(i) = list.iter().find(|i| i.radius_bits() == bits) {
                 return Arc::clone(i);
             }
-            let idx = Arc::new(TailIndex::new(self.kin.tables().1, radius, radius + PREFILTER_SLACK));
+            let head_reach = self.head_frames.iter().map(HeadFrame::reach).fold(0.0, f64::max);
+            let idx = Arc::new(TailIndex::new(self.kin.tables().1, radius, radius + PREFILTER_SLACK, head_reach));
             if list.len() == MAX_INDICES {
                 list.remove(0);
             }
@@ -614,13 +617,17 @@ impl ReachabilityMap {
             ws.jobs.resize(heads_n, (0, Vec3A::ZERO, (0, 0)));
         }
         let mut jn = 0;
-        for w in words.0..=words.1 {
-            let mut bits = std::mem::take(&mut ws.bits[w]);
+        let point_f = point.as_vec3a();
+        let grid = index.grid();
+        // Local slices, so that the loop keeps their bounds in registers.
+        let (frames, jobs) = (&self.head_frames[..], &mut ws.jobs[..]);
+        for (w, word) in ws.bits[words.0..=words.1].iter_mut().enumerate() {
+            let mut bits = std::mem::take(word);
             while bits != 0 {
-                let h = w * 64 + bits.trailing_zeros() as usize;
+                let h = (words.0 + w) * 64 + bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                let local = self.head_frames[h].local(point);
-                ws.jobs[jn] = (h as u32, local, (index.voxel(local), 0));
+                let local = frames[h].local(point_f);
+                jobs[jn] = (h as u32, local, (grid.voxel(local), 0));
                 jn += 1;
             }
         }
@@ -630,34 +637,55 @@ impl ReachabilityMap {
         // Heads in bit-reversed rank order (see above): on the front-grasp benchmark, linear
         // order made the seed generator's early-stopping searches 12% slower than the version-1
         // map's spatial order, this order 6-8% faster.
-        let bits_n = jn.next_power_of_two().trailing_zeros();
         let p2 = jn.next_power_of_two();
         if ws.order.len() < p2 {
             ws.order.resize(p2, 0);
         }
+        // The bit-reversal permutation of `0..p2`, kept for the next query of the same size.
+        if ws.reversed.len() != p2 {
+            bit_reversal(p2, &mut ws.reversed);
+        }
         let mut on = 0;
-        for i in 0..p2 {
-            let j = if bits_n == 0 { i } else { i.reverse_bits() >> (usize::BITS - bits_n) };
-            ws.order[on] = j as u32;
-            on += (j < jn) as usize;
+        for &j in &ws.reversed {
+            ws.order[on] = j;
+            on += ((j as usize) < jn) as usize;
         }
         const AHEAD: usize = 6;
+        let (order, jobs, kept) = (&ws.order[..on], &ws.jobs[..jn], &mut ws.kept[..]);
         for m in 0..on {
-            if let Some(&next) = ws.order.get(m + AHEAD).filter(|_| m + AHEAD < on) {
-                index.prefetch(ws.jobs[next as usize].2);
+            if let Some(&next) = order.get(m + AHEAD) {
+                index.prefetch(jobs[next as usize].2);
             }
-            let (h, local, range) = ws.jobs[ws.order[m] as usize];
+            let (h, local, range) = jobs[order[m] as usize];
             let head = &heads[h as usize];
             let base = h as u64 * tail_n;
-            let n = index.near(range, local, &mut ws.kept);
-            for &t in &ws.kept[..n] {
+            let n = index.near(range, local, kept);
+            // Every candidate written into the spare capacity, the next one after it only if
+            // it is within the radius (almost every one the prefilter passes is).
+            out.reserve(n);
+            let spare = &mut out.spare_capacity_mut()[..n];
+            let mut k = 0;
+            for &t in &kept[..n] {
                 let centre = head.transform_point3(tails[t as usize]);
-                if (centre - point).length_squared() <= r2 {
-                    out.push(Candidate { linear: base + t as u64, centre });
-                }
+                spare[k].write(Candidate { linear: base + t as u64, centre });
+                k += ((centre - point).length_squared() <= r2) as usize;
             }
+            // SAFETY: `k <= n` slots of the spare capacity were written just above.
+            unsafe { out.set_len(out.len() + k) };
         }
         Ok(())
+    }
+}
+
+/// The bit-reversal permutation of `0..n` (`n` a power of two) into `out`: entry `i` is `i`
+/// with its `log2 n` bits reversed.
+fn bit_reversal(n: usize, out: &mut Vec<u32>) {
+    debug_assert!(n.is_power_of_two());
+    out.clear();
+    out.push(0);
+    let half = n as u32 / 2;
+    for i in 1..n {
+        out.push((out[i >> 1] >> 1) | if i & 1 == 1 { half } else { 0 });
     }
 }
 
@@ -692,9 +720,21 @@ fn locate_with(index: &TailIndex, jobs: &mut [(u32, Vec3A, (u32, u32))]) -> usiz
 
 #[cfg(test)]
 mod tests {
-    use super::{Vec3A, index_radius, locate, locate_with};
+    use super::{Vec3A, bit_reversal, index_radius, locate, locate_with};
     use crate::tail_index::TailIndex;
     use ikseed_kinematics::glam::DVec3;
+
+    #[test]
+    fn the_bit_reversal_permutation_reverses_the_bits() {
+        let mut out = Vec::new();
+        for bits in 0..13 {
+            let n = 1usize << bits;
+            bit_reversal(n, &mut out);
+            let want: Vec<u32> =
+                (0..n).map(|i| if bits == 0 { 0 } else { (i.reverse_bits() >> (usize::BITS - bits)) as u32 }).collect();
+            assert_eq!(out, want, "{n}");
+        }
+    }
 
     /// The dispatched list lookup (with `popcnt` where the processor has it) keeps the same
     /// jobs with the same ranges as the portable one, and keeps exactly those with tails.
@@ -706,7 +746,7 @@ mod tests {
                 DVec3::new(0.3 * a.cos() * b.sin(), 0.3 * a.sin() * b.sin(), 0.3 * b.cos())
             })
             .collect();
-        let index = TailIndex::new(&tails, 0.01, 0.01);
+        let index = TailIndex::new(&tails, 0.01, 0.01, 0.0);
         let jobs: Vec<(u32, Vec3A, (u32, u32))> = (0..3000u32)
             .map(|h| {
                 let p = tails[(h as usize * 7) % tails.len()] + DVec3::splat(0.0004 * (h % 50) as f64 - 0.01);

@@ -44,25 +44,63 @@ impl Tail for u32 {
     }
 }
 
-/// A head's frame as the lookup uses it: the transpose of its rotation in single precision and
-/// its translation. [`HeadFrame::local`] moves a point into the head's frame within
-/// `2^-20 (|d| + 1e-30)` per coordinate of the exact result (`|d|` the point's distance from the
-/// head's origin), which [`TailIndex::new`]'s slack covers for every tail that matters.
+/// A head's frame as the lookup uses it, in single precision: the transpose of its rotation
+/// and its translation. [`HeadFrame::local`] moves a point into the head's frame within the
+/// rounding [`TailIndex::new`]'s slack covers.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct HeadFrame {
     rt: Mat3A,
-    t: DVec3,
+    t: Vec3A,
 }
 
 impl HeadFrame {
     pub(crate) fn new(head: &DAffine3) -> HeadFrame {
-        HeadFrame { rt: head.matrix3.transpose().as_mat3().into(), t: head.translation }
+        HeadFrame { rt: head.matrix3.transpose().as_mat3().into(), t: head.translation.as_vec3a() }
     }
 
-    /// `head^-1 p`, in single precision.
+    /// `head^-1 p`, in single precision (`p` rounded to it).
     #[inline(always)]
-    pub(crate) fn local(&self, p: DVec3) -> Vec3A {
-        self.rt * (p - self.t).as_vec3a()
+    pub(crate) fn local(&self, p: Vec3A) -> Vec3A {
+        self.rt * (p - self.t)
+    }
+
+    /// The largest magnitude of a coordinate of the translation.
+    pub(crate) fn reach(&self) -> f64 {
+        f64::from(self.t.abs().max_element())
+    }
+}
+
+/// A tail index's voxel grid (see [`TailIndex::grid`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Grid {
+    origin: Vec3A,
+    inv_g: Vec3A,
+    dimf: Vec3A,
+    dx: u32,
+    dxy: u32,
+    outside: u32,
+}
+
+impl Grid {
+    /// The number of the voxel holding `local`, or of the empty voxel past the grid when
+    /// `local` lies outside it (no tail lies within the radius of it) or is not finite. Without
+    /// a branch, and without a memory read: a query finds every head's voxel first, then
+    /// [`TailIndex::range_of`] every voxel's list, so that many heads' reads are in flight at once.
+    #[inline(always)]
+    pub(crate) fn voxel(&self, local: Vec3A) -> u32 {
+        let u = (local - self.origin) * self.inv_g;
+        // Per coordinate, in the grid; false for NaN.
+        let within = u.cmpge(Vec3A::ZERO) & u.cmplt(self.dimf);
+        // Coordinates outside the grid (NaN included) become 0, so that the conversion below
+        // is defined either way.
+        let c = Vec3A::select(within, u, Vec3A::ZERO);
+        // SAFETY: each coordinate is in [0, dims) and the dimensions are below 2^22
+        // (`MAX_VOXELS`), exact in single precision: a plain truncation, one instruction, where
+        // `as u32` is a longer saturating sequence.
+        let [x, y, z] = c.to_array().map(|c| unsafe { c.to_int_unchecked::<u32>() });
+        // Below 2^22 (`MAX_VOXELS`): no overflow.
+        let v = z * self.dxy + y * self.dx + x;
+        if within.all() { v } else { self.outside }
     }
 }
 
@@ -98,13 +136,14 @@ pub(crate) struct TailIndex {
 
 impl TailIndex {
     /// The index of `tails` for queries within `pre` (the query radius plus the slack of the
-    /// head-frame prefilter); `radius` is the query radius it is kept for.
-    pub(crate) fn new(tails: &[DVec3], radius: f64, pre: f64) -> TailIndex {
-        Self::with_entries(tails, radius, pre, tails.len() <= 1 << 16)
+    /// head-frame prefilter) whose points are moved by [`HeadFrame`]s with translations of at
+    /// most `head_reach` per coordinate; `radius` is the query radius it is kept for.
+    pub(crate) fn new(tails: &[DVec3], radius: f64, pre: f64, head_reach: f64) -> TailIndex {
+        Self::with_entries(tails, radius, pre, head_reach, tails.len() <= 1 << 16)
     }
 
     /// [`TailIndex::new`], with 16-bit entries when `narrow` (every tail number must fit).
-    fn with_entries(tails: &[DVec3], radius: f64, pre: f64, narrow: bool) -> TailIndex {
+    fn with_entries(tails: &[DVec3], radius: f64, pre: f64, head_reach: f64, narrow: bool) -> TailIndex {
         let mut lo = DVec3::splat(f64::INFINITY);
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
         for t in tails {
@@ -115,18 +154,20 @@ impl TailIndex {
             (lo, hi) = (DVec3::ZERO, DVec3::ZERO);
         }
         // The lookup and the prefilter run in single precision. Where it matters (a tail within
-        // `pre` of the exact point, so the point within `m + pre` of the head's origin, `m` the
-        // tails' largest magnitude), the point in the head's frame ([`HeadFrame::local`]: the
-        // offset rounded, then a product with a rounded rotation, about eight units of `2^-24`
-        // relative to `|d| <= m + pre` per coordinate) is within `(m + pre) 2^-20` of the
-        // exact one, a tail's point within `m 2^-24`, and the difference and its square add a
-        // few units of `2^-24` relative: the prefilter radius grows by `(m + pre) 2^-16`. The
-        // voxel a point falls in (its offset from the origin, at most `2 (m + reach)`, scaled
-        // in single precision, by the grid's origin and scale rounded to single precision) is
-        // off by less than `(m + reach) 2^-20`: the voxels' lists reach a further
-        // `(m + pre) 2^-16 + 1e-9` m.
+        // `pre` of the exact point, so the point within `m + pre` of the head's origin per
+        // coordinate and within `T + m + pre`, `T = head_reach`, of the arm base's, `m` the
+        // tails' largest coordinate), the point in the head's frame ([`HeadFrame::local`]: the
+        // point and the translation rounded, within `2^-24 (2 T + m + pre)`, their difference
+        // rounded, then a product with a rounded rotation, a few units of `2^-24` relative to
+        // `3 (m + pre)`) is within `(T + m + pre) 2^-19` of the exact one, a tail's point
+        // within `m 2^-24`, and the difference and its square add a few units of `2^-24`
+        // relative: the prefilter radius grows by `(T + m + pre) 2^-16`. The voxel a point
+        // falls in (its offset from the origin, at most `2 (m + reach)`, scaled in single
+        // precision, by the grid's origin and scale rounded to single precision) is off by
+        // less than `(m + reach) 2^-20`: the voxels' lists reach a further
+        // `(T + m + pre) 2^-16 + 1e-9` m.
         let m = lo.abs().max(hi.abs()).max_element();
-        let slack = (m + pre) * 2f64.powi(-16) + 1e-12;
+        let slack = (head_reach + m + pre) * 2f64.powi(-16) + 1e-12;
         let pre_f = pre + slack;
         let reach = pre_f + slack + 1e-9;
         let ext = hi - lo + DVec3::splat(2.0 * reach);
@@ -247,24 +288,24 @@ impl TailIndex {
     }
 
     /// The number of the voxel holding `local`, or of the empty voxel past the grid when
-    /// `local` lies outside it (no tail lies within the radius of it) or is not finite. Without
-    /// a branch, and without a memory read: a query finds every head's voxel first, then
-    /// [`TailIndex::range_of`] every voxel's list, so that many heads' reads are in flight at once.
-    #[inline]
+    /// `local` lies outside it (no tail lies within the radius of it) or is not finite.
+    #[cfg(test)]
     pub(crate) fn voxel(&self, local: Vec3A) -> u32 {
-        let u = (local - self.origin) * self.inv_g;
-        // Per coordinate, in the grid; false for NaN.
-        let within = u.cmpge(Vec3A::ZERO) & u.cmplt(self.dimf);
-        // Coordinates outside the grid (NaN included) become 0, so that the conversion below
-        // is defined either way.
-        let c = Vec3A::select(within, u, Vec3A::ZERO);
-        // SAFETY: each coordinate is in [0, dims) and the dimensions are below 2^22
-        // (`MAX_VOXELS`), exact in single precision: a plain truncation, one instruction, where
-        // `as usize` is a longer saturating sequence.
-        let [x, y, z] = c.to_array().map(|c| unsafe { c.to_int_unchecked::<u32>() } as usize);
-        let v = (z * self.dims[1] + y) * self.dims[0] + x;
-        let outside = self.dims[0] * self.dims[1] * self.dims[2];
-        (if within.all() { v } else { outside }) as u32
+        self.grid().voxel(local)
+    }
+
+    /// The voxel grid, by value: a query copies it once, so that its loop over the heads keeps
+    /// it in registers.
+    #[inline]
+    pub(crate) fn grid(&self) -> Grid {
+        Grid {
+            origin: self.origin,
+            inv_g: Vec3A::splat(self.inv_g),
+            dimf: self.dimf,
+            dx: self.dims[0] as u32,
+            dxy: (self.dims[0] * self.dims[1]) as u32,
+            outside: (self.dims[0] * self.dims[1] * self.dims[2]) as u32,
+        }
     }
 
     /// The range of the entries of voxel `v` (from [`TailIndex::voxel`]), empty when its list
@@ -331,12 +372,18 @@ impl TailIndex {
 
     #[inline(always)]
     fn near_in<T: Tail>(&self, list: &[T], l: Vec3A, kept: &mut [u32]) -> usize {
+        // One check here instead of one per entry below.
+        let kept = &mut kept[..list.len()];
         let mut n = 0;
         for &t in list {
             let t = t.get();
-            let d = self.points[t as usize] - l;
-            kept[n] = t;
-            n += (d.length_squared() <= self.pre2) as usize;
+            debug_assert!((t as usize) < self.points.len() && n < kept.len());
+            // SAFETY: every entry is the number of a tail, below `points.len()` (`new` lists
+            // only tails `0..tails.len()` and `points` has one point per tail); `n` counts
+            // the entries passed so far, so `n < list.len() = kept.len()`.
+            let (p, slot) = unsafe { (self.points.get_unchecked(t as usize), kept.get_unchecked_mut(n)) };
+            *slot = t;
+            n += ((*p - l).length_squared() <= self.pre2) as usize;
         }
         n
     }
@@ -373,7 +420,7 @@ mod tests {
         }
         for r in [0.0, 0.004, 0.01, 0.05, 2.0] {
             let pre = r + 1e-9;
-            let idx = TailIndex::new(&tails, r, pre);
+            let idx = TailIndex::new(&tails, r, pre, 0.0);
             assert!(idx.memory() > 0);
             let g = 1.0 / f64::from(idx.inv_g);
             let origin = idx.origin.as_dvec3();
@@ -419,8 +466,8 @@ mod tests {
                 DVec3::new(0.3 * a.cos() * b.sin(), 0.3 * a.sin() * b.sin(), 0.3 * b.cos())
             })
             .collect();
-        let narrow = TailIndex::with_entries(&tails, 0.01, 0.01, true);
-        let wide = TailIndex::with_entries(&tails, 0.01, 0.01, false);
+        let narrow = TailIndex::with_entries(&tails, 0.01, 0.01, 0.0, true);
+        let wide = TailIndex::with_entries(&tails, 0.01, 0.01, 0.0, false);
         assert!(matches!(narrow.entries, Entries::Narrow(_)) && matches!(wide.entries, Entries::Wide(_)));
         assert!(narrow.memory() < wide.memory());
         let (mut a, mut b) = (vec![0; narrow.longest()], vec![0; wide.longest()]);
@@ -439,7 +486,7 @@ mod tests {
     #[test]
     fn points_outside_or_not_finite_find_nothing() {
         let tails = [DVec3::new(0.1, 0.2, 0.3), DVec3::new(0.12, 0.2, 0.3)];
-        let idx = TailIndex::new(&tails, 0.01, 0.01);
+        let idx = TailIndex::new(&tails, 0.01, 0.01, 0.0);
         for p in [DVec3::splat(5.0), DVec3::splat(-5.0), DVec3::splat(f64::NAN), DVec3::new(0.1, f64::INFINITY, 0.3)] {
             assert_eq!(idx.lookup(p.as_vec3a()), None, "{p}");
         }
@@ -447,6 +494,6 @@ mod tests {
         let t0 = tails[0].as_vec3a();
         let n = idx.near(idx.lookup(t0).unwrap(), t0, &mut near);
         assert_eq!(near[..n], [0]);
-        assert!(TailIndex::new(&[], 0.01, 0.01).lookup(Vec3A::ZERO).is_none());
+        assert!(TailIndex::new(&[], 0.01, 0.01, 0.0).lookup(Vec3A::ZERO).is_none());
     }
 }
