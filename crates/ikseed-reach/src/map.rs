@@ -79,9 +79,9 @@ const BOX_SLACK: f64 = 1e-9;
 /// arm-sized coordinates (~1e-15 m), far below any radius of interest.
 const PREFILTER_SLACK: f64 = 1e-9;
 
-/// The largest radius and point coordinate a query accepts (m); beyond it (where squared
-/// distances would overflow) a query gives no samples.
-const MAX_INPUT: f64 = 1e100;
+/// The largest radius and point coordinate a query accepts (m); beyond it a query gives no
+/// samples. Far below the single-precision range (3.4e38) its lookup runs in.
+const MAX_INPUT: f64 = 1e30;
 
 /// One cell of the directory, as [`ReachabilityMap::cells`] lists it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -522,7 +522,7 @@ impl ReachabilityMap {
     /// needs it, for the radius rounded up to a step of `1 cm * 2^(k/4)`, and kept: eight at
     /// most); filters by the exact distance of each sample's recomputed
     /// centre (the expression the builder used), so the result equals a brute-force scan. A
-    /// point or radius that is not finite, a negative radius, or values beyond 1e100 m give no
+    /// point or radius that is not finite, a negative radius, or values beyond 1e30 m give no
     /// samples. Allocates nothing once `ws` and `out` have grown (and the radius's index is
     /// built). Errors only for a damaged cell block.
     pub fn query(

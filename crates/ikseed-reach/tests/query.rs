@@ -90,11 +90,16 @@ fn queries_at_cell_corners_and_edge_cases() {
         (centre, f64::INFINITY),
         (centre, -1.0),
         (DVec3::splat(1e300), 1e300),
+        (DVec3::new(2e30, 0.0, 0.0), 1e31),
     ] {
         assert!(query(&map, x, r).is_empty(), "{x} {r}");
     }
-    // A huge radius finds every sample.
+    // A huge radius finds every sample, from near or far (up to 1e30 m: the lookup runs in
+    // single precision).
     assert_eq!(query(&map, centre, 10.0).len() as u64, map.num_samples());
+    for (x, r) in [(DVec3::new(1e20, -3e19, 5.0), 2e20), (DVec3::new(-7e29, 1e29, 0.0), 1e30)] {
+        assert_eq!(query(&map, x, r).len() as u64, map.num_samples(), "{x} {r}");
+    }
 }
 
 #[test]
