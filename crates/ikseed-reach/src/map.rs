@@ -722,6 +722,7 @@ fn locate_with(index: &TailIndex, jobs: &mut [(u32, Vec3A, (u32, u32))]) -> usiz
 mod tests {
     use super::{Vec3A, bit_reversal, index_radius, locate, locate_with};
     use crate::tail_index::TailIndex;
+    use crate::tail_index::tests::spiral;
     use ikseed_kinematics::glam::DVec3;
 
     #[test]
@@ -740,12 +741,7 @@ mod tests {
     /// jobs with the same ranges as the portable one, and keeps exactly those with tails.
     #[test]
     fn the_list_lookup_is_the_same_with_and_without_popcnt() {
-        let tails: Vec<DVec3> = (0..2000)
-            .map(|i| {
-                let (a, b) = (i as f64 * 0.05, i as f64 * 0.013);
-                DVec3::new(0.3 * a.cos() * b.sin(), 0.3 * a.sin() * b.sin(), 0.3 * b.cos())
-            })
-            .collect();
+        let tails = spiral(2000, 0.05, 0.013);
         let index = TailIndex::new(&tails, 0.01, 0.01, 0.0);
         let jobs: Vec<(u32, Vec3A, (u32, u32))> = (0..3000u32)
             .map(|h| {

@@ -404,7 +404,7 @@ impl TailIndex {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// Every tail within the radius of a point is in the list of the point's voxel, for points
@@ -457,15 +457,21 @@ mod tests {
         }
     }
 
+    /// `n` points of a spiral on a sphere of 0.3 m, `a` and `b` its steps in azimuth and polar
+    /// angle (rad): tails spread like an arm's.
+    pub(crate) fn spiral(n: usize, a: f64, b: f64) -> Vec<DVec3> {
+        (0..n)
+            .map(|i| {
+                let (a, b) = (i as f64 * a, i as f64 * b);
+                DVec3::new(0.3 * a.cos() * b.sin(), 0.3 * a.sin() * b.sin(), 0.3 * b.cos())
+            })
+            .collect()
+    }
+
     /// 16-bit and 32-bit entries give the same lists and the same prefilter results.
     #[test]
     fn narrow_and_wide_entries_agree() {
-        let tails: Vec<DVec3> = (0..3000)
-            .map(|i| {
-                let (a, b) = (i as f64 * 0.037, i as f64 * 0.011);
-                DVec3::new(0.3 * a.cos() * b.sin(), 0.3 * a.sin() * b.sin(), 0.3 * b.cos())
-            })
-            .collect();
+        let tails = spiral(3000, 0.037, 0.011);
         let narrow = TailIndex::with_entries(&tails, 0.01, 0.01, 0.0, true);
         let wide = TailIndex::with_entries(&tails, 0.01, 0.01, 0.0, false);
         assert!(matches!(narrow.entries, Entries::Narrow(_)) && matches!(wide.entries, Entries::Wide(_)));
