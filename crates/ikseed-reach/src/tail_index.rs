@@ -115,10 +115,7 @@ pub(crate) struct TailIndex {
     /// The grid in the lookup's single precision: voxel `(x, y, z)` is the one `origin +
     /// (x, y, z) / inv_g` falls in (the lists were built on the same grid in double precision;
     /// the slack covers the difference).
-    origin: Vec3A,
-    inv_g: f32,
-    dims: [usize; 3],
-    dimf: Vec3A,
+    grid: Grid,
     /// One bit per voxel, set when its list is not empty; `rank[w]`: the set bits before word
     /// `w`. A query's voxel is tested here (a few hundred kilobytes, which stay in cache) before
     /// any list is read.
@@ -256,10 +253,14 @@ impl TailIndex {
             longest,
             radius_bits: radius.to_bits(),
             pre2: (pre_f * pre_f * (1.0 + 2f64.powi(-19))) as f32,
-            origin: origin.as_vec3a(),
-            inv_g: inv_g as f32,
-            dims,
-            dimf: Vec3A::new(dims[0] as f32, dims[1] as f32, dims[2] as f32),
+            grid: Grid {
+                origin: origin.as_vec3a(),
+                inv_g: Vec3A::splat(inv_g as f32),
+                dimf: Vec3A::new(dims[0] as f32, dims[1] as f32, dims[2] as f32),
+                dx: dims[0] as u32,
+                dxy: (dims[0] * dims[1]) as u32,
+                outside: n as u32,
+            },
             occupied,
             rank,
             start: compact,
@@ -298,14 +299,7 @@ impl TailIndex {
     /// it in registers.
     #[inline]
     pub(crate) fn grid(&self) -> Grid {
-        Grid {
-            origin: self.origin,
-            inv_g: Vec3A::splat(self.inv_g),
-            dimf: self.dimf,
-            dx: self.dims[0] as u32,
-            dxy: (self.dims[0] * self.dims[1]) as u32,
-            outside: (self.dims[0] * self.dims[1] * self.dims[2]) as u32,
-        }
+        self.grid
     }
 
     /// The range of the entries of voxel `v` (from [`TailIndex::voxel`]), empty when its list
@@ -422,8 +416,8 @@ pub(crate) mod tests {
             let pre = r + 1e-9;
             let idx = TailIndex::new(&tails, r, pre, 0.0);
             assert!(idx.memory() > 0);
-            let g = 1.0 / f64::from(idx.inv_g);
-            let origin = idx.origin.as_dvec3();
+            let g = 1.0 / f64::from(idx.grid.inv_g.x);
+            let origin = idx.grid.origin.as_dvec3();
             let mut checked = 0;
             for k in 0..4000u64 {
                 // Points near tails, some exactly on voxel faces.

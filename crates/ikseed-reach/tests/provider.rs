@@ -31,6 +31,19 @@ fn target(model: &Model, q: &mut [f64]) -> DAffine3 {
     Chain::from_names(model, "body_link", "r_hand_link").unwrap().fk(q)
 }
 
+/// The 8-degree provider, the mid configuration (wrist pitch 0), its hand pose, and the
+/// candidates within 4 cm of it (in the workspace and the states, and how many).
+type Listed = (ArmInitialGuessProvider, Vec<f64>, DAffine3, ProviderWorkspace, ArmStates, usize);
+fn mid_candidates() -> Listed {
+    let model = common::model();
+    let p = provider(8.0);
+    let mut q = model.mid_configuration();
+    let hand = target(model, &mut q);
+    let (mut ws, mut all) = (ProviderWorkspace::new(), ArmStates::new());
+    let n = p.candidates(&hand, 0.04, &mut ws, &mut all).unwrap();
+    (p, q, hand, ws, all, n)
+}
+
 fn check_round_trip(p: &ArmInitialGuessProvider, q: &[f64], radius: f64) -> Result<ArmStates, TestCaseError> {
     let model = common::model();
     let mut q = q.to_vec();
@@ -129,12 +142,7 @@ fn the_left_arm_rejects_the_right_arms_map() {
 
 #[test]
 fn lazy_listing_matches_the_full_list_and_stops_early() {
-    let model = common::model();
-    let p = provider(8.0);
-    let mut q = model.mid_configuration();
-    let hand = target(model, &mut q);
-    let (mut ws, mut all) = (ProviderWorkspace::new(), ArmStates::new());
-    let n = p.candidates(&hand, 0.04, &mut ws, &mut all).unwrap();
+    let (p, _, hand, mut ws, all, n) = mid_candidates();
     assert!(n > 2, "{n} candidates");
     let samples = p.query(&hand, 0.04, &mut ws).unwrap();
     assert_eq!(samples, ws.samples().len());
@@ -161,11 +169,7 @@ fn lazy_listing_matches_the_full_list_and_stops_early() {
 #[test]
 fn filtered_listing_keeps_the_chosen_samples_in_order() {
     let model = common::model();
-    let p = provider(8.0);
-    let mut q = model.mid_configuration();
-    let hand = target(model, &mut q);
-    let (mut ws, mut all) = (ProviderWorkspace::new(), ArmStates::new());
-    p.candidates(&hand, 0.04, &mut ws, &mut all).unwrap();
+    let (p, q, hand, ws, all, _) = mid_candidates();
     let samples: Vec<u64> = ws.samples().iter().map(|c| c.linear).collect();
     let per_sample = |linear: u64| {
         let mut out = Vec::new();
