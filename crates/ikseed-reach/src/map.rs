@@ -4,21 +4,22 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU8, AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock, PoisonError, RwLock};
 
-use ikseed_kinematics::glam::{DAffine3, DVec3, Vec3A};
+use ikseed_kinematics::glam::{DAffine3, DVec3};
 
 use crate::block::{BlockFault, for_each_head, for_each_run, head_table, stream_ranges};
 use crate::error::{MapError, Section};
 use crate::format::{DIR_ENTRY, DirEntry, FIXED_HEADER, MapHeader, cell_key, key_cell};
 use crate::grid::CentreKinematics;
-use crate::tail_index::{HeadFrame, TailIndex};
+use crate::tail_index::{HeadBlock, HeadFrame, TailIndex};
 
-/// A sample found by a query: its linear grid index and its wrist centre (arm-base frame).
+/// A sample found by a query: its linear grid index. Its wrist centre (arm-base frame) is
+/// [`CentreKinematics::centre`] of it, its joint values [`ReachabilityMap::joint_values`]: a
+/// query computes neither for the samples it finds (a caller that stops early pays only for
+/// those it looks at).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Candidate {
     /// The linear index of the sample (see [`crate::grid`]).
     pub linear: u64,
-    /// The sample's wrist centre, recomputed exactly from its joint values.
-    pub centre: DVec3,
 }
 
 /// Per-thread scratch space of [`ReachabilityMap::query`]; reuse it so queries allocate nothing.
@@ -28,13 +29,14 @@ pub struct QueryWorkspace {
     /// One bit per head of the map: the heads the visited cells' head tables name (all clear
     /// between queries).
     bits: Vec<u64>,
-    /// The heads to test: head, the query point in its frame, its voxel's entries.
-    jobs: Vec<(u32, Vec3A, (u32, u32))>,
+    /// The heads to test: head and the voxel of the query point in its frame, then head and
+    /// the range of the voxel's entries.
+    jobs: Vec<Job>,
     /// The order in which the jobs are tested.
     order: Vec<u32>,
-    /// The bit-reversal permutation of the last power of two the order was made from.
+    /// The bit-reversal permutation of the largest power of two an order was made from.
     reversed: Vec<u32>,
-    /// The tails of one head that pass the prefilter.
+    /// The tails of one head that pass the prefilter, each with its mark (see `TailIndex::near`).
     kept: Vec<u32>,
     /// The heads of a block's samples, while its head table is verified.
     heads: Vec<u64>,
@@ -110,8 +112,9 @@ pub struct ReachabilityMap {
     /// the head indices, from word `.0` on (memory only; a query ORs it into its own).
     head_bits: Vec<OnceLock<(usize, Box<[u64]>)>>,
     kin: CentreKinematics,
-    /// The head table's frames in the lookup's single precision.
+    /// The head table's frames in the lookup's single precision, one by one and four by four.
     head_frames: Vec<HeadFrame>,
+    head_blocks: Vec<HeadBlock>,
     cell_lo: [i64; 3],
     cell_hi: [i64; 3],
     /// Distinguishes this map from every other in a [`QueryWorkspace`]'s cached tail index.
@@ -255,7 +258,8 @@ impl ReachabilityMap {
         let keys = entries.iter().map(|e| e.key).collect();
         let state = (0..entries.len()).map(|_| AtomicU8::new(UNCHECKED)).collect();
         let head_bits = (0..entries.len()).map(|_| OnceLock::new()).collect();
-        let head_frames = kin.tables().0.iter().map(HeadFrame::new).collect();
+        let head_frames: Vec<HeadFrame> = kin.tables().0.iter().map(HeadFrame::new).collect();
+        let head_blocks = HeadBlock::blocks(&head_frames);
         Ok(ReachabilityMap {
             storage,
             path: None,
@@ -266,6 +270,7 @@ impl ReachabilityMap {
             head_bits,
             kin,
             head_frames,
+            head_blocks,
             cell_lo,
             cell_hi,
             id: NEXT_MAP_ID.fetch_add(1, Ordering::Relaxed),
@@ -516,15 +521,17 @@ impl ReachabilityMap {
     /// into `out` (cleared first), each once, in a deterministic order: head by head, the heads
     /// in the bit-reversed order of their rank (so that consecutive samples come from distant
     /// heads: a caller that stops at the first good sample finds one sooner than in linear order,
-    /// which visits one extreme of the first joints first), each head's tails ascending. Visits every cell the sphere
-    /// touches and reads its head table; for each head named, moves the point into the head's
-    /// frame and looks up the tails near it in a tail index (built, on the first query that
-    /// needs it, for the radius rounded up to a step of `1 cm * 2^(k/4)`, and kept: eight at
-    /// most); filters by the exact distance of each sample's recomputed
-    /// centre (the expression the builder used), so the result equals a brute-force scan. A
-    /// point or radius that is not finite, a negative radius, or values beyond 1e30 m give no
-    /// samples. Allocates nothing once `ws` and `out` have grown (and the radius's index is
-    /// built). Errors only for a damaged cell block.
+    /// which visits one extreme of the first joints first), each head's tails ascending. Visits
+    /// every cell the sphere touches and reads its head table; for each head named, moves the
+    /// point into the head's frame and looks up the tails near it in a tail index (built, on the
+    /// first query that needs it, for the radius rounded up to a step of `1 cm * 2^(k/4)`, and
+    /// kept: eight at most). A single-precision prefilter keeps the tails that may be within the
+    /// radius and marks those that surely are (all but the few within some 10 um of the sphere);
+    /// the others are decided by the exact distance of the sample's centre as the builder
+    /// computes it ([`CentreKinematics::centre`], the same to the last bit), so the result equals
+    /// a brute-force scan. A point or radius that is not finite, a negative radius, or values
+    /// beyond 1e30 m give no samples. Allocates nothing once `ws` and `out` have grown (and the
+    /// radius's index is built). Errors only for a damaged cell block.
     pub fn query(
         &self,
         point: DVec3,
@@ -609,30 +616,43 @@ impl ReachabilityMap {
         let index = self.tail_index(radius, ws);
         let (heads, tails) = self.kin.tables();
         let tail_n = self.kin.tail_count();
-        // First every head's voxel (single precision, no memory read but the head's frame),
-        // then every voxel's list bounds (independent loads, each list's first entry
-        // prefetched), then the tests, so that the memory reads of many heads overlap.
-        // Every head gets a slot, kept when its voxel's list is not empty (no branch on that).
-        if ws.jobs.len() < heads_n {
-            ws.jobs.resize(heads_n, (0, Vec3A::ZERO, (0, 0)));
+        // First every marked head's voxel (single precision, four heads at a time, no memory
+        // read but the heads' frames), then every voxel's list bounds (independent loads, each
+        // list's first entry prefetched), then the tests, so that the memory reads of many heads
+        // overlap. Every lane of a block with a marked head is written, the next slot after it
+        // only if its head is marked, and a head is kept when its voxel's list is not empty (no
+        // branch on either).
+        if ws.jobs.len() < heads_n + 4 {
+            ws.jobs.resize(heads_n + 4, Job::default());
         }
         let mut jn = 0;
         let point_f = point.as_vec3a();
         let grid = index.grid();
         // Local slices, so that the loop keeps their bounds in registers.
-        let (frames, jobs) = (&self.head_frames[..], &mut ws.jobs[..]);
+        let (blocks, jobs) = (&self.head_blocks[..], &mut ws.jobs[..]);
         for (w, word) in ws.bits[words.0..=words.1].iter_mut().enumerate() {
             let mut bits = std::mem::take(word);
             while bits != 0 {
-                let h = (words.0 + w) * 64 + bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                let local = frames[h].local(point_f);
-                jobs[jn] = (h as u32, local, (grid.voxel(local), 0));
-                jn += 1;
+                // The lowest block of four heads with a marked one.
+                let q = bits.trailing_zeros() / 4;
+                let lanes = (bits >> (4 * q)) as u32 & 15;
+                bits &= !(15 << (4 * q));
+                let b = (words.0 + w) * 16 + q as usize;
+                let voxels = blocks[b].voxels(point_f, &grid);
+                // `jn` counts the marked heads so far, at most `heads_n`, so `jn + 3` is a slot;
+                // `c <= lane < 4` counts this block's.
+                let slots = &mut jobs[jn..jn + 4];
+                let mut c = 0;
+                for lane in 0..4 {
+                    slots[c & 3] = Job { head: (4 * b + lane) as u32, start: voxels[lane], end: 0 };
+                    c += (lanes >> lane) as usize & 1;
+                }
+                jn += c;
             }
         }
         let jn = locate(&index, &mut ws.jobs[..jn]);
         let r2 = radius * radius;
+        let sure2 = index.sure2(radius);
         ws.kept.resize(index.longest(), 0);
         // Heads in bit-reversed rank order (see above): on the front-grasp benchmark, linear
         // order made the seed generator's early-stopping searches 12% slower than the version-1
@@ -641,34 +661,50 @@ impl ReachabilityMap {
         if ws.order.len() < p2 {
             ws.order.resize(p2, 0);
         }
-        // The bit-reversal permutation of `0..p2`, kept for the next query of the same size.
-        if ws.reversed.len() != p2 {
+        // The bit-reversal permutation of `0..p2` from that of the largest power of two so far
+        // (kept in the workspace): the `log2 p2` low bits of `i`, reversed, are the high bits of
+        // `i` reversed in more bits.
+        if ws.reversed.len() < p2 {
             bit_reversal(p2, &mut ws.reversed);
         }
+        let shift = (ws.reversed.len() / p2).trailing_zeros();
         let mut on = 0;
-        for &j in &ws.reversed {
+        for &j in &ws.reversed[..p2] {
+            let j = j >> shift;
             ws.order[on] = j;
             on += ((j as usize) < jn) as usize;
         }
         const AHEAD: usize = 6;
         let (order, jobs, kept) = (&ws.order[..on], &ws.jobs[..jn], &mut ws.kept[..]);
+        let frames = &self.head_frames[..];
         for m in 0..on {
             if let Some(&next) = order.get(m + AHEAD) {
-                index.prefetch(jobs[next as usize].2);
+                let j = jobs[next as usize];
+                index.prefetch((j.start, j.end));
             }
-            let (h, local, range) = jobs[order[m] as usize];
-            let head = &heads[h as usize];
-            let base = h as u64 * tail_n;
-            let n = index.near(range, local, kept);
+            let Job { head: h, start, end } = jobs[order[m] as usize];
+            let (local, range) = (frames[h as usize].local(point_f), (start, end));
+            let n = index.near(range, local, sure2, kept);
             // Every candidate written into the spare capacity, the next one after it only if
-            // it is within the radius (almost every one the prefilter passes is).
+            // its sample is within the radius: surely by the prefilter (almost every one), else
+            // by the exact test, with the wrist centre as the builder computes it.
             out.reserve(n);
             let spare = &mut out.spare_capacity_mut()[..n];
+            let base = h as u64 * tail_n;
             let mut k = 0;
-            for &t in &kept[..n] {
-                let centre = head.transform_point3(tails[t as usize]);
-                spare[k].write(Candidate { linear: base + t as u64, centre });
-                k += ((centre - point).length_squared() <= r2) as usize;
+            for &e in &kept[..n] {
+                let t = e >> 1;
+                debug_assert!((t as usize) < tails.len() && k < spare.len());
+                // SAFETY: `k` counts the candidates kept so far, at most the number tested
+                // before this one, so `k < n = spare.len()`.
+                unsafe { spare.get_unchecked_mut(k) }.write(Candidate { linear: base + t as u64 });
+                let inside = e & 1 == 1 || {
+                    // The index was built from this map's tail table (`tail_index`): its
+                    // entries are tail numbers.
+                    let centre = heads[h as usize].transform_point3(tails[t as usize]);
+                    (centre - point).length_squared() <= r2
+                };
+                k += inside as usize;
             }
             // SAFETY: `k <= n` slots of the spare capacity were written just above.
             unsafe { out.set_len(out.len() + k) };
@@ -689,15 +725,24 @@ fn bit_reversal(n: usize, out: &mut Vec<u32>) {
     }
 }
 
+/// A head to test: its number and the voxel of the query point in its frame (`start`), then,
+/// after [`locate`], the range of the voxel's list, `start..end`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Job {
+    head: u32,
+    start: u32,
+    end: u32,
+}
+
 /// Replaces each job's voxel by its list's entries and keeps the jobs whose list is not empty,
 /// in order; returns how many. With the processor's population count when it has one (the list
 /// bounds need one per head).
-fn locate(index: &TailIndex, jobs: &mut [(u32, Vec3A, (u32, u32))]) -> usize {
+fn locate(index: &TailIndex, jobs: &mut [Job]) -> usize {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("popcnt") {
         /// [`locate_with`], compiled for processors with `popcnt`.
         #[target_feature(enable = "popcnt")]
-        fn with_popcnt(index: &TailIndex, jobs: &mut [(u32, Vec3A, (u32, u32))]) -> usize {
+        fn with_popcnt(index: &TailIndex, jobs: &mut [Job]) -> usize {
             locate_with(index, jobs)
         }
         // SAFETY: the processor has `popcnt` (checked just above).
@@ -707,20 +752,20 @@ fn locate(index: &TailIndex, jobs: &mut [(u32, Vec3A, (u32, u32))]) -> usize {
 }
 
 #[inline(always)]
-fn locate_with(index: &TailIndex, jobs: &mut [(u32, Vec3A, (u32, u32))]) -> usize {
+fn locate_with(index: &TailIndex, jobs: &mut [Job]) -> usize {
     let mut kept = 0;
     for j in 0..jobs.len() {
-        let (h, local, (v, _)) = jobs[j];
-        let range = index.range_of(v);
-        jobs[kept] = (h, local, range);
-        kept += (range.0 < range.1) as usize;
+        let Job { head, start: v, .. } = jobs[j];
+        let (start, end) = index.range_of(v);
+        jobs[kept] = Job { head, start, end };
+        kept += (start < end) as usize;
     }
     kept
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{Vec3A, bit_reversal, index_radius, locate, locate_with};
+    use super::{Job, bit_reversal, index_radius, locate, locate_with};
     use crate::tail_index::TailIndex;
     use crate::tail_index::tests::spiral;
     use ikseed_kinematics::glam::DVec3;
@@ -734,6 +779,10 @@ mod tests {
             let want: Vec<u32> =
                 (0..n).map(|i| if bits == 0 { 0 } else { (i.reverse_bits() >> (usize::BITS - bits)) as u32 }).collect();
             assert_eq!(out, want, "{n}");
+            // The query's order for `n` from a larger table, shifted (see `query`).
+            let mut larger = Vec::new();
+            bit_reversal(n << 3, &mut larger);
+            assert_eq!(larger[..n].iter().map(|j| j >> 3).collect::<Vec<_>>(), want, "{n} from {}", n << 3);
         }
     }
 
@@ -743,17 +792,17 @@ mod tests {
     fn the_list_lookup_is_the_same_with_and_without_popcnt() {
         let tails = spiral(2000, 0.05, 0.013);
         let index = TailIndex::new(&tails, 0.01, 0.01, 0.0);
-        let jobs: Vec<(u32, Vec3A, (u32, u32))> = (0..3000u32)
-            .map(|h| {
-                let p = tails[(h as usize * 7) % tails.len()] + DVec3::splat(0.0004 * (h % 50) as f64 - 0.01);
-                (h, p.as_vec3a(), (index.voxel(p.as_vec3a()), 0))
-            })
+        let points: Vec<_> = (0..3000u32)
+            .map(|h| (tails[(h as usize * 7) % tails.len()] + DVec3::splat(0.0004 * (h % 50) as f64 - 0.01)).as_vec3a())
             .collect();
+        let jobs: Vec<Job> =
+            points.iter().enumerate().map(|(h, &p)| Job { head: h as u32, start: index.voxel(p), end: 0 }).collect();
         let (mut a, mut b) = (jobs.clone(), jobs.clone());
         let (na, nb) = (locate(&index, &mut a), locate_with(&index, &mut b));
         assert_eq!(a[..na], b[..nb]);
-        let want: Vec<u32> = jobs.iter().filter(|j| index.lookup(j.1).is_some()).map(|j| j.0).collect();
-        assert_eq!(a[..na].iter().map(|j| j.0).collect::<Vec<_>>(), want);
+        let want: Vec<(u32, (u32, u32))> =
+            (0..jobs.len() as u32).filter_map(|h| index.lookup(points[h as usize]).map(|range| (h, range))).collect();
+        assert_eq!(a[..na].iter().map(|j| (j.head, (j.start, j.end))).collect::<Vec<_>>(), want);
         assert!(na > 100 && na < jobs.len(), "{na}");
     }
 

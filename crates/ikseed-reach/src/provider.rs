@@ -287,7 +287,7 @@ impl ArmInitialGuessProvider {
                 values: &state[..n],
                 frames: &frames[..n],
                 lower: &lower,
-                centre: hit.centre,
+                centre: kinematics.centre(hit.linear),
                 linear: hit.linear,
             };
             if keep(&view) && self.solve_sample(&lower, hand, &mut state, &mut seen, &mut f).is_break() {

@@ -10,7 +10,7 @@
 //! one list. The index depends only on the tail table and the radius, so a map builds it the
 //! first time a radius is queried and keeps it.
 
-use ikseed_kinematics::glam::{DAffine3, DVec3, Mat3A, Vec3A};
+use ikseed_kinematics::glam::{DAffine3, DVec3, Mat3A, Vec3A, Vec4};
 
 /// The most voxels and (estimated) list entries an index may have; beyond, its voxels grow.
 const MAX_VOXELS: f64 = (1u64 << 22) as f64;
@@ -70,23 +70,110 @@ impl HeadFrame {
     }
 }
 
+/// Four heads' frames, lane by lane: [`HeadBlock::voxels`] moves a point into the four frames
+/// and finds its four voxels at once, with the arithmetic of [`HeadFrame::local`] and
+/// [`Grid::voxel`] in each lane, so with the same results.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct HeadBlock {
+    /// `m[3 i + j]`: row `i`, column `j` of each head's `rt`.
+    m: [Vec4; 9],
+    t: [Vec4; 3],
+}
+
+impl HeadBlock {
+    /// The blocks of `frames`, four by four; the lanes past the last frame hold the identity.
+    pub(crate) fn blocks(frames: &[HeadFrame]) -> Vec<HeadBlock> {
+        let identity = HeadFrame { rt: Mat3A::IDENTITY, t: Vec3A::ZERO };
+        frames
+            .chunks(4)
+            .map(|c| {
+                let f = |k: usize| c.get(k).copied().unwrap_or(identity);
+                let lanes = |g: &dyn Fn(&HeadFrame) -> f32| Vec4::new(g(&f(0)), g(&f(1)), g(&f(2)), g(&f(3)));
+                HeadBlock {
+                    m: core::array::from_fn(|k| lanes(&|h: &HeadFrame| h.rt.col(k % 3)[k / 3])),
+                    t: core::array::from_fn(|a| lanes(&|h: &HeadFrame| h.t[a])),
+                }
+            })
+            .collect()
+    }
+
+    /// [`Grid::voxel`] of [`HeadFrame::local`] of `p` for the block's four heads.
+    #[inline(always)]
+    pub(crate) fn voxels(&self, p: Vec3A, grid: &Grid) -> [u32; 4] {
+        let d = [Vec4::splat(p.x) - self.t[0], Vec4::splat(p.y) - self.t[1], Vec4::splat(p.z) - self.t[2]];
+        let m = &self.m;
+        // Row by row as `Mat3A * Vec3A` sums its columns: `(x + y) + z`.
+        let local = |i: usize| m[3 * i] * d[0] + m[3 * i + 1] * d[1] + m[3 * i + 2] * d[2];
+        let u = [
+            (local(0) - Vec4::splat(grid.origin.x)) * grid.inv_g.x,
+            (local(1) - Vec4::splat(grid.origin.y)) * grid.inv_g.y,
+            (local(2) - Vec4::splat(grid.origin.z)) * grid.inv_g.z,
+        ];
+        let dim = [grid.dimf.x, grid.dimf.y, grid.dimf.z];
+        let within = |a: usize| u[a].cmpge(Vec4::ZERO) & u[a].cmplt(Vec4::splat(dim[a]));
+        let all = within(0) & within(1) & within(2);
+        // Coordinates outside the grid (NaN included) become 0; the others are below 2^22
+        // (`MAX_VOXELS`), so their truncations and the voxel number are exact in single
+        // precision.
+        let c = |a: usize| trunc_small(Vec4::select(within(a), u[a], Vec4::ZERO));
+        let v = c(2) * grid.dxyf + c(1) * grid.dxf + c(0);
+        to_u32_small(Vec4::select(all, v, Vec4::splat(grid.outside as f32)))
+    }
+}
+
+/// The truncation of lanes in `[0, 2^23)`: two instructions on x86-64 (a conversion to integers
+/// and back), where `Vec4::trunc` takes eight.
+#[inline(always)]
+fn trunc_small(v: Vec4) -> Vec4 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use core::arch::x86_64::{_mm_cvtepi32_ps, _mm_cvttps_epi32};
+        // SAFETY: SSE2 is part of x86-64.
+        unsafe { _mm_cvtepi32_ps(_mm_cvttps_epi32(v.into())).into() }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    v.trunc()
+}
+
+/// The lanes, whole numbers in `[0, 2^23)`, as integers.
+#[inline(always)]
+fn to_u32_small(v: Vec4) -> [u32; 4] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use core::arch::x86_64::_mm_cvttps_epi32;
+        // SAFETY: SSE2 is part of x86-64; `__m128i` and `[u32; 4]` have the same size.
+        unsafe { core::mem::transmute::<_, [u32; 4]>(_mm_cvttps_epi32(v.into())) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    v.to_array().map(|x| x as u32)
+}
+
+/// 64 voxels' occupancy bits and the number of occupied voxels before them.
+#[derive(Clone, Copy, Debug)]
+struct Word {
+    bits: u64,
+    rank: u32,
+}
+
 /// A tail index's voxel grid (see [`TailIndex::grid`]).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Grid {
     origin: Vec3A,
     inv_g: Vec3A,
     dimf: Vec3A,
-    dx: u32,
-    dxy: u32,
+    /// The voxels in a row and in a layer, in single precision (exact: below 2^22).
+    dxf: f32,
+    dxyf: f32,
     outside: u32,
 }
 
 impl Grid {
     /// The number of the voxel holding `local`, or of the empty voxel past the grid when
-    /// `local` lies outside it (no tail lies within the radius of it) or is not finite. Without
-    /// a branch, and without a memory read: a query finds every head's voxel first, then
-    /// [`TailIndex::range_of`] every voxel's list, so that many heads' reads are in flight at once.
-    #[inline(always)]
+    /// `local` lies outside it (no tail lies within the radius of it) or is not finite: one
+    /// lane of [`HeadBlock::voxels`], which a query uses (it finds every head's voxel first,
+    /// then [`TailIndex::range_of`] every voxel's list, so that many heads' reads are in flight
+    /// at once), one point at a time.
+    #[cfg(test)]
     pub(crate) fn voxel(&self, local: Vec3A) -> u32 {
         let u = (local - self.origin) * self.inv_g;
         // Per coordinate, in the grid; false for NaN.
@@ -94,12 +181,8 @@ impl Grid {
         // Coordinates outside the grid (NaN included) become 0, so that the conversion below
         // is defined either way.
         let c = Vec3A::select(within, u, Vec3A::ZERO);
-        // SAFETY: each coordinate is in [0, dims) and the dimensions are below 2^22
-        // (`MAX_VOXELS`), exact in single precision: a plain truncation, one instruction, where
-        // `as u32` is a longer saturating sequence.
-        let [x, y, z] = c.to_array().map(|c| unsafe { c.to_int_unchecked::<u32>() });
-        // Below 2^22 (`MAX_VOXELS`): no overflow.
-        let v = z * self.dxy + y * self.dx + x;
+        let [x, y, z] = c.to_array().map(|c| c as u32);
+        let v = z * self.dxyf as u32 + y * self.dxf as u32 + x;
         if within.all() { v } else { self.outside }
     }
 }
@@ -116,11 +199,10 @@ pub(crate) struct TailIndex {
     /// (x, y, z) / inv_g` falls in (the lists were built on the same grid in double precision;
     /// the slack covers the difference).
     grid: Grid,
-    /// One bit per voxel, set when its list is not empty; `rank[w]`: the set bits before word
-    /// `w`. A query's voxel is tested here (a few hundred kilobytes, which stay in cache) before
-    /// any list is read.
-    occupied: Vec<u64>,
-    rank: Vec<u32>,
+    /// One bit per voxel, set when its list is not empty, 64 voxels to a word, each word with
+    /// the number of set bits before it (its rank). A query's voxel is tested here (some tens of
+    /// kilobytes, which stay in cache) before any list is read.
+    occupied: Vec<Word>,
     /// `start[k]..start[k + 1]`: the entries of the `k`-th non-empty voxel (and a last, empty
     /// list).
     start: Vec<u32>,
@@ -129,6 +211,9 @@ pub(crate) struct TailIndex {
     points: Vec<Vec3A>,
     /// The longest list.
     longest: usize,
+    /// The bound of the prefilter's rounding (see [`TailIndex::new`]): its distances are within
+    /// it of the exact ones.
+    slack: f64,
 }
 
 impl TailIndex {
@@ -141,6 +226,8 @@ impl TailIndex {
 
     /// [`TailIndex::new`], with 16-bit entries when `narrow` (every tail number must fit).
     fn with_entries(tails: &[DVec3], radius: f64, pre: f64, head_reach: f64, narrow: bool) -> TailIndex {
+        // `near` marks its tails in the lowest bit (a map's tails are at most `MAX_TABLE`).
+        debug_assert!(tails.len() <= 1 << 31);
         let mut lo = DVec3::splat(f64::INFINITY);
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
         for t in tails {
@@ -233,15 +320,14 @@ impl TailIndex {
         };
         let points = tails.iter().map(|t| t.as_vec3a()).collect();
         // One more voxel, `n`, always empty: the voxel of the points outside the grid.
-        let mut occupied = vec![0u64; (n + 1).div_ceil(64)];
-        let mut rank = Vec::with_capacity(occupied.len());
+        let mut occupied = vec![Word { bits: 0, rank: 0 }; (n + 1).div_ceil(64)];
         let mut compact = Vec::new();
         for v in 0..=n {
             if v % 64 == 0 {
-                rank.push(compact.len() as u32);
+                occupied[v / 64].rank = compact.len() as u32;
             }
             if v < n && start[v + 1] > start[v] {
-                occupied[v / 64] |= 1 << (v % 64);
+                occupied[v / 64].bits |= 1 << (v % 64);
                 compact.push(start[v]);
             }
         }
@@ -251,18 +337,18 @@ impl TailIndex {
         compact.push(start[n]);
         TailIndex {
             longest,
+            slack,
             radius_bits: radius.to_bits(),
             pre2: (pre_f * pre_f * (1.0 + 2f64.powi(-19))) as f32,
             grid: Grid {
                 origin: origin.as_vec3a(),
                 inv_g: Vec3A::splat(inv_g as f32),
                 dimf: Vec3A::new(dims[0] as f32, dims[1] as f32, dims[2] as f32),
-                dx: dims[0] as u32,
-                dxy: (dims[0] * dims[1]) as u32,
+                dxf: dims[0] as f32,
+                dxyf: (dims[0] * dims[1]) as f32,
                 outside: n as u32,
             },
             occupied,
-            rank,
             start: compact,
             entries,
             points,
@@ -308,13 +394,16 @@ impl TailIndex {
     #[inline(always)]
     pub(crate) fn range_of(&self, v: u32) -> (u32, u32) {
         let v = v as usize;
-        let word = self.occupied[v / 64];
+        let Word { bits: word, rank } = self.occupied[v / 64];
         let hit = ((word >> (v % 64)) & 1) as usize;
         let below = word & ((1u64 << (v % 64)) - 1);
-        // A miss reads the first list's bounds (`start` has at least two entries), in cache;
-        // by a mask, not a branch.
-        let k = (self.rank[v / 64] + below.count_ones()) as usize & hit.wrapping_neg();
-        let (s, e) = (self.start[k], self.start[k + 1]);
+        // A miss reads the first list's bounds, in cache; by a mask, not a branch.
+        let k = (rank + below.count_ones()) as usize & hit.wrapping_neg();
+        debug_assert!(k + 1 < self.start.len());
+        // SAFETY: a hit's `k` is the number of non-empty voxels before `v`, below their count
+        // `c`, a miss's is 0; `start` has `c + 2` entries (one per non-empty voxel, the end,
+        // and an empty list), so `k + 1 < start.len()`.
+        let (s, e) = unsafe { (*self.start.get_unchecked(k), *self.start.get_unchecked(k + 1)) };
         self.prefetch_entry(s as usize);
         (s, if hit != 0 { e } else { s })
     }
@@ -353,19 +442,22 @@ impl TailIndex {
     }
 
     /// Writes the tail of each entry of `range` whose point lies within the prefilter radius of
-    /// `local` into `kept` (in ascending tail order) and returns how many. Without a branch per
-    /// entry (about half pass, unpredictably): `kept` must hold the range's length.
+    /// `local` into `kept` (in ascending tail order), as `tail << 1 | sure`, `sure` when its
+    /// squared single-precision distance is at most `sure2` (from [`TailIndex::sure2`]: the
+    /// sample is then within the query's radius), and returns how many. Without a branch per
+    /// entry (about half pass, unpredictably): `kept` must hold the range's length. Tail
+    /// numbers are below 2^21 (`MAX_TABLE`), so the shift loses nothing.
     #[inline]
-    pub(crate) fn near(&self, range: (u32, u32), local: Vec3A, kept: &mut [u32]) -> usize {
+    pub(crate) fn near(&self, range: (u32, u32), local: Vec3A, sure2: f32, kept: &mut [u32]) -> usize {
         let range = range.0 as usize..range.1 as usize;
         match &self.entries {
-            Entries::Narrow(e) => self.near_in(&e[range], local, kept),
-            Entries::Wide(e) => self.near_in(&e[range], local, kept),
+            Entries::Narrow(e) => self.near_in(&e[range], local, sure2, kept),
+            Entries::Wide(e) => self.near_in(&e[range], local, sure2, kept),
         }
     }
 
     #[inline(always)]
-    fn near_in<T: Tail>(&self, list: &[T], l: Vec3A, kept: &mut [u32]) -> usize {
+    fn near_in<T: Tail>(&self, list: &[T], l: Vec3A, sure2: f32, kept: &mut [u32]) -> usize {
         // One check here instead of one per entry below.
         let kept = &mut kept[..list.len()];
         let mut n = 0;
@@ -376,10 +468,23 @@ impl TailIndex {
             // only tails `0..tails.len()` and `points` has one point per tail); `n` counts
             // the entries passed so far, so `n < list.len() = kept.len()`.
             let (p, slot) = unsafe { (self.points.get_unchecked(t as usize), kept.get_unchecked_mut(n)) };
-            *slot = t;
-            n += ((*p - l).length_squared() <= self.pre2) as usize;
+            let d2 = (*p - l).length_squared();
+            *slot = t << 1 | (d2 <= sure2) as u32;
+            n += (d2 <= self.pre2) as usize;
         }
         n
+    }
+
+    /// The largest single-precision squared distance [`TailIndex::near`] may take for one
+    /// within `radius` (no larger than the index's) of its point, whatever the rounding: -1 when
+    /// none can be (a radius within the slack), at most `f32::MAX` (so that an overflowed
+    /// distance never passes).
+    pub(crate) fn sure2(&self, radius: f64) -> f32 {
+        if radius > self.slack {
+            ((radius - self.slack).powi(2) * (1.0 - 2f64.powi(-19))).min(f64::from(f32::MAX)) as f32
+        } else {
+            -1.0
+        }
     }
 
     /// The longest list of a voxel.
@@ -393,7 +498,7 @@ impl TailIndex {
             Entries::Narrow(e) => e.len() * 2,
             Entries::Wide(e) => e.len() * 4,
         };
-        (self.occupied.len() * 2 + self.rank.len() + self.start.len()) * 4 + entries + self.points.len() * 16
+        self.occupied.len() * size_of::<Word>() + self.start.len() * 4 + entries + self.points.len() * 16
     }
 }
 
@@ -402,7 +507,8 @@ pub(crate) mod tests {
     use super::*;
 
     /// Every tail within the radius of a point is in the list of the point's voxel, for points
-    /// all over the index, including voxel boundaries.
+    /// all over the index, including voxel boundaries; the prefilter marks as surely within
+    /// the radius only tails that are, and every tail well inside it.
     #[test]
     fn the_voxel_of_a_point_lists_every_near_tail() {
         let mut tails = Vec::new();
@@ -418,7 +524,9 @@ pub(crate) mod tests {
             assert!(idx.memory() > 0);
             let g = 1.0 / f64::from(idx.grid.inv_g.x);
             let origin = idx.grid.origin.as_dvec3();
-            let mut checked = 0;
+            let (sure2, slack) = (idx.sure2(r), idx.slack);
+            assert!(slack > 0.0 && slack < 1e-4, "{slack}");
+            let (mut checked, mut sure) = (0, 0);
             for k in 0..4000u64 {
                 // Points near tails, some exactly on voxel faces.
                 let t = tails[(k * 7919 % tails.len() as u64) as usize];
@@ -433,21 +541,29 @@ pub(crate) mod tests {
                 }
                 let mut near = vec![0; idx.longest()];
                 let pf = p.as_vec3a();
-                let n = idx.lookup(pf).map_or(0, |range| idx.near(range, pf, &mut near));
+                let n = idx.lookup(pf).map_or(0, |range| idx.near(range, pf, sure2, &mut near));
                 near.truncate(n);
-                let want: Vec<u32> =
-                    (0..tails.len() as u32).filter(|&b| (tails[b as usize] - p).length() <= pre).collect();
+                let dist = |b: u32| (tails[b as usize] - p).length();
+                for &e in &near {
+                    let b = e >> 1;
+                    if e & 1 == 1 {
+                        assert!(dist(b) <= r, "r {r}: tail {b} at {} from {p} is marked within", dist(b));
+                        sure += 1;
+                    } else {
+                        assert!(dist(b) > r - 3.0 * slack, "r {r}: tail {b} at {} from {p} is not marked", dist(b));
+                    }
+                }
+                let near: Vec<u32> = near.iter().map(|e| e >> 1).collect();
+                let want: Vec<u32> = (0..tails.len() as u32).filter(|&b| dist(b) <= pre).collect();
                 for b in &want {
-                    assert!(
-                        near.contains(b),
-                        "r {r}: tail {b} at {} from {p} is missing",
-                        (tails[*b as usize] - p).length()
-                    );
+                    assert!(near.contains(b), "r {r}: tail {b} at {} from {p} is missing", dist(*b));
                 }
                 assert!(near.windows(2).all(|w| w[0] < w[1]), "ascending tails");
                 checked += want.len();
             }
             assert!(checked > 0);
+            assert!(r == 0.0 || sure * 2 > checked, "r {r}: {sure} of {checked} marked within");
+            assert_eq!(sure2 < 0.0, r <= slack, "{sure2}");
         }
     }
 
@@ -476,11 +592,52 @@ pub(crate) mod tests {
             let p = (tails[k * 7 % tails.len()] + DVec3::new(0.004, -0.003, 0.002) * ((k % 5) as f64 - 2.0)).as_vec3a();
             let (ra, rb) = (narrow.lookup_range(p), wide.lookup_range(p));
             assert_eq!(ra, rb);
-            let (na, nb) = (narrow.near(ra, p, &mut a), wide.near(rb, p, &mut b));
+            let (na, nb) = (narrow.near(ra, p, narrow.sure2(0.01), &mut a), wide.near(rb, p, wide.sure2(0.01), &mut b));
             assert_eq!(a[..na], b[..nb]);
             found += na;
         }
         assert!(found > 2000, "{found}");
+    }
+
+    /// A block's four voxels are the voxels of the point in each of its four frames, one lane
+    /// at a time, for points in the grid, on its faces, outside and not finite; the lanes past
+    /// the last frame are the identity's.
+    #[test]
+    fn a_blocks_voxels_are_its_frames_voxels() {
+        let tails = spiral(1500, 0.05, 0.013);
+        let index = TailIndex::new(&tails, 0.01, 0.01, 0.5);
+        let grid = index.grid();
+        let frames: Vec<HeadFrame> = (0..23)
+            .map(|k| {
+                let k = k as f64;
+                let rot =
+                    ikseed_kinematics::glam::DMat3::from_euler(ikseed_kinematics::glam::EulerRot::ZYX, k, 0.3 * k, -k);
+                HeadFrame::new(&DAffine3::from_mat3_translation(rot, DVec3::new(0.02 * k, -0.1, 0.01 * k)))
+            })
+            .collect();
+        let blocks = HeadBlock::blocks(&frames);
+        assert_eq!(blocks.len(), 6);
+        let identity = HeadFrame::new(&DAffine3::IDENTITY);
+        let (mut inside, mut outside) = (0, 0);
+        for k in 0..600 {
+            let p = match k % 10 {
+                7 => Vec3A::splat(f32::NAN),
+                8 => Vec3A::new(1e30, 0.0, -1e30),
+                9 => grid.origin,
+                _ => (tails[k * 13 % tails.len()] + DVec3::new(0.3, -0.2, 0.1) * ((k % 5) as f64 - 2.0) * 0.01)
+                    .as_vec3a(),
+            };
+            for (b, block) in blocks.iter().enumerate() {
+                let got = block.voxels(p, &grid);
+                for lane in 0..4 {
+                    let frame = frames.get(4 * b + lane).unwrap_or(&identity);
+                    let want = grid.voxel(frame.local(p));
+                    assert_eq!(got[lane], want, "point {p}, head {}", 4 * b + lane);
+                    if want == grid.outside { outside += 1 } else { inside += 1 }
+                }
+            }
+        }
+        assert!(inside > 1000 && outside > 1000, "{inside} inside, {outside} outside");
     }
 
     #[test]
@@ -492,8 +649,9 @@ pub(crate) mod tests {
         }
         let mut near = vec![0; idx.longest()];
         let t0 = tails[0].as_vec3a();
-        let n = idx.near(idx.lookup(t0).unwrap(), t0, &mut near);
-        assert_eq!(near[..n], [0]);
+        let n = idx.near(idx.lookup(t0).unwrap(), t0, idx.sure2(0.01), &mut near);
+        // Tail 0, surely within the radius.
+        assert_eq!(near[..n], [1]);
         assert!(TailIndex::new(&[], 0.01, 0.01, 0.0).lookup(Vec3A::ZERO).is_none());
     }
 }

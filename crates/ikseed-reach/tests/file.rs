@@ -368,8 +368,7 @@ proptest! {
                     if map.query(x, r, &mut ws, &mut out).is_ok() {
                         for c in &out {
                             prop_assert!(c.linear < map.num_samples());
-                            prop_assert_eq!(c.centre, kin.centre(c.linear));
-                            prop_assert!((c.centre - x).length() <= r + 1e-12);
+                            prop_assert!((kin.centre(c.linear) - x).length_squared() <= r * r);
                         }
                     }
                 }

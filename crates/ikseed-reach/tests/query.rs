@@ -38,9 +38,6 @@ fn check(map: &ReachabilityMap, x: DVec3, r: f64) -> Result<usize, TestCaseError
     lins.dedup();
     prop_assert_eq!(lins.len(), n, "a sample was returned twice");
     prop_assert_eq!(&lins, &brute_force(map, x, r), "query at {} r {}", x, r);
-    for c in &got {
-        prop_assert_eq!(c.centre, map.kinematics().centre(c.linear));
-    }
     Ok(n)
 }
 
@@ -100,6 +97,29 @@ fn queries_at_cell_corners_and_edge_cases() {
     for (x, r) in [(DVec3::new(1e20, -3e19, 5.0), 2e20), (DVec3::new(-7e29, 1e29, 0.0), 1e30)] {
         assert_eq!(query(&map, x, r).len() as u64, map.num_samples(), "{x} {r}");
     }
+}
+
+/// Radii at a sample's own distance from the point, and one float below and above: the
+/// sample lies on the sphere, where only the exact test (not the prefilter) can decide, and the
+/// query keeps it exactly when the brute-force scan does.
+#[test]
+fn samples_on_the_sphere_are_decided_exactly() {
+    let map = coarse();
+    let kin = map.kinematics();
+    let (mut inside, mut outside) = (0, 0);
+    for k in 0..300u64 {
+        let s = k * 104_729 % map.num_samples();
+        let off = DVec3::new((k % 7) as f64 - 3.5, (k % 5) as f64 - 2.5, (k % 3) as f64 - 1.5) * 0.0017;
+        let x = kin.centre(s) + off;
+        let d = (kin.centre(s) - x).length();
+        for r in [d, d.next_down(), d.next_up(), d * (1.0 - 1e-9), d * (1.0 + 1e-9)] {
+            check(&map, x, r).unwrap();
+            let got = query(&map, x, r).iter().any(|c| c.linear == s);
+            assert_eq!(got, (kin.centre(s) - x).length_squared() <= r * r, "sample {s} at {x}, r {r}");
+            if got { inside += 1 } else { outside += 1 }
+        }
+    }
+    assert!(inside > 300 && outside > 300, "{inside} inside, {outside} outside");
 }
 
 #[test]

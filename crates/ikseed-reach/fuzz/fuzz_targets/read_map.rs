@@ -22,7 +22,7 @@ fuzz_target!(|data: &[u8]| {
                 for cand in out.iter().take(8) {
                     map.joint_values(cand.linear, &mut values);
                     let _ = map.lower_arm_pose(cand.linear);
-                    assert_eq!(cand.centre, map.kinematics().centre(cand.linear));
+                    assert!((map.kinematics().centre(cand.linear) - p).length_squared() <= r * r);
                 }
             }
         }
