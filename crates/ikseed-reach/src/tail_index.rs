@@ -127,9 +127,12 @@ impl HeadBlock {
 fn trunc_small(v: Vec4) -> Vec4 {
     #[cfg(target_arch = "x86_64")]
     {
-        use core::arch::x86_64::{_mm_cvtepi32_ps, _mm_cvttps_epi32};
-        // SAFETY: SSE2 is part of x86-64.
-        unsafe { _mm_cvtepi32_ps(_mm_cvttps_epi32(v.into())).into() }
+        use core::arch::x86_64::{_mm_cvtepi32_ps, _mm_cvttps_epi32, _mm_loadu_ps, _mm_storeu_ps};
+        // Through arrays, whatever glam's backend (with SSE2, the loads and stores vanish).
+        let (a, mut out) = (v.to_array(), [0f32; 4]);
+        // SAFETY: SSE2 is part of x86-64; both pointers are to four `f32`.
+        unsafe { _mm_storeu_ps(out.as_mut_ptr(), _mm_cvtepi32_ps(_mm_cvttps_epi32(_mm_loadu_ps(a.as_ptr())))) };
+        Vec4::from_array(out)
     }
     #[cfg(not(target_arch = "x86_64"))]
     v.trunc()
@@ -140,9 +143,11 @@ fn trunc_small(v: Vec4) -> Vec4 {
 fn to_u32_small(v: Vec4) -> [u32; 4] {
     #[cfg(target_arch = "x86_64")]
     {
-        use core::arch::x86_64::_mm_cvttps_epi32;
-        // SAFETY: SSE2 is part of x86-64; `__m128i` and `[u32; 4]` have the same size.
-        unsafe { core::mem::transmute::<_, [u32; 4]>(_mm_cvttps_epi32(v.into())) }
+        use core::arch::x86_64::{__m128i, _mm_cvttps_epi32, _mm_loadu_ps, _mm_storeu_si128};
+        let (a, mut out) = (v.to_array(), [0u32; 4]);
+        // SAFETY: SSE2 is part of x86-64; `a` holds four `f32`, `out` sixteen bytes.
+        unsafe { _mm_storeu_si128(out.as_mut_ptr().cast::<__m128i>(), _mm_cvttps_epi32(_mm_loadu_ps(a.as_ptr()))) };
+        out
     }
     #[cfg(not(target_arch = "x86_64"))]
     v.to_array().map(|x| x as u32)
@@ -597,6 +602,22 @@ pub(crate) mod tests {
             found += na;
         }
         assert!(found > 2000, "{found}");
+    }
+
+    /// The truncation and conversion of whole lanes agree with glam's and Rust's, over the
+    /// range a voxel coordinate or number takes.
+    #[test]
+    fn small_truncations_and_conversions_are_exact() {
+        let mut x = 0.0f32;
+        while x < (1 << 23) as f32 {
+            for v in [x, x + 0.25, x + 0.5, (x + 0.999).min(((1 << 23) - 1) as f32)] {
+                let l = Vec4::new(v, 0.0, v * 0.5, 3.75);
+                assert_eq!(trunc_small(l), l.trunc(), "{v}");
+                let w = l.trunc();
+                assert_eq!(to_u32_small(w), w.to_array().map(|c| c as u32), "{v}");
+            }
+            x = x * 1.7 + 1.0;
+        }
     }
 
     /// A block's four voxels are the voxels of the point in each of its four frames, one lane
