@@ -614,7 +614,6 @@ impl ReachabilityMap {
             return Err(e);
         }
         let index = self.tail_index(radius, ws);
-        let (heads, tails) = self.kin.tables();
         let tail_n = self.kin.tail_count();
         // First every marked head's voxel (single precision, four heads at a time, no memory
         // read but the heads' frames), then every voxel's list bounds (independent loads, each
@@ -694,16 +693,13 @@ impl ReachabilityMap {
             let mut k = 0;
             for &e in &kept[..n] {
                 let t = e >> 1;
-                debug_assert!((t as usize) < tails.len() && k < spare.len());
+                debug_assert!(k < spare.len());
                 // SAFETY: `k` counts the candidates kept so far, at most the number tested
                 // before this one, so `k < n = spare.len()`.
                 unsafe { spare.get_unchecked_mut(k) }.write(Candidate { linear: base + t as u64 });
-                let inside = e & 1 == 1 || {
-                    // The index was built from this map's tail table (`tail_index`): its
-                    // entries are tail numbers.
-                    let centre = heads[h as usize].transform_point3(tails[t as usize]);
-                    (centre - point).length_squared() <= r2
-                };
+                // The index was built from this map's tail table (`tail_index`): its entries
+                // are tail numbers.
+                let inside = e & 1 == 1 || (self.kin.centre_of(h as u64, t as u64) - point).length_squared() <= r2;
                 k += inside as usize;
             }
             // SAFETY: `k <= n` slots of the spare capacity were written just above.

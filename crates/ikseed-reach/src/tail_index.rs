@@ -480,10 +480,11 @@ impl TailIndex {
         n
     }
 
-    /// The largest single-precision squared distance [`TailIndex::near`] may take for one
-    /// within `radius` (no larger than the index's) of its point, whatever the rounding: -1 when
-    /// none can be (a radius within the slack), at most `f32::MAX` (so that an overflowed
-    /// distance never passes).
+    /// The threshold of [`TailIndex::near`]'s mark for a query of `radius` (no larger than the
+    /// index's): a tail whose single-precision squared distance is at most it lies within
+    /// `radius` of the point, whatever the rounding. -1 (nothing marked) when the radius is
+    /// within the rounding's bound; at most `f32::MAX`, so that an overflowed distance is never
+    /// marked.
     pub(crate) fn sure2(&self, radius: f64) -> f32 {
         if radius > self.slack {
             ((radius - self.slack).powi(2) * (1.0 - 2f64.powi(-19))).min(f64::from(f32::MAX)) as f32
