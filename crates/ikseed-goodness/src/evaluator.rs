@@ -1,7 +1,7 @@
 //! Measures of whole robot states: one or several tips (chains and the variables whose motion
 //! counts), evaluated from a configuration vector, and their minimum.
 
-use ikseed_kinematics::{Chain, JacobianFrame, Model, VarSubset};
+use ikseed_kinematics::{Chain, JacobianFrame, Model, VarId, VarSubset};
 
 use crate::error::GoodnessError;
 use crate::measure::{GoodnessWorkspace, Measure};
@@ -135,8 +135,49 @@ impl GoodnessEvaluator {
         Ok(())
     }
 
+    /// Keeps in `ws` the walk down each tip's chain at `q` as far as the first joint that one
+    /// of `varying` moves, for the evaluations that follow: a configuration with the same
+    /// values on those joints starts its Jacobian there (a seed generator scoring many arm
+    /// states at one trunk state walks the trunk once). Values are the same, to the bit, with
+    /// or without it; a configuration that differs on a held joint, or an evaluator other than
+    /// this one using `ws`, walks from the base as usual. Errors as
+    /// [`evaluate`](Self::evaluate) on a bad `q`.
+    ///
+    /// ```
+    /// use ikseed_goodness::{GoodnessEvaluator, Measure};
+    /// use ikseed_kinematics::{Chain, LoadOptions, Model, VarSubset};
+    /// let urdf = r#"<robot name="planar3">
+    ///   <link name="base"/><link name="a"/><link name="b"/><link name="c"/>
+    ///   <joint name="j1" type="revolute"><parent link="base"/><child link="a"/>
+    ///     <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    ///   <joint name="j2" type="revolute"><parent link="a"/><child link="b"/>
+    ///     <origin xyz="0.5 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    ///   <joint name="j3" type="revolute"><parent link="b"/><child link="c"/>
+    ///     <origin xyz="0.4 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    /// </robot>"#;
+    /// let model = Model::from_urdf_str(urdf, &LoadOptions::default())?;
+    /// let chain = Chain::from_names(&model, "base", "c")?;
+    /// let eval = GoodnessEvaluator::new(&model, Measure::Yoshikawa, vec![(chain, VarSubset::all(&model))])?;
+    /// let mut ws = eval.workspace();
+    /// let before = eval.evaluate(&[0.3, 1.0, -0.5], &mut ws)?;
+    /// // j1 stays at 0.3 for a while: walk it once.
+    /// let varying = [model.variable_id("j2")?, model.variable_id("j3")?];
+    /// eval.hold(&[0.3, 0.0, 0.0], &varying, &mut ws)?;
+    /// assert_eq!(eval.evaluate(&[0.3, 1.0, -0.5], &mut ws)?, before);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn hold(&self, q: &[f64], varying: &[VarId], ws: &mut GoodnessWorkspace) -> Result<(), GoodnessError> {
+        self.check(q, ws)?;
+        ws.prefixes.resize_with(self.tips.len(), Default::default);
+        for (tip, prefix) in self.tips.iter().zip(ws.prefixes.iter_mut()) {
+            tip.chain.prefix(q, &tip.cols, |v| varying.contains(&v), prefix);
+        }
+        Ok(())
+    }
+
     #[inline]
-    fn eval_tip(&self, tip: &Tip, q: &[f64], ws: &mut GoodnessWorkspace) -> f64 {
+    fn eval_tip(&self, t: usize, q: &[f64], ws: &mut GoodnessWorkspace) -> f64 {
+        let tip = &self.tips[t];
         let n = tip.cols.len();
         for (slot, v) in ws.values[..n].iter_mut().zip(tip.cols.vars()) {
             *slot = q[v.index()];
@@ -146,7 +187,10 @@ impl GoodnessEvaluator {
         let Some(factor) = self.measure.joint_factor(&ws.values[..n], &tip.lower, &tip.upper, &mut ws.scratch) else {
             return 0.0;
         };
-        tip.chain.jacobian(q, &tip.cols, JacobianFrame::Base, &mut ws.jac[..n]);
+        match ws.prefixes.get(t) {
+            Some(pre) => tip.chain.jacobian_prefixed(pre, q, &tip.cols, JacobianFrame::Base, &mut ws.jac[..n]),
+            None => tip.chain.jacobian(q, &tip.cols, JacobianFrame::Base, &mut ws.jac[..n]),
+        };
         self.measure.eval_with(&ws.jac[..n], factor, &mut ws.scratch)
     }
 
@@ -156,8 +200,8 @@ impl GoodnessEvaluator {
     pub fn evaluate(&self, q: &[f64], ws: &mut GoodnessWorkspace) -> Result<f64, GoodnessError> {
         self.check(q, ws)?;
         let mut best = f64::INFINITY;
-        for tip in &self.tips {
-            let f = self.eval_tip(tip, q, ws);
+        for t in 0..self.tips.len() {
+            let f = self.eval_tip(t, q, ws);
             if f < best {
                 best = f;
             }
@@ -216,9 +260,9 @@ impl GoodnessEvaluator {
             self.check(q, ws)?;
         }
         out.fill(f64::INFINITY);
-        for tip in &self.tips {
+        for t in 0..self.tips.len() {
             for (q4, o4) in qs.chunks(4).zip(out.chunks_mut(4)) {
-                self.eval_tip4(tip, q4, ws, o4);
+                self.eval_tip4(t, q4, ws, o4);
             }
         }
         Ok(())
@@ -227,7 +271,8 @@ impl GoodnessEvaluator {
     /// Up to four lanes of [`eval_tip`](Self::eval_tip), each folded into its running minimum
     /// `out[l]` as [`evaluate`](Self::evaluate) folds its tips (a lane already at or below 0 is
     /// settled and skipped).
-    fn eval_tip4(&self, tip: &Tip, qs: &[&[f64]], ws: &mut GoodnessWorkspace, out: &mut [f64]) {
+    fn eval_tip4(&self, t: usize, qs: &[&[f64]], ws: &mut GoodnessWorkspace, out: &mut [f64]) {
+        let tip = &self.tips[t];
         let n = tip.cols.len();
         if ws.jac4.len() < 4 * n {
             ws.jac4.resize(4 * n, [0.0; 6]);
@@ -265,9 +310,16 @@ impl GoodnessEvaluator {
             let (a, rest) = ws.jac4[..4 * n].split_at_mut(n);
             let (b, rest) = rest.split_at_mut(n);
             let (c, d) = rest.split_at_mut(n);
-            tip.chain.jacobian4(q4, &tip.cols, [a, b, c, d]);
+            match ws.prefixes.get(t) {
+                Some(pre) => tip.chain.jacobian4_prefixed(pre, q4, &tip.cols, [a, b, c, d]),
+                None => tip.chain.jacobian4(q4, &tip.cols, [a, b, c, d]),
+            }
         } else {
-            tip.chain.jacobian(qs[first], &tip.cols, JacobianFrame::Base, &mut ws.jac4[first * n..(first + 1) * n]);
+            let jac = &mut ws.jac4[first * n..(first + 1) * n];
+            match ws.prefixes.get(t) {
+                Some(pre) => tip.chain.jacobian_prefixed(pre, qs[first], &tip.cols, JacobianFrame::Base, jac),
+                None => tip.chain.jacobian(qs[first], &tip.cols, JacobianFrame::Base, jac),
+            };
         }
         let jacs: [&[[f64; 6]]; 4] = std::array::from_fn(|l| &ws.jac4[lane(l) * n..(lane(l) + 1) * n]);
         let ds: [&[f64]; 4] = std::array::from_fn(|l| &ws.d4[lane(l) * n..(lane(l) + 1) * n]);
@@ -302,8 +354,8 @@ impl GoodnessEvaluator {
             });
         }
         self.check(q, ws)?;
-        for (tip, o) in self.tips.iter().zip(out.iter_mut()) {
-            *o = self.eval_tip(tip, q, ws);
+        for (t, o) in out.iter_mut().enumerate() {
+            *o = self.eval_tip(t, q, ws);
         }
         Ok(())
     }

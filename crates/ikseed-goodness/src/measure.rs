@@ -1,6 +1,8 @@
 //! The measures: the paper's goodness value and the classic manipulability measures it is
 //! compared with, computed from a Jacobian and the joint values and limits of its columns.
 
+use ikseed_kinematics::ChainPrefix;
+
 use crate::error::GoodnessError;
 use crate::linalg::{K_MAX, r_factor, singular_values, volume as mgs_volume, volume4};
 
@@ -294,6 +296,10 @@ pub struct GoodnessWorkspace {
     pub(crate) d4: Vec<f64>,
     pub(crate) values: Vec<f64>,
     pub(crate) scratch: Scratch,
+    /// Per tip: the walk down its chain's held joints ([`GoodnessEvaluator::hold`]).
+    ///
+    /// [`GoodnessEvaluator::hold`]: crate::GoodnessEvaluator::hold
+    pub(crate) prefixes: Vec<ChainPrefix>,
 }
 
 /// The part of a workspace the kernels write.
@@ -313,6 +319,7 @@ impl GoodnessWorkspace {
             jac4: Vec::new(),
             d4: Vec::new(),
             values: Vec::new(),
+            prefixes: Vec::new(),
             scratch: Scratch { d: Vec::new(), ones: Vec::new(), vecs: Vec::new(), r: [[0.0; K_MAX]; K_MAX] },
         };
         ws.reserve(max_columns);

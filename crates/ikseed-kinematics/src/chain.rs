@@ -138,6 +138,30 @@ impl VarSubset {
     }
 }
 
+/// The walk down a chain's leading joints at one configuration ([`Chain::prefix`]): where the
+/// Jacobians of configurations that share those joints' values can start
+/// ([`Chain::jacobian_prefixed`], [`Chain::jacobian4_prefixed`]).
+#[derive(Clone, Debug, Default)]
+pub struct ChainPrefix {
+    /// The chain it was walked on (base, tip, joints, model variables).
+    key: Option<(LinkId, LinkId, usize, usize)>,
+    /// The variables of the columns it was walked for.
+    cols_vars: Vec<VarId>,
+    /// The walk's input (`scale * q + offset`) at each joint walked.
+    inputs: Vec<f64>,
+    r: DMat3,
+    p: DVec3,
+    /// The columns' sums over the joints walked.
+    cols: Vec<[f64; 6]>,
+}
+
+impl ChainPrefix {
+    /// The number of the chain's joints it covers.
+    pub fn num_joints(&self) -> usize {
+        self.inputs.len()
+    }
+}
+
 /// A compiled chain from a base link to a tip link, with an optional tool offset.
 ///
 /// ```
@@ -290,12 +314,25 @@ impl Chain {
     /// a time, so that the trigonometry runs four lanes wide), applies the step and calls
     /// `visit(joint, r, p)` with the frame after the joint's motion.
     #[inline(always)]
-    fn walk(&self, q: &[f64], r: &mut DMat3, p: &mut DVec3, mut visit: impl FnMut(&ChainJoint, &DMat3, &DVec3)) {
+    fn walk(&self, q: &[f64], r: &mut DMat3, p: &mut DVec3, visit: impl FnMut(&ChainJoint, &DMat3, &DVec3)) {
+        self.walk_joints(&self.joints, q, r, p, visit);
+    }
+
+    /// [`walk`](Self::walk) over `joints` (the chain's, or some of them), from `r` and `p`.
+    #[inline(always)]
+    fn walk_joints(
+        &self,
+        joints: &[ChainJoint],
+        q: &[f64],
+        r: &mut DMat3,
+        p: &mut DVec3,
+        mut visit: impl FnMut(&ChainJoint, &DMat3, &DVec3),
+    ) {
         const BLOCK: usize = 16;
         let mut xs = [0.0f64; BLOCK];
         let mut ss = [0.0f64; BLOCK];
         let mut cs = [0.0f64; BLOCK];
-        for block in self.joints.chunks(BLOCK) {
+        for block in joints.chunks(BLOCK) {
             let n = block.len();
             for (x, j) in xs.iter_mut().zip(block) {
                 *x = j.scale * q[j.var as usize] + j.offset;
@@ -446,19 +483,143 @@ impl Chain {
             assert_eq!(o.len(), cols.len(), "one Jacobian column per variable");
         }
         assert_eq!(cols.model_len(), self.num_model_vars, "VarSubset made for another model");
-        let mut out = out;
-        for o in out.iter_mut() {
-            for c in o.iter_mut() {
-                *c = [0.0; 6];
-            }
+        self.jacobian4_from(None, qs, cols, out);
+    }
+
+    /// [`jacobian4`](Self::jacobian4) of four configurations that share the values of the
+    /// joints `prefix` walked ([`Chain::prefix`]): the walk starts where the prefix ends. The
+    /// same values as `jacobian4` give, to the bit; a prefix that does not fit (made by another
+    /// chain or for other columns, or a configuration whose value differs on one of its joints)
+    /// is not used.
+    ///
+    /// # Panics
+    /// As [`jacobian`](Self::jacobian), for any of the four.
+    pub fn jacobian4_prefixed(
+        &self,
+        prefix: &ChainPrefix,
+        qs: [&[f64]; 4],
+        cols: &VarSubset,
+        out: [&mut [[f64; 6]]; 4],
+    ) {
+        for (q, o) in qs.iter().zip(&out) {
+            assert!(q.len() >= self.num_model_vars, "configuration length");
+            assert_eq!(o.len(), cols.len(), "one Jacobian column per variable");
         }
-        let mut r = [DMat3::IDENTITY; 4];
-        let mut p = [DVec3::ZERO; 4];
+        assert_eq!(cols.model_len(), self.num_model_vars, "VarSubset made for another model");
+        let fits = qs.iter().all(|q| self.prefix_fits(prefix, q, cols));
+        self.jacobian4_from(fits.then_some(prefix), qs, cols, out);
+    }
+
+    /// The walk down the chain's leading joints at `q`, up to the first joint that a variable
+    /// for which `varying` is true moves, for Jacobians over `cols` (written into `out`): the
+    /// part of the walk that configurations with the same values on those joints share
+    /// ([`jacobian_prefixed`](Self::jacobian_prefixed),
+    /// [`jacobian4_prefixed`](Self::jacobian4_prefixed)). A seed generator scoring many arm
+    /// states at one trunk state walks the trunk once.
+    ///
+    /// # Panics
+    /// If `q` is shorter than the model's configuration vector or `cols` belongs to another
+    /// model.
+    ///
+    /// ```
+    /// use ikseed_kinematics::{Chain, ChainPrefix, JacobianFrame, LoadOptions, Model, VarSubset};
+    /// let urdf = r#"<robot name="planar3">
+    ///   <link name="base"/><link name="a"/><link name="b"/><link name="c"/>
+    ///   <joint name="j1" type="revolute"><parent link="base"/><child link="a"/>
+    ///     <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    ///   <joint name="j2" type="revolute"><parent link="a"/><child link="b"/>
+    ///     <origin xyz="0.5 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    ///   <joint name="j3" type="revolute"><parent link="b"/><child link="c"/>
+    ///     <origin xyz="0.4 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    /// </robot>"#;
+    /// let model = Model::from_urdf_str(urdf, &LoadOptions::default())?;
+    /// let chain = Chain::from_names(&model, "base", "c")?;
+    /// let cols = VarSubset::all(&model);
+    /// // j1 is held at 0.3; j2 and j3 vary.
+    /// let j1 = model.variable_id("j1")?;
+    /// let mut prefix = ChainPrefix::default();
+    /// chain.prefix(&[0.3, 0.0, 0.0], &cols, |v| v != j1, &mut prefix);
+    /// assert_eq!(prefix.num_joints(), 1);
+    /// let (mut a, mut b) = ([[0.0; 6]; 3], [[0.0; 6]; 3]);
+    /// chain.jacobian(&[0.3, 1.0, -0.5], &cols, JacobianFrame::Base, &mut a);
+    /// chain.jacobian_prefixed(&prefix, &[0.3, 1.0, -0.5], &cols, JacobianFrame::Base, &mut b);
+    /// assert_eq!(a, b);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn prefix(&self, q: &[f64], cols: &VarSubset, varying: impl Fn(VarId) -> bool, out: &mut ChainPrefix) {
+        assert!(q.len() >= self.num_model_vars, "configuration length");
+        assert_eq!(cols.model_len(), self.num_model_vars, "VarSubset made for another model");
+        let k = self.joints.iter().position(|j| varying(VarId(j.var))).unwrap_or(self.joints.len());
+        out.key = Some(self.prefix_key());
+        out.cols_vars.clear();
+        out.cols_vars.extend_from_slice(cols.vars());
+        out.inputs.clear();
+        out.inputs.extend(self.joints[..k].iter().map(|j| j.scale * q[j.var as usize] + j.offset));
+        out.cols.clear();
+        out.cols.resize(cols.len(), [0.0; 6]);
+        let (mut r, mut p) = (DMat3::IDENTITY, DVec3::ZERO);
+        let pcols = &mut out.cols;
+        self.walk_joints(&self.joints[..k], q, &mut r, &mut p, |j, r, p| {
+            let c = cols.col_of[j.var as usize];
+            if c != NO_COL {
+                Self::add_column(j, r, p, &mut pcols[c as usize]);
+            }
+        });
+        out.r = r;
+        out.p = p;
+    }
+
+    /// What a prefix of this chain records of it.
+    fn prefix_key(&self) -> (LinkId, LinkId, usize, usize) {
+        (self.base, self.tip, self.joints.len(), self.num_model_vars)
+    }
+
+    /// True when `prefix` was walked on this chain for `cols` and `q` has the same values on
+    /// its joints (compared as the walk's inputs, to the bit).
+    #[inline]
+    fn prefix_fits(&self, prefix: &ChainPrefix, q: &[f64], cols: &VarSubset) -> bool {
+        prefix.key == Some(self.prefix_key())
+            && prefix.cols_vars == cols.vars()
+            && self
+                .joints
+                .iter()
+                .zip(&prefix.inputs)
+                .all(|(j, x)| (j.scale * q[j.var as usize] + j.offset).to_bits() == x.to_bits())
+    }
+
+    /// The four-wide walk and Jacobian, from `prefix` (which fits) or from the base.
+    #[inline(always)]
+    fn jacobian4_from(
+        &self,
+        prefix: Option<&ChainPrefix>,
+        qs: [&[f64]; 4],
+        cols: &VarSubset,
+        out: [&mut [[f64; 6]]; 4],
+    ) {
+        let mut out = out;
+        let (start, r0, p0) = match prefix {
+            Some(pre) => {
+                for o in out.iter_mut() {
+                    o.copy_from_slice(&pre.cols);
+                }
+                (pre.inputs.len(), pre.r, pre.p)
+            }
+            None => {
+                for o in out.iter_mut() {
+                    for c in o.iter_mut() {
+                        *c = [0.0; 6];
+                    }
+                }
+                (0, DMat3::IDENTITY, DVec3::ZERO)
+            }
+        };
+        let mut r = [r0; 4];
+        let mut p = [p0; 4];
         const BLOCK: usize = 16;
         let mut xs = [0.0f64; 4 * BLOCK];
         let mut ss = [0.0f64; 4 * BLOCK];
         let mut cs = [0.0f64; 4 * BLOCK];
-        for block in self.joints.chunks(BLOCK) {
+        for block in self.joints[start..].chunks(BLOCK) {
             let n = block.len();
             for (l, q) in qs.iter().enumerate() {
                 for (x, j) in xs[l * n..(l + 1) * n].iter_mut().zip(block) {
@@ -503,14 +664,54 @@ impl Chain {
         assert!(q.len() >= self.num_model_vars, "configuration length");
         assert_eq!(out.len(), cols.len(), "one Jacobian column per variable");
         assert_eq!(cols.model_len(), self.num_model_vars, "VarSubset made for another model");
-        for c in out.iter_mut() {
-            *c = [0.0; 6];
-        }
-        let mut r = DMat3::IDENTITY;
-        let mut p = DVec3::ZERO;
+        self.jacobian_from(None, q, cols, frame, out)
+    }
+
+    /// [`jacobian`](Self::jacobian) at a configuration that shares the values of the joints
+    /// `prefix` walked ([`Chain::prefix`]): the walk starts where the prefix ends. The same
+    /// values and pose as `jacobian` give, to the bit; a prefix that does not fit is not used.
+    ///
+    /// # Panics
+    /// As [`jacobian`](Self::jacobian).
+    pub fn jacobian_prefixed(
+        &self,
+        prefix: &ChainPrefix,
+        q: &[f64],
+        cols: &VarSubset,
+        frame: JacobianFrame,
+        out: &mut [[f64; 6]],
+    ) -> DAffine3 {
+        assert!(q.len() >= self.num_model_vars, "configuration length");
+        assert_eq!(out.len(), cols.len(), "one Jacobian column per variable");
+        assert_eq!(cols.model_len(), self.num_model_vars, "VarSubset made for another model");
+        let fits = self.prefix_fits(prefix, q, cols);
+        self.jacobian_from(fits.then_some(prefix), q, cols, frame, out)
+    }
+
+    #[inline(always)]
+    fn jacobian_from(
+        &self,
+        prefix: Option<&ChainPrefix>,
+        q: &[f64],
+        cols: &VarSubset,
+        frame: JacobianFrame,
+        out: &mut [[f64; 6]],
+    ) -> DAffine3 {
+        let (start, mut r, mut p) = match prefix {
+            Some(pre) => {
+                out.copy_from_slice(&pre.cols);
+                (pre.inputs.len(), pre.r, pre.p)
+            }
+            None => {
+                for c in out.iter_mut() {
+                    *c = [0.0; 6];
+                }
+                (0, DMat3::IDENTITY, DVec3::ZERO)
+            }
+        };
         // Pass 1: angular parts and the moments -s (z x p_j); the lever to the tip is added once
         // the tip is known (linear = (sum s z) x p_tip - sum s (z x p_j)).
-        self.walk(q, &mut r, &mut p, |j, r, p| {
+        self.walk_joints(&self.joints[start..], q, &mut r, &mut p, |j, r, p| {
             let c = cols.col_of[j.var as usize];
             if c == NO_COL {
                 return;

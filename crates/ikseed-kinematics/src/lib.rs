@@ -11,7 +11,7 @@ pub mod model;
 pub mod testing;
 pub mod wrist;
 
-pub use chain::{Chain, JacobianFrame, VarSubset};
+pub use chain::{Chain, ChainPrefix, JacobianFrame, VarSubset};
 pub use error::ModelError;
 pub use fk::FkBuffer;
 pub use geometry::{Geometry, Shape};

@@ -5,7 +5,7 @@
 use ikseed_kinematics::glam::{DAffine3, DMat3, DQuat, DVec3};
 use ikseed_kinematics::math::log3;
 use ikseed_kinematics::testing::{configuration_with_margin, panda, seednoid};
-use ikseed_kinematics::{Chain, JacobianFrame, LoadOptions, Model, VarSubset, VirtualBase};
+use ikseed_kinematics::{Chain, ChainPrefix, JacobianFrame, LoadOptions, Model, VarSubset, VirtualBase};
 use proptest::prelude::*;
 
 const H: f64 = 1e-6;
@@ -212,6 +212,62 @@ proptest! {
                     let bits = |j: &[[f64; 6]]| j.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
                     prop_assert_eq!(bits(&one), bits(j), "{} -> {}", base, tip);
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn prefixed_jacobians_equal_the_whole_walk_to_the_bit(
+        held in configuration_with_margin(&seednoid(), 0.0),
+        qs in prop::collection::vec(configuration_with_margin(&seednoid(), 0.0), 4),
+        // Which lanes keep the held (trunk) values, and a lane to spoil afterwards.
+        keep in prop::collection::vec(any::<bool>(), 4),
+        spoil in 0usize..5,
+    ) {
+        // A prefix walked at `held` over the trunk (everything up to the right arm) serves the
+        // configurations that share the trunk's values, and gives the whole walk's bits; the
+        // others (and a prefix from another chain or for other columns) fall back to it.
+        let m = seednoid();
+        let chain = Chain::from_names(&m, "world", "r_eef_grasp_link").unwrap();
+        let other = Chain::from_names(&m, "world", "l_eef_grasp_link").unwrap();
+        let cols = VarSubset::from_names(&m, &["waist_y_joint", "waist_p_joint", "r_shoulder_p_joint", "r_elbow_joint", "r_hand_y_joint"]).unwrap();
+        let fewer = VarSubset::from_names(&m, &["waist_y_joint", "r_elbow_joint"]).unwrap();
+        let arm: Vec<_> = ["r_shoulder_p_joint", "r_shoulder_r_joint", "r_shoulder_y_joint", "r_elbow_joint",
+            "r_wrist_y_joint", "r_wrist_p_joint", "r_wrist_r_joint", "r_hand_y_joint"]
+            .iter().map(|n| m.variable_id(n).unwrap()).collect();
+        let mut qs = qs;
+        for (q, &k) in qs.iter_mut().zip(&keep) {
+            if k {
+                for (i, x) in q.iter_mut().enumerate() {
+                    if !arm.iter().any(|v| v.index() == i) {
+                        *x = held[i];
+                    }
+                }
+            }
+        }
+        if spoil < 4 {
+            // One trunk joint off by one ulp.
+            let w = m.variable_id("waist_p_joint").unwrap().index();
+            qs[spoil][w] = f64::from_bits(qs[spoil][w].to_bits() + 1);
+        }
+        let bits = |j: &[[f64; 6]]| j.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut prefix = ChainPrefix::default();
+        for (walked, walked_cols) in [(&chain, &cols), (&other, &cols), (&chain, &fewer)] {
+            walked.prefix(&held, walked_cols, |v| arm.contains(&v), &mut prefix);
+            if std::ptr::eq(walked, &chain) {
+                prop_assert!(prefix.num_joints() >= 8, "the trunk's joints: {}", prefix.num_joints());
+            }
+            let mut four = vec![vec![[f64::NAN; 6]; cols.len()]; 4];
+            let [a, b, c, d] = four.as_mut_slice() else { unreachable!() };
+            chain.jacobian4_prefixed(&prefix, [&qs[0], &qs[1], &qs[2], &qs[3]], &cols, [a, b, c, d]);
+            for (q, j) in qs.iter().zip(&four) {
+                let mut whole = vec![[0.0; 6]; cols.len()];
+                let pose = chain.jacobian(q, &cols, JacobianFrame::Base, &mut whole);
+                let mut one = vec![[f64::NAN; 6]; cols.len()];
+                let pose1 = chain.jacobian_prefixed(&prefix, q, &cols, JacobianFrame::Base, &mut one);
+                prop_assert_eq!(bits(&whole), bits(&one));
+                prop_assert_eq!(pose.to_cols_array().map(f64::to_bits), pose1.to_cols_array().map(f64::to_bits));
+                prop_assert_eq!(bits(&whole), bits(j));
             }
         }
     }

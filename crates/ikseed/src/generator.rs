@@ -923,6 +923,8 @@ impl SeedGenerator {
                         lane.clear();
                         lane.extend_from_slice(&s.q);
                     }
+                    // The trunk is walked once for the target's candidates.
+                    let _ = target.goodness.hold(&s.q, &target.arm_vars, &mut s.goodness);
                     let mut m = 0;
                     self.arms[target.arm].provider.for_each_candidate(&s.queries[s.query_of[gt]], |values| {
                         apply(&mut lanes[m], &target.arm_vars, values);
@@ -1252,6 +1254,8 @@ impl SeedGenerator {
                 lane.clear();
                 lane.extend_from_slice(&q);
             }
+            // The trunk is walked once for the target's candidates.
+            let _ = target.goodness.hold(&q, &target.arm_vars, gws);
             let mut visit = |i: usize, values: &[f64], g: f64| {
                 apply(&mut q, &target.arm_vars, values);
                 if g <= 0.0 || g < cutoff {
@@ -1455,6 +1459,8 @@ impl SeedGenerator {
             let width = target.arm_vars.len();
             let scored = &mut s.scored[gt];
             scored.clear();
+            // The trunk is walked once for the target's candidates.
+            let _ = target.goodness.hold(q, &target.arm_vars, &mut s.goodness);
             if let Some(list) = cached {
                 // The same candidates in the same order, with their goodness (those of skipped
                 // samples solved again where their bound reaches the cutoff).
