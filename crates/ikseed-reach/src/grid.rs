@@ -143,6 +143,9 @@ pub struct CentreKinematics {
     tail_pose: DAffine3,
     head_joints: usize,
     head: Vec<DAffine3>,
+    /// The first joint's frame after its motion at each grid point, as the walk computes it
+    /// (the identity times its transform).
+    first: Vec<DAffine3>,
     tail: Vec<DVec3>,
     radix: Vec<u64>,
     total: u64,
@@ -179,9 +182,11 @@ impl CentreKinematics {
         let mut head = Vec::with_capacity(head_n as usize);
         for a in 0..head_n {
             unpack_into(&grids[..h], a, &mut idx[..h]);
+            // The walk's own products (from the identity), so that a sample's walk can start
+            // from its head frame and give the same bits (`walk`).
             let mut t = DAffine3::IDENTITY;
             for k in 0..h {
-                t = if k == 0 { tables[0][idx[0] as usize] } else { t * tables[k][idx[k] as usize] };
+                t *= tables[k][idx[k] as usize];
             }
             head.push(t);
         }
@@ -201,11 +206,13 @@ impl CentreKinematics {
                 tail_points.push(t.transform_point3(p));
             }
         }
+        let first = tables[0].iter().map(|l| DAffine3::IDENTITY * *l).collect();
         Some(CentreKinematics {
             joints: joints.to_vec(),
             tail_pose: tail,
             head_joints: h,
             head,
+            first,
             tail: tail_points,
             radix,
             total,
@@ -252,6 +259,12 @@ impl CentreKinematics {
     /// [`num_joints`](Self::num_joints) entries of `idx`.
     #[inline]
     pub fn unpack(&self, linear: u64, idx: &mut [u32; MAX_ARM_JOINTS]) {
+        self.unpack_head(linear, idx);
+    }
+
+    /// [`unpack`](Self::unpack), returning the head index.
+    #[inline]
+    fn unpack_head(&self, linear: u64, idx: &mut [u32; MAX_ARM_JOINTS]) -> u32 {
         // One 64-bit division splits head and tail (each below 2^21 entries); the joints of
         // each then take 32-bit divisions.
         let tail_n = self.tail.len() as u64;
@@ -265,6 +278,7 @@ impl CentreKinematics {
         };
         split(head, &self.joints[..h], &mut idx[..h]);
         split(tail, &self.joints[h..], &mut idx[h..self.joints.len()]);
+        head
     }
 
     /// The linear index of grid indices.
@@ -317,8 +331,8 @@ impl CentreKinematics {
     /// [`CentreKinematics::centre`]).
     pub fn lower_arm_pose(&self, linear: u64) -> DAffine3 {
         let mut idx = [0u32; MAX_ARM_JOINTS];
-        self.unpack(linear, &mut idx);
-        self.lower_arm_pose_of(&idx)
+        let head = self.unpack_head(linear, &mut idx);
+        self.walk(&idx, head, |_, _| {})
     }
 
     /// [`CentreKinematics::lower_arm_pose`] and [`CentreKinematics::values`] at once, from one
@@ -326,22 +340,29 @@ impl CentreKinematics {
     #[inline]
     pub fn values_and_lower_arm_pose(&self, linear: u64, out: &mut [f64]) -> DAffine3 {
         let mut idx = [0u32; MAX_ARM_JOINTS];
-        self.unpack(linear, &mut idx);
+        let head = self.unpack_head(linear, &mut idx);
         self.values_of(&idx, out);
-        self.lower_arm_pose_of(&idx)
+        self.walk(&idx, head, |_, _| {})
     }
 
-    #[inline]
-    fn lower_arm_pose_of(&self, idx: &[u32; MAX_ARM_JOINTS]) -> DAffine3 {
-        self.walk(idx, |_, _| {})
-    }
-
-    /// The lower-arm pose of grid indices `idx`, calling `frame(k, t)` with each sampled joint's
-    /// child frame on the way.
+    /// The lower-arm pose of grid indices `idx` (head index `head`), calling `frame(k, t)` with
+    /// each sampled joint's child frame on the way: the product of the joints' transforms from
+    /// the identity, one joint at a time. The first joint's frame and the head joints' last
+    /// come from the tables, which hold those very products.
     #[inline(always)]
-    fn walk(&self, idx: &[u32; MAX_ARM_JOINTS], mut frame: impl FnMut(usize, &DAffine3)) -> DAffine3 {
-        let mut t = DAffine3::IDENTITY;
-        for (k, table) in self.locals.iter().enumerate() {
+    fn walk(&self, idx: &[u32; MAX_ARM_JOINTS], head: u32, mut frame: impl FnMut(usize, &DAffine3)) -> DAffine3 {
+        let h = self.head_joints.max(1);
+        let mut t = self.first[idx[0] as usize];
+        frame(0, &t);
+        for (k, table) in self.locals.iter().enumerate().take(h).skip(1) {
+            if k + 1 == h {
+                t = self.head[head as usize];
+            } else {
+                t *= table[idx[k] as usize];
+            }
+            frame(k, &t);
+        }
+        for (k, table) in self.locals.iter().enumerate().skip(h) {
             t *= table[idx[k] as usize];
             frame(k, &t);
         }
@@ -360,9 +381,9 @@ impl CentreKinematics {
         frames: &mut [DAffine3; MAX_ARM_JOINTS],
     ) -> DAffine3 {
         let mut idx = [0u32; MAX_ARM_JOINTS];
-        self.unpack(linear, &mut idx);
+        let head = self.unpack_head(linear, &mut idx);
         self.values_of(&idx, out);
-        self.walk(&idx, |k, t| frames[k] = *t)
+        self.walk(&idx, head, |k, t| frames[k] = *t)
     }
 
     /// Calls `f(linear, centre)` for every sample of head index `head`, in increasing linear
