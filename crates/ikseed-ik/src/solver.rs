@@ -464,6 +464,9 @@ impl IkSolver {
             let ok = if ws.free.len() >= m {
                 match m {
                     3 => dual_fixed::<3>(ws, n, lambda),
+                    // Seven- and eight-joint arms with one pose target: every length known.
+                    6 if n == 7 => dual_fixed_n::<6, 7>(ws, lambda),
+                    6 if n == 8 => dual_fixed_n::<6, 8>(ws, lambda),
                     6 => dual_fixed::<6>(ws, n, lambda),
                     9 => dual_fixed::<9>(ws, n, lambda),
                     12 => dual_fixed::<12>(ws, n, lambda),
@@ -701,6 +704,34 @@ fn dual_fixed<const M: usize>(ws: &mut IkWorkspace, n: usize, lambda: f64) -> bo
     true
 }
 
+/// [`dual_fixed`] for `N` columns: the same operations in the same order (so the same bits),
+/// on rows whose length the compiler knows.
+#[inline]
+fn dual_fixed_n<const M: usize, const N: usize>(ws: &mut IkWorkspace, lambda: f64) -> bool {
+    let masked = gram_rows(ws, N, M);
+    let src = if masked { &ws.masked[..M * N] } else { &ws.rows[..M * N] };
+    let (rows, _) = src.as_chunks::<N>();
+    let mut b = [[0.0f64; M]; M];
+    for a in 0..M {
+        for k in 0..=a {
+            b[a][k] = dot(&rows[a], &rows[k]);
+        }
+        b[a][a] += lambda;
+    }
+    if !cholesky_fixed(&mut b) {
+        return false;
+    }
+    let mut y: [f64; M] = ws.res[..M].try_into().expect("M residual rows");
+    cholesky_solve_fixed(&b, &mut y);
+    let (rows, _) = ws.rows[..M * N].as_chunks::<N>();
+    let delta: &mut [f64; N] = (&mut ws.delta[..N]).try_into().expect("N columns");
+    delta.fill(0.0);
+    for a in 0..M {
+        axpy(y[a], &rows[a], delta);
+    }
+    true
+}
+
 /// [`dual_fixed`] for any number of rows, on the workspace's flat buffers.
 fn dual_dyn(ws: &mut IkWorkspace, n: usize, m: usize, lambda: f64) -> bool {
     let masked = gram_rows(ws, n, m);
@@ -770,5 +801,71 @@ fn primal_dyn(ws: &mut IkWorkspace, n: usize, m: usize, lambda: f64) -> bool {
 fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
     for (yy, xx) in y.iter_mut().zip(x) {
         *yy += a * xx;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A workspace with `m` rows of `n` columns of pseudo-random entries and residuals, the
+    /// columns in `held` held.
+    fn workspace(m: usize, n: usize, held: &[usize], seed: u64) -> IkWorkspace {
+        let mut x = seed;
+        let mut next = || {
+            // SplitMix64, to [-1, 1).
+            x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = x;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        };
+        let rows = (0..m * n).map(|_| next()).collect();
+        let res = (0..m).map(|_| next()).collect();
+        let held: Vec<bool> = (0..n).map(|i| held.contains(&i)).collect();
+        IkWorkspace {
+            q: Vec::new(),
+            best: Vec::new(),
+            delta: vec![f64::NAN; n],
+            jac: Vec::new(),
+            rows,
+            masked: vec![0.0; m * n],
+            res,
+            mat: vec![0.0; m * m],
+            rhs: vec![0.0; m],
+            resid: vec![0.0; m],
+            free: (0..n).filter(|i| !held[*i]).collect(),
+            held,
+            rlo: Vec::new(),
+            rhi: Vec::new(),
+        }
+    }
+
+    /// The fixed-length dual steps are the general ones, to the bit, with and without held
+    /// columns.
+    #[test]
+    fn fixed_length_dual_steps_equal_the_general_ones_to_the_bit() {
+        for seed in 0..50u64 {
+            for held in [&[][..], &[3], &[0, 7], &[1, 2, 5]] {
+                for lambda in [1e-12, 1e-4, 0.3] {
+                    let mut a = workspace(6, 8, held, seed);
+                    let mut b = workspace(6, 8, held, seed);
+                    assert_eq!(dual_fixed::<6>(&mut a, 8, lambda), dual_fixed_n::<6, 8>(&mut b, lambda));
+                    assert_eq!(
+                        a.delta.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                        b.delta.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+                    );
+                    let held7: Vec<usize> = held.iter().copied().filter(|&i| i < 7).collect();
+                    let mut a = workspace(6, 7, &held7, seed);
+                    let mut b = workspace(6, 7, &held7, seed);
+                    assert_eq!(dual_fixed::<6>(&mut a, 7, lambda), dual_fixed_n::<6, 7>(&mut b, lambda));
+                    assert_eq!(
+                        a.delta.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                        b.delta.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+                    );
+                    assert!(a.delta.iter().all(|x| x.is_finite()));
+                }
+            }
+        }
     }
 }
