@@ -1,7 +1,7 @@
 //! Measures of whole robot states: one or several tips (chains and the variables whose motion
 //! counts), evaluated from a configuration vector, and their minimum.
 
-use ikseed_kinematics::{Chain, JacobianFrame, Model, VarId, VarSubset};
+use ikseed_kinematics::{Chain, ChainPrefix, JacobianFrame, Model, VarId, VarSubset};
 
 use crate::error::GoodnessError;
 use crate::measure::{GoodnessWorkspace, Measure};
@@ -13,6 +13,18 @@ struct Tip {
     cols: VarSubset,
     lower: Vec<f64>,
     upper: Vec<f64>,
+}
+
+impl Tip {
+    /// The base-frame Jacobian at `q` into `out`, from the walk `prefix` keeps when there is one
+    /// ([`GoodnessEvaluator::hold`]).
+    #[inline]
+    fn jacobian(&self, prefix: Option<&ChainPrefix>, q: &[f64], out: &mut [[f64; 6]]) {
+        match prefix {
+            Some(pre) => self.chain.jacobian_prefixed(pre, q, &self.cols, JacobianFrame::Base, out),
+            None => self.chain.jacobian(q, &self.cols, JacobianFrame::Base, out),
+        };
+    }
 }
 
 /// A measure over one or several tips of a model, evaluated on full configuration vectors.
@@ -187,10 +199,7 @@ impl GoodnessEvaluator {
         let Some(factor) = self.measure.joint_factor(&ws.values[..n], &tip.lower, &tip.upper, &mut ws.scratch) else {
             return 0.0;
         };
-        match ws.prefixes.get(t) {
-            Some(pre) => tip.chain.jacobian_prefixed(pre, q, &tip.cols, JacobianFrame::Base, &mut ws.jac[..n]),
-            None => tip.chain.jacobian(q, &tip.cols, JacobianFrame::Base, &mut ws.jac[..n]),
-        };
+        tip.jacobian(ws.prefixes.get(t), q, &mut ws.jac[..n]);
         self.measure.eval_with(&ws.jac[..n], factor, &mut ws.scratch)
     }
 
@@ -315,11 +324,7 @@ impl GoodnessEvaluator {
                 None => tip.chain.jacobian4(q4, &tip.cols, [a, b, c, d]),
             }
         } else {
-            let jac = &mut ws.jac4[first * n..(first + 1) * n];
-            match ws.prefixes.get(t) {
-                Some(pre) => tip.chain.jacobian_prefixed(pre, qs[first], &tip.cols, JacobianFrame::Base, jac),
-                None => tip.chain.jacobian(qs[first], &tip.cols, JacobianFrame::Base, jac),
-            };
+            tip.jacobian(ws.prefixes.get(t), qs[first], &mut ws.jac4[first * n..(first + 1) * n]);
         }
         let jacs: [&[[f64; 6]]; 4] = std::array::from_fn(|l| &ws.jac4[lane(l) * n..(lane(l) + 1) * n]);
         let ds: [&[f64]; 4] = std::array::from_fn(|l| &ws.d4[lane(l) * n..(lane(l) + 1) * n]);

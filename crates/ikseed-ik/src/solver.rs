@@ -682,52 +682,48 @@ fn gram_rows(ws: &mut IkWorkspace, n: usize, m: usize) -> bool {
 #[inline]
 fn dual_fixed<const M: usize>(ws: &mut IkWorkspace, n: usize, lambda: f64) -> bool {
     let masked = gram_rows(ws, n, M);
-    let src = if masked { &ws.masked[..M * n] } else { &ws.rows[..M * n] };
-    let mut b = [[0.0f64; M]; M];
-    for a in 0..M {
-        let ra = &src[a * n..(a + 1) * n];
-        for k in 0..=a {
-            b[a][k] = dot(ra, &src[k * n..(k + 1) * n]);
-        }
-        b[a][a] += lambda;
-    }
-    if !cholesky_fixed(&mut b) {
-        return false;
-    }
-    let mut y: [f64; M] = ws.res[..M].try_into().expect("M residual rows");
-    cholesky_solve_fixed(&b, &mut y);
-    let delta = &mut ws.delta[..n];
-    delta.fill(0.0);
-    for a in 0..M {
-        axpy(y[a], &ws.rows[a * n..(a + 1) * n], delta);
-    }
-    true
+    let IkWorkspace { rows, masked: zeroed, res, delta, .. } = ws;
+    let src: &[f64] = if masked { &zeroed[..M * n] } else { &rows[..M * n] };
+    let rows = &rows[..M * n];
+    dual_step::<M>(|a| &src[a * n..(a + 1) * n], |a| &rows[a * n..(a + 1) * n], res, &mut delta[..n], lambda)
 }
 
-/// [`dual_fixed`] for `N` columns: the same operations in the same order (so the same bits),
-/// on rows whose length the compiler knows.
+/// [`dual_fixed`] for `N` columns: the same step on rows whose length the compiler knows (the
+/// same operations in the same order, so the same bits).
 #[inline]
 fn dual_fixed_n<const M: usize, const N: usize>(ws: &mut IkWorkspace, lambda: f64) -> bool {
     let masked = gram_rows(ws, N, M);
-    let src = if masked { &ws.masked[..M * N] } else { &ws.rows[..M * N] };
-    let (rows, _) = src.as_chunks::<N>();
+    let IkWorkspace { rows, masked: zeroed, res, delta, .. } = ws;
+    let (src, _) = if masked { zeroed[..M * N].as_chunks::<N>() } else { rows[..M * N].as_chunks::<N>() };
+    let (rows, _) = rows[..M * N].as_chunks::<N>();
+    dual_step::<M>(|a| &src[a], |a| &rows[a], res, &mut delta[..N], lambda)
+}
+
+/// The dual step of [`dual_fixed`] from its rows: `src(a)`, row `a` of the Gram matrix's factor
+/// (the held columns zeroed), and `rows(a)`, row `a` of the stacked Jacobian.
+#[inline(always)]
+fn dual_step<'a, const M: usize>(
+    src: impl Fn(usize) -> &'a [f64],
+    rows: impl Fn(usize) -> &'a [f64],
+    res: &[f64],
+    delta: &mut [f64],
+    lambda: f64,
+) -> bool {
     let mut b = [[0.0f64; M]; M];
     for a in 0..M {
         for k in 0..=a {
-            b[a][k] = dot(&rows[a], &rows[k]);
+            b[a][k] = dot(src(a), src(k));
         }
         b[a][a] += lambda;
     }
     if !cholesky_fixed(&mut b) {
         return false;
     }
-    let mut y: [f64; M] = ws.res[..M].try_into().expect("M residual rows");
+    let mut y: [f64; M] = res[..M].try_into().expect("M residual rows");
     cholesky_solve_fixed(&b, &mut y);
-    let (rows, _) = ws.rows[..M * N].as_chunks::<N>();
-    let delta: &mut [f64; N] = (&mut ws.delta[..N]).try_into().expect("N columns");
     delta.fill(0.0);
     for a in 0..M {
-        axpy(y[a], &rows[a], delta);
+        axpy(y[a], rows(a), delta);
     }
     true
 }

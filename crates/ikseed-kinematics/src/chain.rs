@@ -506,7 +506,7 @@ impl Chain {
             assert_eq!(o.len(), cols.len(), "one Jacobian column per variable");
         }
         assert_eq!(cols.model_len(), self.num_model_vars, "VarSubset made for another model");
-        let fits = qs.iter().all(|q| self.prefix_fits(prefix, q, cols));
+        let fits = self.prefix_made_for(prefix, cols) && qs.iter().all(|q| self.prefix_inputs_match(prefix, q));
         self.jacobian4_from(fits.then_some(prefix), qs, cols, out);
     }
 
@@ -574,17 +574,36 @@ impl Chain {
         (self.base, self.tip, self.joints.len(), self.num_model_vars)
     }
 
-    /// True when `prefix` was walked on this chain for `cols` and `q` has the same values on
-    /// its joints (compared as the walk's inputs, to the bit).
+    /// True when `prefix` was walked on this chain for `cols`.
     #[inline]
-    fn prefix_fits(&self, prefix: &ChainPrefix, q: &[f64], cols: &VarSubset) -> bool {
-        prefix.key == Some(self.prefix_key())
-            && prefix.cols_vars == cols.vars()
-            && self
-                .joints
-                .iter()
-                .zip(&prefix.inputs)
-                .all(|(j, x)| (j.scale * q[j.var as usize] + j.offset).to_bits() == x.to_bits())
+    fn prefix_made_for(&self, prefix: &ChainPrefix, cols: &VarSubset) -> bool {
+        prefix.key == Some(self.prefix_key()) && prefix.cols_vars == cols.vars()
+    }
+
+    /// True when `q` has the values `prefix` was walked at on its joints (compared as the walk's
+    /// inputs, to the bit).
+    #[inline]
+    fn prefix_inputs_match(&self, prefix: &ChainPrefix, q: &[f64]) -> bool {
+        self.joints
+            .iter()
+            .zip(&prefix.inputs)
+            .all(|(j, x)| (j.scale * q[j.var as usize] + j.offset).to_bits() == x.to_bits())
+    }
+
+    /// Where a walk starts: after `prefix`'s joints with its columns in `out`, or at the base
+    /// with `out` zeroed. Returns the first joint to walk and the frame there.
+    #[inline(always)]
+    fn walk_start(prefix: Option<&ChainPrefix>, out: &mut [[f64; 6]]) -> (usize, DMat3, DVec3) {
+        match prefix {
+            Some(pre) => {
+                out.copy_from_slice(&pre.cols);
+                (pre.inputs.len(), pre.r, pre.p)
+            }
+            None => {
+                out.fill([0.0; 6]);
+                (0, DMat3::IDENTITY, DVec3::ZERO)
+            }
+        }
     }
 
     /// The four-wide walk and Jacobian, from `prefix` (which fits) or from the base.
@@ -597,22 +616,11 @@ impl Chain {
         out: [&mut [[f64; 6]]; 4],
     ) {
         let mut out = out;
-        let (start, r0, p0) = match prefix {
-            Some(pre) => {
-                for o in out.iter_mut() {
-                    o.copy_from_slice(&pre.cols);
-                }
-                (pre.inputs.len(), pre.r, pre.p)
-            }
-            None => {
-                for o in out.iter_mut() {
-                    for c in o.iter_mut() {
-                        *c = [0.0; 6];
-                    }
-                }
-                (0, DMat3::IDENTITY, DVec3::ZERO)
-            }
-        };
+        let mut start = (0, DMat3::IDENTITY, DVec3::ZERO);
+        for o in out.iter_mut() {
+            start = Self::walk_start(prefix, o);
+        }
+        let (start, r0, p0) = start;
         let mut r = [r0; 4];
         let mut p = [p0; 4];
         const BLOCK: usize = 16;
@@ -684,7 +692,7 @@ impl Chain {
         assert!(q.len() >= self.num_model_vars, "configuration length");
         assert_eq!(out.len(), cols.len(), "one Jacobian column per variable");
         assert_eq!(cols.model_len(), self.num_model_vars, "VarSubset made for another model");
-        let fits = self.prefix_fits(prefix, q, cols);
+        let fits = self.prefix_made_for(prefix, cols) && self.prefix_inputs_match(prefix, q);
         self.jacobian_from(fits.then_some(prefix), q, cols, frame, out)
     }
 
@@ -697,18 +705,7 @@ impl Chain {
         frame: JacobianFrame,
         out: &mut [[f64; 6]],
     ) -> DAffine3 {
-        let (start, mut r, mut p) = match prefix {
-            Some(pre) => {
-                out.copy_from_slice(&pre.cols);
-                (pre.inputs.len(), pre.r, pre.p)
-            }
-            None => {
-                for c in out.iter_mut() {
-                    *c = [0.0; 6];
-                }
-                (0, DMat3::IDENTITY, DVec3::ZERO)
-            }
-        };
+        let (start, mut r, mut p) = Self::walk_start(prefix, out);
         // Pass 1: angular parts and the moments -s (z x p_j); the lever to the tip is added once
         // the tip is known (linear = (sum s z) x p_tip - sum s (z x p_j)).
         self.walk_joints(&self.joints[start..], q, &mut r, &mut p, |j, r, p| {
