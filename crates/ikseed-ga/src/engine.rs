@@ -3,6 +3,7 @@
 
 use std::ops::ControlFlow;
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -350,10 +351,11 @@ fn individual(genes: &[f64], n: usize, i: usize) -> &[f64] {
 }
 
 /// Evaluates the flat population `genes` (of `n` genes per individual) into `out`, in parallel.
+/// Every fitness lands at its individual's index, so the result does not depend on the number
+/// of threads; each task has its own scratch slot (created on first use).
 ///
-/// The individuals are cut into at most `slots.len()` contiguous chunks, each evaluated by one
-/// task with its own scratch slot (created on first use); every fitness lands at its
-/// individual's index, so the result does not depend on the number of threads.
+/// Without `best`, the individuals are cut into at most `slots.len()` contiguous chunks, one task
+/// each: the cheapest hand-out for cheap fitness functions.
 ///
 /// With `best = Some((best, guess))`, each evaluation is given as its cutoff (see
 /// [`Ga::run_with_cutoff`]) the larger of the worst of the best values known so far and `guess`
@@ -361,7 +363,11 @@ fn individual(genes: &[f64], n: usize, i: usize) -> &[f64] {
 /// cutoff it was given). If the generation's k-th best then turns out below `guess`, the
 /// evaluations cut above it did not all have a safe cutoff: they are evaluated again with the
 /// known values' cutoff alone. Either way every value at or above the generation's true k-th
-/// best is exact. `cut` (as long as `out`) is scratch.
+/// best is exact. Here one task per thread claims the individuals one at a time, in index
+/// order: each evaluation then knows the values of nearly all the individuals before it, as on
+/// one thread (with contiguous chunks a second thread starts in the middle knowing none, so its
+/// cutoffs are weaker and cut less), and no thread waits at the generation's end for another's
+/// whole chunk. `cut` (as long as `out`) is scratch.
 #[allow(clippy::too_many_arguments)]
 fn evaluate<S, I, F>(
     slots: &mut [Option<S>],
@@ -381,40 +387,56 @@ fn evaluate<S, I, F>(
         return;
     }
     let cut = &mut cut[..out.len()];
-    let per_chunk = out.len().div_ceil(slots.len());
-    let pass = |out: &mut [f64], cut: &mut [bool], slots: &mut [Option<S>], guess: f64, again: bool| {
-        out.par_chunks_mut(per_chunk)
-            .zip(cut.par_chunks_mut(per_chunk))
-            .zip(genes.par_chunks(per_chunk * n))
-            .zip(slots.par_iter_mut())
-            .for_each(|(((out, cut), genes), slot)| {
+    let Some((best, guess)) = best else {
+        let per_chunk = out.len().div_ceil(slots.len());
+        out.par_chunks_mut(per_chunk).zip(genes.par_chunks(per_chunk * n)).zip(slots.par_iter_mut()).for_each(
+            |((out, genes), slot)| {
                 let scratch = slot.get_or_insert_with(init);
-                for ((o, c), g) in out.iter_mut().zip(cut.iter_mut()).zip(genes.chunks_exact(n)) {
-                    match best {
-                        None => *o = fitness(scratch, g, f64::NEG_INFINITY),
-                        Some(_) if again && !*c => {}
-                        Some((best, _)) => {
-                            let cutoff = best.cutoff().max(guess);
-                            let f = fitness(scratch, g, cutoff);
-                            *c = f < cutoff;
-                            if !*c {
-                                best.insert(f);
-                            }
-                            *o = f;
-                        }
-                    }
+                for (o, g) in out.iter_mut().zip(genes.chunks_exact(n)) {
+                    *o = fitness(scratch, g, f64::NEG_INFINITY);
                 }
-            });
+            },
+        );
+        return;
     };
-    let guess = best.map_or(f64::NEG_INFINITY, |(_, g)| if g.is_nan() { f64::NEG_INFINITY } else { g });
+    let tasks = rayon::current_num_threads().clamp(1, slots.len());
+    let pass = |out: &mut [f64], cut: &mut [bool], slots: &mut [Option<S>], guess: f64, again: bool| {
+        let len = out.len();
+        let next = AtomicUsize::new(0);
+        // The results, written as they come (each claimed index by one task only).
+        let results = Mutex::new((out, cut));
+        slots[..tasks].par_iter_mut().for_each(|slot| {
+            let scratch = slot.get_or_insert_with(init);
+            loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                if i >= len {
+                    break;
+                }
+                if again && !lock(&results).1[i] {
+                    continue;
+                }
+                let cutoff = best.cutoff().max(guess);
+                let f = fitness(scratch, &genes[i * n..(i + 1) * n], cutoff);
+                let below = f < cutoff;
+                if !below {
+                    best.insert(f);
+                }
+                let mut r = lock(&results);
+                r.0[i] = f;
+                r.1[i] = below;
+            }
+        });
+    };
+    let guess = if guess.is_nan() { f64::NEG_INFINITY } else { guess };
     pass(out, cut, slots, guess, false);
-    if let Some((b, _)) = best
-        && guess > f64::NEG_INFINITY
-        && b.cutoff() < guess
-        && cut.iter().any(|&c| c)
-    {
+    if guess > f64::NEG_INFINITY && best.cutoff() < guess && cut.iter().any(|&c| c) {
         pass(out, cut, slots, f64::NEG_INFINITY, true);
     }
+}
+
+/// Locks a mutex whose holder cannot leave it inconsistent (a panic only propagates).
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 /// How far below the last generation's k-th best value the first cutoff of a generation is
@@ -438,7 +460,7 @@ impl Best {
 
     /// Starts a generation whose `known` values (the elites') are already known.
     fn reset(&self, known: &[f64]) -> &Self {
-        self.values.lock().unwrap_or_else(std::sync::PoisonError::into_inner).clear();
+        lock(&self.values).clear();
         for &f in known {
             self.insert(f);
         }
@@ -447,7 +469,7 @@ impl Best {
 
     /// The worst of the best `k` values, or `-inf` while fewer are known (or it is NaN).
     fn cutoff(&self) -> f64 {
-        let values = self.values.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let values = lock(&self.values);
         match values.get(self.k - 1) {
             Some(&f) if !f.is_nan() => f,
             _ => f64::NEG_INFINITY,
@@ -455,7 +477,7 @@ impl Best {
     }
 
     fn insert(&self, f: f64) {
-        let mut values = self.values.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut values = lock(&self.values);
         let at = values.partition_point(|&v| fitness_cmp(v, f) != std::cmp::Ordering::Less);
         if at < self.k {
             values.insert(at, f);
