@@ -118,3 +118,196 @@ impl Gram6 {
         (det > 0.0 && det.is_finite()).then(|| det.sqrt())
     }
 }
+
+/// The most columns [`GramColumns`] keeps as columns; more are added to its Gram matrix one by one.
+const MAX_COLUMNS: usize = 12;
+
+/// The columns `c = [v; w]` of a 6 x m Jacobian, kept row after row, whose [`Gram6`] is made at
+/// once as the 21 dot products of its rows (`M_ij = row_i . row_j`). For a dozen columns this is
+/// several times cheaper than `m` rank-one updates of [`Gram6::add_column`], and on a CPU with
+/// AVX2 and FMA the dot products run four columns per instruction. The sums are in another
+/// order than [`Gram6::add_column`]'s, so the entries may differ from it in the last bits.
+///
+/// ```
+/// use ikseed_goodness::{Gram6, GramColumns};
+/// use ikseed_kinematics::glam::DVec3;
+/// // As in the [`Gram6`] example: volume 2.
+/// let mut c = GramColumns::new();
+/// c.push(DVec3::X, DVec3::ZERO);
+/// c.push(DVec3::Y, DVec3::ZERO);
+/// c.push(DVec3::Z * 2.0, DVec3::ZERO);
+/// c.push_angular(DVec3::X, 1.0);
+/// c.push_angular(DVec3::Y, 1.0);
+/// c.push_angular(DVec3::Z, 1.0);
+/// assert!((c.gram().volume().unwrap() - 2.0).abs() < 1e-15);
+/// ```
+#[derive(Clone, Debug)]
+pub struct GramColumns {
+    /// Row `i` holds entry `i` of every column; the unused entries are zero.
+    rows: [[f64; MAX_COLUMNS]; 6],
+    len: usize,
+    /// The columns beyond [`MAX_COLUMNS`], and the `s I` terms.
+    rest: Gram6,
+}
+
+impl Default for GramColumns {
+    fn default() -> Self {
+        GramColumns::new()
+    }
+}
+
+impl GramColumns {
+    /// No columns.
+    pub const fn new() -> GramColumns {
+        GramColumns { rows: [[0.0; MAX_COLUMNS]; 6], len: 0, rest: Gram6::new() }
+    }
+
+    /// Adds the column `[v; w]`.
+    #[inline(always)]
+    pub fn push(&mut self, v: DVec3, w: DVec3) {
+        if self.len == MAX_COLUMNS {
+            self.rest.add_column(v, w);
+            return;
+        }
+        let k = self.len;
+        for (row, x) in self.rows.iter_mut().zip([v.x, v.y, v.z, w.x, w.y, w.z]) {
+            row[k] = x;
+        }
+        self.len += 1;
+    }
+
+    /// Adds the column `[0; scale w]`: the term `scale^2 w w^T` on the angular block (as
+    /// [`Gram6::add_angular`] with `s = scale^2`).
+    #[inline]
+    pub fn push_angular(&mut self, w: DVec3, scale: f64) {
+        self.push(DVec3::ZERO, w * scale);
+    }
+
+    /// Adds `s I` to the angular block.
+    #[inline]
+    pub fn add_angular_identity(&mut self, s: f64) {
+        self.rest.add_angular_identity(s);
+    }
+
+    /// The Gram matrix of the columns (plus the identity terms).
+    #[inline]
+    pub fn gram(&self) -> Gram6 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                let mut g = self.rest;
+                // SAFETY: the CPU has AVX2 and FMA, checked just above.
+                unsafe { fma::add_row_products(&self.rows, self.len.div_ceil(4), &mut g.m) };
+                return g;
+            }
+        }
+        self.gram_portable()
+    }
+
+    /// [`gram`](Self::gram) without SIMD.
+    fn gram_portable(&self) -> Gram6 {
+        let mut g = self.rest;
+        let n = self.len;
+        let mut k = 0;
+        for i in 0..6 {
+            for j in i..6 {
+                g.m[k] += self.rows[i][..n].iter().zip(&self.rows[j][..n]).map(|(a, b)| a * b).sum::<f64>();
+                k += 1;
+            }
+        }
+        g
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod fma {
+    use std::arch::x86_64::{
+        __m256d, _mm_add_pd, _mm_add_sd, _mm_cvtsd_f64, _mm_unpackhi_pd, _mm256_castpd256_pd128, _mm256_extractf128_pd,
+        _mm256_fmadd_pd, _mm256_loadu_pd, _mm256_mul_pd,
+    };
+
+    use super::MAX_COLUMNS;
+
+    /// Adds `row_i . row_j` (over the first `4 vectors` entries) to the packed upper triangle.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn add_row_products(rows: &[[f64; MAX_COLUMNS]; 6], vectors: usize, m: &mut [f64; 21]) {
+        match vectors {
+            0 => {}
+            1 => products::<1>(rows, m),
+            2 => products::<2>(rows, m),
+            _ => products::<3>(rows, m),
+        }
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn products<const V: usize>(rows: &[[f64; MAX_COLUMNS]; 6], m: &mut [f64; 21]) {
+        const { assert!(V >= 1 && 4 * V <= MAX_COLUMNS) };
+        // SAFETY: `4 V <= MAX_COLUMNS`, so every load is inside its row.
+        let r: [[__m256d; V]; 6] =
+            std::array::from_fn(|i| std::array::from_fn(|v| unsafe { _mm256_loadu_pd(rows[i].as_ptr().add(4 * v)) }));
+        let mut k = 0;
+        for i in 0..6 {
+            for j in i..6 {
+                let mut acc = _mm256_mul_pd(r[i][0], r[j][0]);
+                for v in 1..V {
+                    acc = _mm256_fmadd_pd(r[i][v], r[j][v], acc);
+                }
+                let pair = _mm_add_pd(_mm256_castpd256_pd128(acc), _mm256_extractf128_pd::<1>(acc));
+                m[k] += _mm_cvtsd_f64(_mm_add_sd(pair, _mm_unpackhi_pd(pair, pair)));
+                k += 1;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{Rng, SeedableRng};
+
+    use super::*;
+
+    /// Both ways of making the Gram matrix of the columns (with AVX2 and FMA where the CPU has
+    /// them, and without) give the sums of the columns' outer products, for every column count
+    /// up to past [`MAX_COLUMNS`] (the rest added one by one), angular columns and `s I` included.
+    #[test]
+    fn the_row_products_are_the_sums_of_outer_products() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for n in 0..=MAX_COLUMNS + 5 {
+            let mut cols = GramColumns::new();
+            let mut direct = [[0.0f64; 6]; 6];
+            for c in 0..n {
+                let x: [f64; 6] = std::array::from_fn(|_| rng.random_range(-2.0..2.0));
+                let angular = c % 3 == 2;
+                let col = if angular { [0.0, 0.0, 0.0, x[3], x[4], x[5]] } else { x };
+                if angular {
+                    let scale = rng.random_range(0.1..2.0);
+                    let w = DVec3::new(x[3], x[4], x[5]) / scale;
+                    cols.push_angular(w, scale);
+                } else {
+                    cols.push(DVec3::new(x[0], x[1], x[2]), DVec3::new(x[3], x[4], x[5]));
+                }
+                for i in 0..6 {
+                    for j in 0..6 {
+                        direct[i][j] += col[i] * col[j];
+                    }
+                }
+            }
+            cols.add_angular_identity(0.5);
+            for i in 3..6 {
+                direct[i][i] += 0.5;
+            }
+            for g in [cols.gram(), cols.gram_portable()] {
+                for (i, row) in direct.iter().enumerate() {
+                    for (j, &d) in row.iter().enumerate() {
+                        let e = g.get(i, j);
+                        assert!(
+                            (e - d).abs() <= 1e-13 * (1.0 + d.abs()),
+                            "{n} columns, entry ({i}, {j}): {e} against {d}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

@@ -9,5 +9,5 @@ mod measure;
 
 pub use error::GoodnessError;
 pub use evaluator::GoodnessEvaluator;
-pub use gram::Gram6;
+pub use gram::{Gram6, GramColumns};
 pub use measure::{GoodnessParams, GoodnessWorkspace, Measure, limit_distance};

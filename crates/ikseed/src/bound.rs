@@ -21,7 +21,7 @@
 //! [`Measure::Goodness`]: ikseed_goodness::Measure::Goodness
 
 use glam::{DAffine3, DMat3, DVec3};
-use ikseed_goodness::{Gram6, limit_distance};
+use ikseed_goodness::{GramColumns, limit_distance};
 use ikseed_kinematics::wrist::angle_within;
 use ikseed_kinematics::{Chain, JacobianFrame, LinkId, Model, VarId, VarSubset};
 use ikseed_reach::{Arm, ArmJointKind, SampleView, WristSlot};
@@ -47,7 +47,7 @@ pub(crate) struct BoundPlan {
     arm: Vec<ArmColumn>,
     /// Per free wrist joint (solution order): the largest limit distance when online, else 0.
     wrist: [f64; 3],
-    /// The held online wrist joints whose axis is known: where, and their squared limit distance.
+    /// The held online wrist joints whose axis is known: where, and their limit distance.
     held: Vec<(HeldAxis, f64)>,
     /// The sum of the other held online wrist joints' squared limit distances.
     held_other: f64,
@@ -172,7 +172,7 @@ impl BoundPlan {
                             _ => None,
                         };
                         match axis {
-                            Some(axis) if (h.length() - 1.0).abs() < 1e-9 => held.push((axis, d * d)),
+                            Some(axis) if (h.length() - 1.0).abs() < 1e-9 => held.push((axis, d)),
                             _ => held_other += d * d,
                         }
                     }
@@ -230,9 +230,9 @@ impl BoundPlan {
         }
         let p = view.centre;
         let iw = self.inv_w;
-        let mut g = Gram6::new();
+        let mut g = GramColumns::new();
         for &(v0, om, d) in &st.trunk {
-            g.add_column((v0 + om.cross(p)) * d, om * (d * iw));
+            g.push((v0 + om.cross(p)) * d, om * (d * iw));
         }
         for (k, col) in self.arm.iter().enumerate() {
             let Some((lo, hi)) = col.limits else { continue };
@@ -247,11 +247,10 @@ impl BoundPlan {
             let f = &view.frames[k];
             let om = f.matrix3 * col.axis;
             match col.kind {
-                ArmJointKind::Revolute => g.add_column(om.cross(p - f.translation) * d, om * (d * iw)),
-                ArmJointKind::Prismatic => g.add_column(om * d, DVec3::ZERO),
+                ArmJointKind::Revolute => g.push(om.cross(p - f.translation) * d, om * (d * iw)),
+                ArmJointKind::Prismatic => g.push(om * d, DVec3::ZERO),
             }
         }
-        let s = |e: f64| e * e * iw * iw;
         let w1 = view.lower.matrix3 * self.first_axis;
         let w3 = st.last_axis;
         // The middle axis (either sign), when the wrist's type and configuration tell it.
@@ -260,8 +259,8 @@ impl BoundPlan {
         let w2 = (self.euler && l2 > 1e-12).then(|| c / l2.sqrt());
         // Any unit axis `w` has `w w^T <= I`.
         let mut identity = self.held_other;
-        for (axis, e2) in &self.held {
-            let w = match (*axis, w2) {
+        for &(axis, e) in &self.held {
+            let w = match (axis, w2) {
                 (HeldAxis::Lower(a), _) => Some(view.lower.matrix3 * a),
                 (HeldAxis::Hand(a), _) => Some(st.hand * a),
                 (HeldAxis::First(k), Some(w2)) => Some(w1 * k[0] + w2 * k[1] + w1.cross(w2) * k[2]),
@@ -269,18 +268,18 @@ impl BoundPlan {
                 _ => None,
             };
             match w {
-                Some(w) => g.add_angular(w, e2 * iw * iw),
-                None => identity += e2,
+                Some(w) => g.push_angular(w, e * iw),
+                None => identity += e * e,
             }
         }
         if self.wrist[0] > 0.0 {
-            g.add_angular(w1, s(self.wrist[0]));
+            g.push_angular(w1, self.wrist[0] * iw);
         }
         if self.wrist[1] > 0.0 {
             // The middle angle is known up to its sign (the branches): its limit distance is
             // the larger of the two branches' (with a little slack for the arc cosine's
             // rounding), and a sample with neither branch inside the limits has no candidate.
-            let e2 = match self.middle {
+            let middle_d = match self.middle {
                 Some((s3, lo, hi)) => {
                     const SLACK: f64 = 1e-6;
                     let t = (s3 * w1.dot(w3)).clamp(-1.0, 1.0).acos();
@@ -297,17 +296,17 @@ impl BoundPlan {
                 None => self.wrist[1],
             };
             match w2 {
-                Some(w2) => g.add_angular(w2, s(e2)),
-                None => identity += e2 * e2,
+                Some(w2) => g.push_angular(w2, middle_d * iw),
+                None => identity += middle_d * middle_d,
             }
         }
         if self.wrist[2] > 0.0 {
-            g.add_angular(w3, s(self.wrist[2]));
+            g.push_angular(w3, self.wrist[2] * iw);
         }
         if identity > 0.0 {
             g.add_angular_identity(identity * iw * iw);
         }
-        g.volume().unwrap_or(f64::INFINITY)
+        g.gram().volume().unwrap_or(f64::INFINITY)
     }
 }
 
