@@ -126,7 +126,8 @@ const MAX_COLUMNS: usize = 12;
 /// once as the 21 dot products of its rows (`M_ij = row_i . row_j`). For a dozen columns this is
 /// several times cheaper than `m` rank-one updates of [`Gram6::add_column`], and on a CPU with
 /// AVX2 and FMA the dot products run four columns per instruction. The sums are in another
-/// order than [`Gram6::add_column`]'s, so the entries may differ from it in the last bits.
+/// order than [`Gram6::add_column`]'s, so the entries may differ from it in the last bits. Made
+/// once and [`clear`](Self::clear)ed between matrices, it writes no more than the columns.
 ///
 /// ```
 /// use ikseed_goodness::{Gram6, GramColumns};
@@ -140,14 +141,24 @@ const MAX_COLUMNS: usize = 12;
 /// c.push_angular(DVec3::Y, 1.0);
 /// c.push_angular(DVec3::Z, 1.0);
 /// assert!((c.gram().volume().unwrap() - 2.0).abs() < 1e-15);
+/// // Cleared, the same columns with `s I` for the angular ones.
+/// c.clear();
+/// for v in [DVec3::X, DVec3::Y, DVec3::Z * 2.0] {
+///     c.push(v, DVec3::ZERO);
+/// }
+/// c.add_angular_identity(1.0);
+/// assert!((c.gram().volume().unwrap() - 2.0).abs() < 1e-15);
 /// ```
 #[derive(Clone, Debug)]
 pub struct GramColumns {
-    /// Row `i` holds entry `i` of every column; the unused entries are zero.
+    /// Row `i` holds entry `i` of every column, in groups of four: the entries of a started group
+    /// past the last column are zero.
     rows: [[f64; MAX_COLUMNS]; 6],
     len: usize,
-    /// The columns beyond [`MAX_COLUMNS`], and the `s I` terms.
-    rest: Gram6,
+    /// The sum of the `s I` terms.
+    identity: f64,
+    /// The columns beyond [`MAX_COLUMNS`], when there are any.
+    overflow: Option<Gram6>,
 }
 
 impl Default for GramColumns {
@@ -159,17 +170,31 @@ impl Default for GramColumns {
 impl GramColumns {
     /// No columns.
     pub const fn new() -> GramColumns {
-        GramColumns { rows: [[0.0; MAX_COLUMNS]; 6], len: 0, rest: Gram6::new() }
+        GramColumns { rows: [[0.0; MAX_COLUMNS]; 6], len: 0, identity: 0.0, overflow: None }
+    }
+
+    /// Removes every column and term.
+    #[inline]
+    pub fn clear(&mut self) {
+        self.len = 0;
+        self.identity = 0.0;
+        self.overflow = None;
     }
 
     /// Adds the column `[v; w]`.
     #[inline(always)]
     pub fn push(&mut self, v: DVec3, w: DVec3) {
-        if self.len == MAX_COLUMNS {
-            self.rest.add_column(v, w);
+        let k = self.len;
+        if k == MAX_COLUMNS {
+            self.overflow.get_or_insert_with(Gram6::new).add_column(v, w);
             return;
         }
-        let k = self.len;
+        if k.is_multiple_of(4) {
+            // A new group of four: its other entries are zero until their columns come.
+            for row in &mut self.rows {
+                row[k..k + 4].fill(0.0);
+            }
+        }
         for (row, x) in self.rows.iter_mut().zip([v.x, v.y, v.z, w.x, w.y, w.z]) {
             row[k] = x;
         }
@@ -178,7 +203,7 @@ impl GramColumns {
 
     /// Adds the column `[0; scale w]`: the term `scale^2 w w^T` on the angular block (as
     /// [`Gram6::add_angular`] with `s = scale^2`).
-    #[inline]
+    #[inline(always)]
     pub fn push_angular(&mut self, w: DVec3, scale: f64) {
         self.push(DVec3::ZERO, w * scale);
     }
@@ -186,7 +211,7 @@ impl GramColumns {
     /// Adds `s I` to the angular block.
     #[inline]
     pub fn add_angular_identity(&mut self, s: f64) {
-        self.rest.add_angular_identity(s);
+        self.identity += s;
     }
 
     /// The Gram matrix of the columns (plus the identity terms).
@@ -195,9 +220,10 @@ impl GramColumns {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                let mut g = self.rest;
+                let mut g = self.overflow.unwrap_or_default();
                 // SAFETY: the CPU has AVX2 and FMA, checked just above.
                 unsafe { fma::add_row_products(&self.rows, self.len.div_ceil(4), &mut g.m) };
+                g.add_angular_identity(self.identity);
                 return g;
             }
         }
@@ -206,7 +232,7 @@ impl GramColumns {
 
     /// [`gram`](Self::gram) without SIMD.
     fn gram_portable(&self) -> Gram6 {
-        let mut g = self.rest;
+        let mut g = self.overflow.unwrap_or_default();
         let n = self.len;
         let mut k = 0;
         for i in 0..6 {
@@ -215,6 +241,7 @@ impl GramColumns {
                 k += 1;
             }
         }
+        g.add_angular_identity(self.identity);
         g
     }
 }
@@ -269,12 +296,15 @@ mod tests {
 
     /// Both ways of making the Gram matrix of the columns (with AVX2 and FMA where the CPU has
     /// them, and without) give the sums of the columns' outer products, for every column count
-    /// up to past [`MAX_COLUMNS`] (the rest added one by one), angular columns and `s I` included.
+    /// up to past [`MAX_COLUMNS`] (the rest added one by one), angular columns and `s I` included,
+    /// each after a [`GramColumns::clear`] of the last (longer or shorter) one.
     #[test]
     fn the_row_products_are_the_sums_of_outer_products() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        for n in 0..=MAX_COLUMNS + 5 {
-            let mut cols = GramColumns::new();
+        // One value, cleared between matrices: nothing of a longer one may stay.
+        let mut cols = GramColumns::new();
+        for n in (0..=MAX_COLUMNS + 5).rev().chain(0..=MAX_COLUMNS + 5) {
+            cols.clear();
             let mut direct = [[0.0f64; 6]; 6];
             for c in 0..n {
                 let x: [f64; 6] = std::array::from_fn(|_| rng.random_range(-2.0..2.0));

@@ -97,6 +97,8 @@ pub(crate) struct BoundState {
     hand: DMat3,
     /// False when a trunk variable sits at a limit: every goodness is 0.
     alive: bool,
+    /// The columns of the sample being bounded (kept to be reused).
+    cols: GramColumns,
 }
 
 impl BoundPlan {
@@ -224,13 +226,14 @@ impl BoundPlan {
 
     /// An upper bound of the goodness of every candidate of the sample `view` (both wrist
     /// branches): `+inf` when none can be given (a singular or ill-conditioned Gram matrix).
-    pub(crate) fn bound(&self, st: &BoundState, view: &SampleView<'_>) -> f64 {
+    pub(crate) fn bound(&self, st: &mut BoundState, view: &SampleView<'_>) -> f64 {
         if !st.alive {
             return 0.0;
         }
         let p = view.centre;
         let iw = self.inv_w;
-        let mut g = GramColumns::new();
+        let g = &mut st.cols;
+        g.clear();
         for &(v0, om, d) in &st.trunk {
             g.push((v0 + om.cross(p)) * d, om * (d * iw));
         }
@@ -389,7 +392,7 @@ mod tests {
             provider.for_each_candidate_where(
                 &ws,
                 |view| {
-                    bound.set(plan.bound(&st, view));
+                    bound.set(plan.bound(&mut st, view));
                     true
                 },
                 |values| {

@@ -1319,7 +1319,7 @@ impl SeedGenerator {
                     // whose bounds rarely fall below the cutoff (a target far above the fitness)
                     // stops computing them, which changes no candidate, only the time.
                     let seen = std::cell::Cell::new(0usize);
-                    let bound_state = &s.bound;
+                    let bound_state = &mut s.bound;
                     let (mut bounded, mut skipped) = (0usize, 0usize);
                     let keep = |view: &SampleView<'_>| match bound {
                         Some(b) if seen.get() >= BATCH && (bounded < BOUND_TRIAL || 3 * skipped >= bounded) => {
