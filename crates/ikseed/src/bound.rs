@@ -58,6 +58,10 @@ pub(crate) struct BoundPlan {
     /// For an Euler-type wrist whose middle joint is online: the sign that makes `s w1 . w3` the
     /// cosine of the middle angle, and the joint's limits.
     middle: Option<(f64, f64, f64)>,
+    /// The cosines of the middle angle for which a branch is at least `d_max` from both limits
+    /// (one interval per branch, `(lo, hi)`, empty when `lo > hi`): its limit distance is then
+    /// the largest there is, known without the arc cosine.
+    middle_far: [(f64, f64); 2],
     d_max: f64,
     inv_w: f64,
 }
@@ -191,6 +195,10 @@ impl BoundPlan {
             let v = model.variable(free[1]);
             (s3, v.lower, v.upper)
         });
+        let middle_far = match middle {
+            Some((_, lo, hi)) => [1.0, -1.0].map(|sign: f64| far_cosines(sign, lo, hi, d_max)),
+            None => [(1.0, 0.0); 2],
+        };
         Some(BoundPlan {
             trunk: VarSubset::new(model, &trunk).ok()?,
             trunk_limits,
@@ -202,6 +210,7 @@ impl BoundPlan {
             last_axis,
             euler: arm.wrist().is_euler(),
             middle,
+            middle_far,
             d_max,
             inv_w: 1.0 / w,
         })
@@ -285,16 +294,25 @@ impl BoundPlan {
             let middle_d = match self.middle {
                 Some((s3, lo, hi)) => {
                     const SLACK: f64 = 1e-6;
-                    let t = (s3 * w1.dot(w3)).clamp(-1.0, 1.0).acos();
-                    let e = [t, -t]
-                        .into_iter()
-                        .filter_map(|a| angle_within(a, lo - SLACK, hi + SLACK))
-                        .map(|a| limit_distance(a.clamp(lo, hi), lo, hi, self.d_max) + SLACK)
-                        .fold(f64::NEG_INFINITY, f64::max);
-                    if e == f64::NEG_INFINITY {
-                        return 0.0;
+                    let x = (s3 * w1.dot(w3)).clamp(-1.0, 1.0);
+                    if self.middle_far.iter().any(|&(a, b)| x >= a && x <= b) {
+                        // A branch far from both limits: the largest distance (what the arc
+                        // cosine's way gives, `min(d_max + SLACK, wrist[1])`). A rounding near
+                        // the interval's ends can only make it larger than that way's, which
+                        // keeps the bound a bound.
+                        self.wrist[1]
+                    } else {
+                        let t = x.acos();
+                        let e = [t, -t]
+                            .into_iter()
+                            .filter_map(|a| angle_within(a, lo - SLACK, hi + SLACK))
+                            .map(|a| limit_distance(a.clamp(lo, hi), lo, hi, self.d_max) + SLACK)
+                            .fold(f64::NEG_INFINITY, f64::max);
+                        if e == f64::NEG_INFINITY {
+                            return 0.0;
+                        }
+                        e.min(self.wrist[1])
                     }
-                    e.min(self.wrist[1])
                 }
                 None => self.wrist[1],
             };
@@ -313,6 +331,24 @@ impl BoundPlan {
     }
 }
 
+/// The cosines `x` of the middle angle `t = acos(x)` in `[0, pi]` whose branch `sign * t` is at
+/// least `d_max` from both limits `lo`, `hi` (directly, without a turn of 2 pi), as `(lo, hi)`
+/// in `x` (empty when `lo > hi`), shrunk by a margin far above the arc cosine's rounding.
+fn far_cosines(sign: f64, lo: f64, hi: f64, d_max: f64) -> (f64, f64) {
+    use std::f64::consts::PI;
+    const MARGIN: f64 = 1e-9;
+    // `sign * t` in `[lo + d_max, hi - d_max]`, as an interval of `t`.
+    let (a, b) = if sign > 0.0 { (lo + d_max, hi - d_max) } else { (d_max - hi, -(lo + d_max)) };
+    let (a, b) = (a.max(0.0), b.min(PI));
+    if a.is_nan() || b.is_nan() || a > b {
+        return (1.0, 0.0);
+    }
+    // The cosine falls on [0, pi]; the margin only where the interval ends inside it.
+    let x_hi = if a > 0.0 { a.cos() - MARGIN } else { 1.0 };
+    let x_lo = if b < PI { b.cos() + MARGIN } else { -1.0 };
+    (x_lo, x_hi)
+}
+
 #[cfg(test)]
 mod tests {
     use std::ops::ControlFlow;
@@ -326,6 +362,30 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     use super::*;
+
+    /// The far cosines, against a brute-force check of the angles: a cosine inside a branch's
+    /// interval has that branch at least `d_max` from both limits, and a branch farther than that
+    /// by a micro-radian has its cosine inside.
+    #[test]
+    fn the_far_cosines_are_those_of_the_angles_far_from_the_limits() {
+        let d_max = 0.25;
+        for (lo, hi) in [(-0.436, 1.484), (-1.5, 1.5), (0.3, 2.9), (-3.0, -2.2), (-0.1, 0.1), (f64::NEG_INFINITY, 1.0)]
+        {
+            for (sign, far) in [1.0, -1.0].map(|sign| (sign, far_cosines(sign, lo, hi, d_max))) {
+                for k in 0..=20_000 {
+                    let t = std::f64::consts::PI * k as f64 / 20_000.0;
+                    let a = sign * t;
+                    let inside = t.cos() >= far.0 && t.cos() <= far.1;
+                    if inside {
+                        assert!(limit_distance(a, lo, hi, d_max) >= d_max - 1e-12, "[{lo}, {hi}], {a}: not far");
+                    }
+                    if a >= lo + d_max + 1e-6 && a <= hi - d_max - 1e-6 {
+                        assert!(inside, "[{lo}, {hi}], {a}: far but outside {far:?}");
+                    }
+                }
+            }
+        }
+    }
 
     fn data() -> PathBuf {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/robots/seednoid")
