@@ -220,7 +220,7 @@ impl GramColumns {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                let mut g = self.overflow.unwrap_or_default();
+                let mut g = self.start();
                 // SAFETY: the CPU has AVX2 and FMA, checked just above.
                 unsafe { fma::add_row_products(&self.rows, self.len.div_ceil(4), &mut g.m) };
                 g.add_angular_identity(self.identity);
@@ -230,9 +230,18 @@ impl GramColumns {
         self.gram_portable()
     }
 
+    /// The Gram matrix of the overflowing columns, or zero (made in place, not copied).
+    #[inline(always)]
+    fn start(&self) -> Gram6 {
+        match &self.overflow {
+            Some(g) => *g,
+            None => Gram6::new(),
+        }
+    }
+
     /// [`gram`](Self::gram) without SIMD.
     fn gram_portable(&self) -> Gram6 {
-        let mut g = self.overflow.unwrap_or_default();
+        let mut g = self.start();
         let n = self.len;
         let mut k = 0;
         for i in 0..6 {

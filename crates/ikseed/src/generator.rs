@@ -1379,12 +1379,14 @@ impl SeedGenerator {
                 for (a, &code) in accepted.iter_mut().zip(&s.rec_accepted) {
                     *a.get_mut() = code;
                 }
+                // Copies of exactly their length (the cache counts lengths); the recording
+                // buffers stay, grown to the longest list so far.
                 let list = CandidateList {
                     hits: s.hits[gt],
-                    values: std::mem::replace(&mut s.rec_values, Vec::with_capacity(count * width)),
-                    goodness: std::mem::replace(&mut s.rec_goodness, Vec::with_capacity(count)),
+                    values: s.rec_values.clone(),
+                    goodness: s.rec_goodness.clone(),
                     accepted,
-                    skipped: std::mem::take(&mut s.rec_skipped),
+                    skipped: s.rec_skipped.clone(),
                 };
                 self.lists.lock().unwrap_or_else(std::sync::PoisonError::into_inner).insert(&s.keys[gt], list);
             }
