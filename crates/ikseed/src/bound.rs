@@ -55,15 +55,23 @@ pub(crate) struct BoundPlan {
     first_axis: DVec3,
     last_axis: DVec3,
     euler: bool,
-    /// For an Euler-type wrist whose middle joint is online: the sign that makes `s w1 . w3` the
-    /// cosine of the middle angle, and the joint's limits.
-    middle: Option<(f64, f64, f64)>,
+    /// For an Euler-type wrist whose middle joint is online.
+    middle: Option<MiddleJoint>,
+    d_max: f64,
+    inv_w: f64,
+}
+
+/// The middle joint of an Euler-type wrist, when it is online.
+#[derive(Clone, Copy, Debug)]
+struct MiddleJoint {
+    /// The sign that makes `sign w1 . w3` the cosine of the middle angle.
+    sign: f64,
+    lower: f64,
+    upper: f64,
     /// The cosines of the middle angle for which a branch is at least `d_max` from both limits
     /// (one interval per branch, `(lo, hi)`, empty when `lo > hi`): its limit distance is then
     /// the largest there is, known without the arc cosine.
-    middle_far: [(f64, f64); 2],
-    d_max: f64,
-    inv_w: f64,
+    far: [(f64, f64); 2],
 }
 
 /// A sampled arm joint as the bound sees it.
@@ -193,12 +201,9 @@ impl BoundPlan {
         let s3 = first_axis.dot(arm.wrist().zero_offset().matrix3 * last_axis).signum();
         let middle = (arm.wrist().is_euler() && wrist[1] > 0.0).then(|| {
             let v = model.variable(free[1]);
-            (s3, v.lower, v.upper)
+            let far = [1.0, -1.0].map(|branch: f64| far_cosines(branch, v.lower, v.upper, d_max));
+            MiddleJoint { sign: s3, lower: v.lower, upper: v.upper, far }
         });
-        let middle_far = match middle {
-            Some((_, lo, hi)) => [1.0, -1.0].map(|sign: f64| far_cosines(sign, lo, hi, d_max)),
-            None => [(1.0, 0.0); 2],
-        };
         Some(BoundPlan {
             trunk: VarSubset::new(model, &trunk).ok()?,
             trunk_limits,
@@ -210,7 +215,6 @@ impl BoundPlan {
             last_axis,
             euler: arm.wrist().is_euler(),
             middle,
-            middle_far,
             d_max,
             inv_w: 1.0 / w,
         })
@@ -292,10 +296,10 @@ impl BoundPlan {
             // the larger of the two branches' (with a little slack for the arc cosine's
             // rounding), and a sample with neither branch inside the limits has no candidate.
             let middle_d = match self.middle {
-                Some((s3, lo, hi)) => {
+                Some(MiddleJoint { sign, lower: lo, upper: hi, far }) => {
                     const SLACK: f64 = 1e-6;
-                    let x = (s3 * w1.dot(w3)).clamp(-1.0, 1.0);
-                    if self.middle_far.iter().any(|&(a, b)| x >= a && x <= b) {
+                    let x = (sign * w1.dot(w3)).clamp(-1.0, 1.0);
+                    if far.iter().any(|&(a, b)| x >= a && x <= b) {
                         // A branch far from both limits: the largest distance (what the arc
                         // cosine's way gives, `min(d_max + SLACK, wrist[1])`). A rounding near
                         // the interval's ends can only make it larger than that way's, which
