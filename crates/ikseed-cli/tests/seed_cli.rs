@@ -34,6 +34,7 @@ fn seed_writes_seeds_history_and_plot() {
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.path().join("seeds.json")).unwrap()).unwrap();
     assert_eq!(doc["format"], "ikseed-seeds-1");
+    assert_eq!(doc["map"]["radius"], 0.01);
     assert_eq!(doc["history"].as_array().unwrap().len(), 13);
     let best = &doc["best"];
     assert!(best["fitness"].as_f64().unwrap() > 0.0);
@@ -56,6 +57,23 @@ fn seed_writes_seeds_history_and_plot() {
         std::fs::read_to_string(out.path().join("seeds.json")).unwrap(),
         std::fs::read_to_string(out2.path().join("seeds.json")).unwrap()
     );
+}
+
+#[test]
+fn a_radius_override_is_used_recorded_and_checked() {
+    let out = tempfile::tempdir().unwrap();
+    let (ok, _, stderr) = seed("front-grasp.toml", out.path(), "3", &["--radius", "0.005"]);
+    assert!(ok, "{stderr}");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("seeds.json")).unwrap()).unwrap();
+    assert_eq!(doc["map"]["radius"], 0.005);
+    for bad in ["0", "-0.01", "nan", "0.6"] {
+        let (ok, _, stderr) = seed("front-grasp.toml", out.path(), "3", &["--radius", bad]);
+        assert!(!ok && stderr.contains("--radius") && stderr.contains("map.radius"), "{bad}: {stderr}");
+    }
+    let sc = scenario("front-grasp.toml");
+    let (ok, _, stderr) = ikseed(&["eval", "--scenario", sc.to_str().unwrap(), "--radius", "-1"]);
+    assert!(!ok && stderr.contains("--radius") && stderr.contains("map.radius"), "{stderr}");
 }
 
 #[test]

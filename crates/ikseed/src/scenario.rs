@@ -133,6 +133,17 @@ pub struct StepSpec {
 /// The largest map radius a scenario may ask for (m): the candidates within it are all scored.
 pub const MAX_RADIUS: f64 = 0.5;
 
+/// Why `radius` cannot be a map radius (`Err`: the message).
+fn check_radius(radius: f64) -> Result<(), String> {
+    if !(radius.is_finite() && radius > 0.0) {
+        Err(format!("{radius} must be positive"))
+    } else if radius > MAX_RADIUS {
+        Err(format!("{radius} m is beyond {MAX_RADIUS} m (every sample within it is scored)"))
+    } else {
+        Ok(())
+    }
+}
+
 /// The largest GA population a scenario may ask for.
 pub const MAX_POPULATION: usize = 1_000_000;
 
@@ -429,6 +440,31 @@ impl Scenario {
         Self::parse(&text, path)
     }
 
+    /// Sets the provider's candidate radius (m), checked as the file's `map.radius` is: a
+    /// caller's override (`ikseed seed --radius`). The maps do not depend on it.
+    ///
+    /// ```
+    /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+    /// let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios");
+    /// let mut scenario = ikseed::Scenario::load(dir.join("front-grasp.toml"))?;
+    /// assert_eq!(scenario.radius, 0.01); // the paper's 1 cm
+    /// scenario.set_radius(0.007)?;
+    /// assert_eq!(scenario.radius, 0.007);
+    /// assert!(scenario.set_radius(-1.0).is_err());
+    /// assert_eq!(scenario.radius, 0.007); // a refused value changes nothing
+    /// # Ok(())
+    /// # }
+    /// ```
+    pub fn set_radius(&mut self, radius: f64) -> Result<(), ScenarioError> {
+        check_radius(radius).map_err(|message| ScenarioError::Invalid {
+            path: self.path.clone(),
+            field: "map.radius".into(),
+            message,
+        })?;
+        self.radius = radius;
+        Ok(())
+    }
+
     /// Parses scenario text; `path` names the file in errors and anchors relative paths.
     pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
         let raw: RawScenario =
@@ -451,13 +487,7 @@ impl Scenario {
         }
         positive("map.step_deg", raw.map.step_deg)?;
         positive("map.cell", raw.map.cell)?;
-        positive("map.radius", raw.map.radius)?;
-        if raw.map.radius > MAX_RADIUS {
-            return Err(invalid(
-                "map.radius".into(),
-                format!("{} m is beyond {MAX_RADIUS} m (every sample within it is scored)", raw.map.radius),
-            ));
-        }
+        check_radius(raw.map.radius).map_err(|message| invalid("map.radius".into(), message))?;
         positive("goodness.d_max", raw.goodness.d_max)?;
         positive("goodness.w", raw.goodness.w)?;
 
@@ -715,6 +745,25 @@ rpy_deg = [0.0, 90.0, 0.0]
         // A 90 degree pitch: (0, sin 45, 0, cos 45).
         assert!((q[1] - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-15 && (q[3] - q[1]).abs() < 1e-15);
         assert!(s.collision && s.environment_toml.is_empty());
+    }
+
+    #[test]
+    fn a_radius_override_is_checked_as_the_file_is() {
+        let mut s = parse(MINIMAL).unwrap();
+        s.set_radius(0.007).unwrap();
+        assert_eq!(s.radius, 0.007);
+        for bad in [0.0, -0.01, f64::NAN, f64::INFINITY, MAX_RADIUS * 1.01] {
+            let e = s.set_radius(bad).unwrap_err().to_string();
+            assert!(e.contains("map.radius") && e.contains("/data/s/"), "{bad}: {e}");
+            assert_eq!(s.radius, 0.007, "a refused {bad} changed the radius");
+            // The same values in the file are refused with the same message.
+            let text = MINIMAL.replace("[[step]]", &format!("[map]\nradius = {bad:?}\n[[step]]"));
+            if let Ok(file) = toml::from_str::<toml::Value>(&text).map(|_| text) {
+                let from_file = parse(&file).unwrap_err().to_string();
+                assert_eq!(from_file, e, "{bad}");
+            }
+        }
+        s.set_radius(MAX_RADIUS).unwrap();
     }
 
     #[test]

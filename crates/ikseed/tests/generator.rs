@@ -220,6 +220,32 @@ fn short_runs_are_valid_and_deterministic() {
     }
 }
 
+/// A smaller candidate radius (`Scenario::set_radius`, `ikseed seed --radius`) gives each target
+/// of the same genes a subset of the candidates (the query is a distance filter), and so at most
+/// as many; on some targets strictly fewer, or the override did not reach the provider.
+#[test]
+fn a_smaller_radius_gives_each_target_a_subset_of_the_candidates() {
+    let wide = load("front-grasp.toml");
+    let mut scenario = Scenario::load(data().join("scenarios").join("front-grasp.toml")).unwrap();
+    scenario.set_radius(0.005).unwrap();
+    let narrow = SeedGenerator::new(scenario, &options(), &|_| {}).unwrap();
+    let (mut sw, mut sn) = (wide.scratch(), narrow.scratch());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let (mut fewer, mut some) = (0, 0);
+    for _ in 0..1000 {
+        let genes = random_genes(&wide, &mut rng);
+        let (a, b) = (wide.seeds(&genes, &mut sw), narrow.seeds(&genes, &mut sn));
+        for (x, y) in a.steps.iter().zip(&b.steps) {
+            for (&n, &m) in x.candidates.iter().zip(&y.candidates) {
+                assert!(m <= n, "genes {genes:?}, step '{}': {m} candidates within 5 mm, {n} within 1 cm", x.name);
+                fewer += usize::from(m < n);
+                some += usize::from(n > 0);
+            }
+        }
+    }
+    assert!(some > 50 && fewer * 2 > some, "{fewer} of {some} targets with candidates had fewer within 5 mm");
+}
+
 /// The seeds of a feasible pouring gene (both hands, four seeded via-points) check out
 /// independently.
 #[test]

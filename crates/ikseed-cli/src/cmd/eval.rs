@@ -55,6 +55,10 @@ pub struct EvalArgs {
     /// The total iteration budget of a full solve (with restarts).
     #[arg(long, default_value_t = 2000, value_name = "N")]
     pub full_iters: u32,
+    /// The provider's candidate radius in metres (overrides the scenario's `map.radius`, as for
+    /// `ikseed seed`).
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    pub radius: Option<f64>,
     /// The output folder [default: out/NAME/eval, NAME being the scenario's name].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -85,7 +89,10 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         "--trials must be from 1 to {MAX_TRIALS}, got {}",
         args.trials
     );
-    let scenario = Scenario::load(&args.scenario)?;
+    let mut scenario = Scenario::load(&args.scenario)?;
+    if let Some(r) = args.radius {
+        scenario.set_radius(r).context("--radius")?;
+    }
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scenario.name).join("eval"));
     anyhow::ensure!(!out.exists() || out.is_dir(), "--out {}: it is a file, not a folder", out.display());
     let Some(p) = &scenario.perturbation else {
@@ -194,7 +201,10 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
     // All three or none: a failure leaves an earlier evaluation's outputs as they were.
     write_all_atomic(&[
         (&out.join("results.md"), md.as_bytes()),
-        (&out.join("results.json"), serde_json::to_string_pretty(&json(&reports))?.as_bytes()),
+        (
+            &out.join("results.json"),
+            serde_json::to_string_pretty(&json(&reports, generator.scenario().radius))?.as_bytes(),
+        ),
         (&out.join("success-vs-fitness.svg"), plot(&reports).to_svg().as_bytes()),
     ])?;
     print!("{md}");
@@ -229,8 +239,9 @@ fn markdown(reports: &[EvalReport], ga_s: f64, args: &EvalArgs, generations: &[S
     // The command that reproduces these tables (the threads, folders and progress do not change them).
     let _ = writeln!(
         s,
-        "`ikseed eval --scenario {} --trials {} --rng-seed {} --generations {} --baselines {} --mode {} --local-iters {} --full-iters {}`; GA {:.2} s; {perturbation}. Cells: success % (successes/attempts) [95% Wilson interval].\n",
+        "`ikseed eval --scenario {}{} --trials {} --rng-seed {} --generations {} --baselines {} --mode {} --local-iters {} --full-iters {}`; GA {:.2} s; {perturbation}. Cells: success % (successes/attempts) [95% Wilson interval].\n",
         args.scenario.display(),
+        args.radius.map(|r| format!(" --radius {r}")).unwrap_or_default(),
         first.trials,
         args.rng_seed,
         generations.join(","),
@@ -297,13 +308,15 @@ fn tally_json(t: &Tally) -> serde_json::Value {
     serde_json::json!({"successes": t.successes, "attempts": t.attempts, "rate": t.rate(), "wilson95": [lo, hi]})
 }
 
-fn json(reports: &[EvalReport]) -> serde_json::Value {
+/// The reports, each with the provider's candidate radius (m) the seeds were generated with.
+fn json(reports: &[EvalReport], radius: f64) -> serde_json::Value {
     serde_json::Value::Array(
         reports
             .iter()
             .map(|r| {
                 serde_json::json!({
                     "scenario": r.scenario,
+                    "radius": radius,
                     "mode": r.mode.name(),
                     "trials": r.trials,
                     "steps": r.step_names,

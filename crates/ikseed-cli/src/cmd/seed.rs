@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use ikseed::generator::{SetupEvent, StepOutcome};
 use ikseed::plot::{Plot, Series};
@@ -39,6 +39,11 @@ pub struct SeedArgs {
     /// The number of generations (overrides the scenario's `ga.generations`).
     #[arg(long, value_name = "N")]
     pub generations: Option<usize>,
+    /// The provider's candidate radius in metres (overrides the scenario's `map.radius`; the
+    /// paper's is 0.01). Smaller is faster and finds fewer candidates: front grasp at 0.007 takes
+    /// about 0.4x the time of 0.01 (docs/benchmarks.md). The cached maps serve any radius.
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    pub radius: Option<f64>,
     /// Where reachability maps and collision matrices are cached [default: $IKSEED_CACHE_DIR,
     /// else $XDG_CACHE_HOME/ikseed, else ~/.cache/ikseed].
     #[arg(long, value_name = "DIR")]
@@ -105,7 +110,10 @@ pub fn compile(scenario: Scenario, options: &GeneratorOptions, quiet: bool) -> R
 }
 
 fn run_in_pool(args: &SeedArgs) -> Result<()> {
-    let scenario = Scenario::load(&args.scenario)?;
+    let mut scenario = Scenario::load(&args.scenario)?;
+    if let Some(r) = args.radius {
+        scenario.set_radius(r).context("--radius")?;
+    }
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
     anyhow::ensure!(!out.exists() || out.is_dir(), "--out {}: it is a file, not a folder", out.display());
     let options = GeneratorOptions {
@@ -193,6 +201,7 @@ pub fn seeds_document(generator: &SeedGenerator, run: &SeedRun) -> serde_json::V
         "scenario": sc.name,
         "scenario_file": sc.path.display().to_string(),
         "robot": generator.model().name(),
+        "map": {"step_deg": sc.map_step.to_degrees(), "cell": sc.map_cell, "radius": sc.radius},
         "variables": names,
         "ga": {
             "population": sc.population,
