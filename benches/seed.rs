@@ -1,9 +1,10 @@
 //! Seed-generator benchmarks: whole GA runs of the bundled front-grasp and pouring scenarios at
 //! the paper's setting (50 solutions x 300 generations), map loading included (the maps are
 //! opened from the cache inside the measured call), map building excluded (the cache is filled
-//! before measuring). A third run shows the trade-off of a smaller map radius: front grasp with
-//! candidates within 5 mm of the wrist centre instead of the paper's 1 cm (fewer candidates per
-//! query; its best fitness is printed beside the 1 cm one).
+//! before measuring). Two more runs show the trade-off of a smaller map radius: front grasp with
+//! candidates within 7 mm and within 5 mm of the wrist centre instead of the paper's 1 cm (fewer
+//! candidates per query; their best fitness is printed beside the 1 cm one; `ikseed seed
+//! --radius` sets it for a user's run).
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -29,12 +30,13 @@ fn benches(c: &mut Criterion) {
     for (id, file, radius) in [
         ("front_grasp_50x300", "front-grasp.toml", None),
         ("pouring_50x300", "pouring.toml", None),
+        ("front_grasp_50x300_radius_7mm", "front-grasp.toml", Some(0.007)),
         ("front_grasp_50x300_radius_5mm", "front-grasp.toml", Some(0.005)),
     ] {
         let scenario = |file: &str| {
             let mut s = scenario(file);
             if let Some(r) = radius {
-                s.radius = r;
+                s.set_radius(r).expect("radius");
             }
             s
         };
