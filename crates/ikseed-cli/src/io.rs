@@ -1,8 +1,6 @@
 //! File helpers of the command line: numeric CSV tables with precise errors, robot loading, and
 //! atomic writes (a temporary file in the target's directory, then a rename).
 
-use std::fs;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -17,13 +15,43 @@ pub struct Table {
     pub header: Vec<String>,
     /// The rows, each as long as the header.
     pub rows: Vec<Vec<f64>>,
+    /// The 1-based line of the file each row is on (for error messages).
+    pub lines: Vec<usize>,
+}
+
+/// The lines of a text with their 1-based numbers; a line ends at `\n`, `\r\n` or a lone `\r`
+/// (old Mac files), none of which is part of it.
+fn numbered_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    let mut rest = text;
+    let mut n = 0usize;
+    std::iter::from_fn(move || {
+        if rest.is_empty() {
+            return None;
+        }
+        n += 1;
+        let (line, tail) = match rest.find(['\n', '\r']) {
+            Some(i) => {
+                let skip = if rest[i..].starts_with("\r\n") { 2 } else { 1 };
+                (&rest[..i], &rest[i + skip..])
+            }
+            None => (rest, ""),
+        };
+        rest = tail;
+        Some((n, line))
+    })
+}
+
+/// A cell or name as it may be quoted in an error: control characters escaped.
+fn shown(s: &str) -> String {
+    if s.chars().any(char::is_control) { s.escape_debug().to_string() } else { s.to_string() }
 }
 
 impl Table {
     /// Reads a CSV file whose first line names the columns and whose other lines are numbers.
-    /// Blank lines and lines starting with `#` are skipped.
+    /// Blank lines and lines starting with `#` are skipped. Only a regular file of at most
+    /// [`ikseed::fs::MAX_INPUT_BYTES`] is read.
     pub fn read(path: &Path) -> Result<Table> {
-        let text = fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let text = ikseed::fs::read_text(path).with_context(|| format!("cannot read {}", path.display()))?;
         Self::parse(&text, path)
     }
 
@@ -31,28 +59,30 @@ impl Table {
     pub fn parse(text: &str, path: &Path) -> Result<Table> {
         // A byte-order mark (spreadsheets write one) is not part of the first column's name.
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let mut lines =
-            text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
-        let Some((_, head)) = lines.next() else {
+        let mut lines = numbered_lines(text).filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+        let Some((head_line, head)) = lines.next() else {
             bail!("{}: the file is empty (expected a header line)", path.display());
         };
         let header: Vec<String> = head.split(',').map(|s| s.trim().to_string()).collect();
         for (i, h) in header.iter().enumerate() {
             if h.is_empty() {
-                bail!("{}: line 1: column {} has an empty name", path.display(), i + 1);
+                bail!("{}: line {head_line}: column {} has an empty name", path.display(), i + 1);
+            }
+            if h.chars().any(char::is_control) {
+                bail!("{}: line {head_line}: column name \"{}\" holds a control character", path.display(), shown(h));
             }
             if header[..i].contains(h) {
-                bail!("{}: line 1: column '{h}' appears twice", path.display());
+                bail!("{}: line {head_line}: column '{h}' appears twice", path.display());
             }
         }
         let mut rows = Vec::new();
+        let mut numbers = Vec::new();
         for (n, line) in lines {
             let cells: Vec<&str> = line.split(',').map(str::trim).collect();
             if cells.len() != header.len() {
                 bail!(
-                    "{}: line {}: {} values, but the header has {} columns",
+                    "{}: line {n}: {} values, but the header has {} columns",
                     path.display(),
-                    n + 1,
                     cells.len(),
                     header.len()
                 );
@@ -62,13 +92,14 @@ impl Table {
                 .zip(&header)
                 .map(|(c, h)| {
                     c.parse::<f64>().with_context(|| {
-                        format!("{}: line {}: column '{h}': '{c}' is not a number", path.display(), n + 1)
+                        format!("{}: line {n}: column '{h}': '{}' is not a number", path.display(), shown(c))
                     })
                 })
                 .collect::<Result<Vec<f64>>>()?;
             rows.push(row);
+            numbers.push(n);
         }
-        Ok(Table { path: path.to_path_buf(), header, rows })
+        Ok(Table { path: path.to_path_buf(), header, rows, lines: numbers })
     }
 
     /// The model variable of every column (a joints table: one column per URDF joint name), or an
@@ -97,63 +128,26 @@ impl Table {
     }
 }
 
-/// Writes `bytes` to `path` atomically: into a temporary file beside it, then renamed over it, so
-/// that a reader never sees a half-written file and a failure leaves any old file intact.
+/// Writes `bytes` to `path` atomically: a reader sees the old file or the new one, never a part,
+/// and a failure leaves the old one as it was ([`ikseed::fs::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    write_all_atomic(&[(path, bytes)])
+    Ok(ikseed::fs::write_atomic(path, bytes)?)
 }
 
-/// Writes a set of files (a command's outputs) so that a failure leaves none of them changed:
-/// every file is written to a temporary file beside it first, and only once all of them are
-/// written are they renamed into place (a target that is a folder is found before anything is
-/// written).
-pub fn write_all_atomic(files: &[(&Path, &[u8])]) -> Result<()> {
-    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    for (path, _) in files {
-        anyhow::ensure!(!path.is_dir(), "cannot write {}: it is a folder", path.display());
+/// Writes a command's outputs, files in one folder, so that they appear together or not at all,
+/// also when the command is killed between them ([`ikseed::fs::OutputSet`]).
+pub fn write_all_atomic(dir: &Path, files: &[(&str, &[u8])]) -> Result<()> {
+    let mut set = ikseed::fs::OutputSet::new(dir);
+    for (name, bytes) in files {
+        set.add(*name, *bytes);
     }
-    let mut temps: Vec<PathBuf> = Vec::with_capacity(files.len());
-    let cleanup = |temps: &[PathBuf]| {
-        for t in temps {
-            let _ = fs::remove_file(t);
-        }
-    };
-    for &(path, bytes) in files {
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        let staged = (|| -> Result<PathBuf> {
-            fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-            let name = path.file_name().with_context(|| format!("{} is not a file name", path.display()))?;
-            let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            let tmp = dir.join(format!(".{}.tmp-{}-{n}", name.to_string_lossy(), std::process::id()));
-            let write = || -> std::io::Result<()> {
-                let mut f = fs::File::create(&tmp)?;
-                f.write_all(bytes)?;
-                f.sync_all()
-            };
-            write().map_err(|e| {
-                let _ = fs::remove_file(&tmp);
-                anyhow::Error::new(e).context(format!("cannot write {}", path.display()))
-            })?;
-            Ok(tmp)
-        })();
-        match staged {
-            Ok(tmp) => temps.push(tmp),
-            Err(e) => {
-                cleanup(&temps);
-                return Err(e);
-            }
-        }
-    }
-    for (i, ((path, _), tmp)) in files.iter().zip(&temps).enumerate() {
-        if let Err(e) = fs::rename(tmp, path) {
-            cleanup(&temps[i..]);
-            return Err(anyhow::Error::new(e).context(format!("cannot write {}", path.display())));
-        }
-    }
-    Ok(())
+    Ok(set.commit()?)
+}
+
+/// Checks before a long computation that its output folder can be written (creating it), so
+/// that an unwritable `--out` is found before the work, not after.
+pub fn check_out_dir(dir: &Path) -> Result<()> {
+    ikseed::fs::check_writable(dir).with_context(|| format!("--out {}", dir.display()))
 }
 
 /// The `--virtual-base` choices.
@@ -183,7 +177,13 @@ pub fn num(x: f64) -> String {
 }
 
 #[cfg(test)]
+#[path = "io_fuzz_tests.rs"]
+mod fuzz_tests;
+
+#[cfg(test)]
 mod tests {
+    use std::fs;
+
     use super::*;
 
     fn parse(s: &str) -> Result<Table> {

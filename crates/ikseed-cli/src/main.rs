@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 mod cmd;
 mod io;
+mod out;
 
 /// ikseed: good initial guesses for numerical inverse kinematics of dual-arm mobile robots.
 ///
@@ -43,7 +44,11 @@ fn main() {
         Command::Map(args) => cmd::map::run(args),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
-        std::process::exit(1);
+        if e.downcast_ref::<out::BrokenPipe>().is_some() {
+            std::process::exit(out::BROKEN_PIPE_STATUS);
+        }
+        out::note!("error: {e:#}");
+        let status = if e.downcast_ref::<out::NoFeasibleSeed>().is_some() { out::NO_FEASIBLE_SEED_STATUS } else { 1 };
+        std::process::exit(status);
     }
 }

@@ -78,5 +78,5 @@ fn fk_names_unknown_joints_links_and_files() {
     let nan = dir.path().join("nan.csv");
     std::fs::write(&nan, "ankle_joint,r_elbow_joint\n0,0\n0,nan\n").unwrap();
     let (ok, _, stderr) = fk(&robot, "r_hand_link", &nan);
-    assert!(!ok && stderr.contains("nan.csv: row 2: variable 'r_elbow_joint' is NaN"), "{stderr}");
+    assert!(!ok && stderr.contains("nan.csv: line 3: variable 'r_elbow_joint' is NaN"), "{stderr}");
 }

@@ -4,7 +4,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use ikseed_kinematics::{LinkId, Model};
 
@@ -177,13 +177,19 @@ impl AllowedCollisionMatrix {
     pub fn from_srdf_file(path: impl AsRef<Path>, model: &Model) -> Result<Self, CollisionError> {
         let path = path.as_ref();
         let text =
-            std::fs::read_to_string(path).map_err(|error| CollisionError::Io { path: path.to_path_buf(), error })?;
+            ikseed_fs::read_text(path).map_err(|error| CollisionError::Io { path: path.to_path_buf(), error })?;
         Self::from_srdf_str(&text, path, model)
     }
 
     /// Parses SRDF text (see [`Self::from_srdf_file`]); `path` names the source in errors.
     pub fn from_srdf_str(text: &str, path: impl AsRef<Path>, model: &Model) -> Result<Self, CollisionError> {
         let path = path.as_ref().to_path_buf();
+        ikseed_fs::xml::check_depth(text, ikseed_fs::xml::MAX_XML_DEPTH).map_err(|e| CollisionError::Srdf {
+            path: path.clone(),
+            line: e.line as u32,
+            column: 1,
+            message: e.to_string(),
+        })?;
         let doc = roxmltree::Document::parse(text).map_err(|e| {
             let pos = e.pos();
             CollisionError::Srdf { path: path.clone(), line: pos.row, column: pos.col, message: e.to_string() }
@@ -322,33 +328,9 @@ fn xml_escape(s: &str) -> String {
     out
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so that a
-/// reader never sees a half-written file and a failure leaves an old file intact.
+/// Writes `bytes` to `path` atomically ([`ikseed_fs::write_atomic`]).
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CollisionError> {
-    use std::io::Write;
-    let io = |error| CollisionError::Io { path: path.to_path_buf(), error };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path does not name a file")))?;
-    // Unique per process and per call: two threads writing the same file must not share a
-    // temporary file (the loser's rename would find it gone).
-    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let tmp = dir.join(format!(".{}.tmp-{}-{n}", name.to_string_lossy(), std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(e)
-    })
+    ikseed_fs::write_atomic(path, bytes).map_err(|e| CollisionError::Io { path: e.path, error: e.error })
 }
 
 /// The adjacent link pairs of a model, each once with the smaller id first, sorted.

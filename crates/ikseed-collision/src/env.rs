@@ -118,7 +118,7 @@ impl Environment {
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Self, CollisionError> {
         let path = path.as_ref();
         let text =
-            std::fs::read_to_string(path).map_err(|error| CollisionError::Io { path: path.to_path_buf(), error })?;
+            ikseed_fs::read_text(path).map_err(|error| CollisionError::Io { path: path.to_path_buf(), error })?;
         let mut env = Self::from_toml_str(&text, path)?;
         env.base_dir = Some(path.parent().map(Path::to_path_buf).unwrap_or_default());
         Ok(env)

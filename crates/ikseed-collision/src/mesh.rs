@@ -170,7 +170,12 @@ impl MeshLoader {
 /// All vertices of all meshes of a mesh file (STL, OBJ or Collada, detected from the extension
 /// and contents), in the file's units after Collada unit and node transforms.
 pub fn read_mesh_points(path: &Path) -> Result<Vec<DVec3>, String> {
-    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+    let bytes = ikseed_fs::read_bytes(path).map_err(|e| e.to_string())?;
+    // Collada is XML, and its parser recurses: refuse deep nesting before it sees the file.
+    if bytes.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'<') {
+        ikseed_fs::xml::check_depth(&String::from_utf8_lossy(&bytes), ikseed_fs::xml::MAX_XML_DEPTH)
+            .map_err(|e| e.to_string())?;
+    }
     let loader = mesh_loader::Loader::default();
     let scene = loader.load_from_slice(&bytes, path).map_err(|e| {
         // mesh-loader 0.1 leaves a format placeholder in this message; it names no more than

@@ -312,14 +312,19 @@ impl Model {
     /// tells the directory to resolve them from.
     pub fn from_urdf_file(path: impl AsRef<Path>, options: &LoadOptions) -> Result<Model, ModelError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io(e).in_file(path))?;
+        let text = ikseed_fs::read_text(path).map_err(|e| ModelError::Io(e).in_file(path))?;
         let mut model = Self::from_urdf_str(&text, options).map_err(|e| e.in_file(path))?;
         model.source = Some(path.to_path_buf());
         Ok(model)
     }
 
     /// Loads a URDF from a string.
+    ///
+    /// Elements nested deeper than [`ikseed_fs::xml::MAX_XML_DEPTH`] levels are refused before
+    /// the XML parser (which recurses) sees them.
     pub fn from_urdf_str(urdf: &str, options: &LoadOptions) -> Result<Model, ModelError> {
+        ikseed_fs::xml::check_depth(urdf, ikseed_fs::xml::MAX_XML_DEPTH)
+            .map_err(|e| ModelError::Parse(e.to_string()))?;
         let robot = urdf_rs::read_from_string(urdf)
             .map_err(|e| ModelError::Parse(bad_number(urdf).unwrap_or_else(|| e.to_string())))?;
         Self::from_urdf_robot(&robot, options)

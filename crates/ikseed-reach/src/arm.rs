@@ -88,7 +88,7 @@ impl ArmsFile {
     /// Reads an arms TOML file. Errors name the file, and the arm and field at fault.
     pub fn read(path: impl AsRef<Path>) -> Result<ArmsFile, ArmError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| ArmError::Io(e).in_file(path))?;
+        let text = ikseed_fs::read_text(path).map_err(|e| ArmError::Io(e).in_file(path))?;
         let mut file = Self::parse(&text).map_err(|e| e.in_file(path))?;
         let dir = path.parent().unwrap_or(Path::new(""));
         file.robot = file.robot.map(|r| dir.join(r));
@@ -111,22 +111,29 @@ impl ArmsFile {
     }
 
     /// Checks that these arms may be used with the robot at `urdf`: when the file names its
-    /// robot and that file exists, it must be `urdf` itself or have the same contents (a copy).
-    /// An error names the arms file and both URDFs. A file that names no robot, or one that is
-    /// not there (an arms file copied elsewhere), fits any.
+    /// robot, it must be `urdf` itself or have the same contents (a copy). An error names the
+    /// arms file and both URDFs; a `robot` that names no readable file is an error too (never a
+    /// check silently skipped). A file that names no robot fits any.
     pub fn check_robot(&self, urdf: &Path) -> Result<(), ArmError> {
         let Some(described) = &self.robot else { return Ok(()) };
-        let Ok(ours) = std::fs::canonicalize(described) else { return Ok(()) };
+        let in_file = |e: ArmError| match &self.path {
+            Some(p) => e.in_file(p),
+            None => e,
+        };
+        let ours = match std::fs::canonicalize(described).and_then(|p| ikseed_fs::open_regular(&p).map(|_| p)) {
+            Ok(p) => p,
+            Err(error) => {
+                let dir = self.path.as_deref().and_then(Path::parent).unwrap_or(Path::new(""));
+                let written = described.strip_prefix(dir).unwrap_or(described).to_path_buf();
+                return Err(in_file(ArmError::MissingRobot { written, described: described.clone(), error }));
+            }
+        };
         let same = std::fs::canonicalize(urdf).is_ok_and(|given| given == ours)
-            || matches!((std::fs::read(&ours), std::fs::read(urdf)), (Ok(a), Ok(b)) if a == b);
+            || matches!((ikseed_fs::read_bytes(&ours), ikseed_fs::read_bytes(urdf)), (Ok(a), Ok(b)) if a == b);
         if same {
             return Ok(());
         }
-        let e = ArmError::OtherRobot { described: described.clone(), given: urdf.to_path_buf() };
-        Err(match &self.path {
-            Some(p) => e.in_file(p),
-            None => e,
-        })
+        Err(in_file(ArmError::OtherRobot { described: described.clone(), given: urdf.to_path_buf() }))
     }
 
     /// The arm with this name, or an error listing the names there are.

@@ -24,8 +24,9 @@
 //! (`CellGrid::locate_head`, AVX2 where the processor has it; the same bits as the scalar
 //! arithmetic).
 
-use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Seek, SeekFrom, Write};
+
+use ikseed_fs::StagedFile;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -214,6 +215,16 @@ impl MapBuilder {
         &self.kin
     }
 
+    /// The fingerprint of the robot model the map is built for (its header's `fingerprint`).
+    pub fn fingerprint(&self) -> u64 {
+        self.fingerprint
+    }
+
+    /// The arm description the map is built for, as its header stores it (`arm_toml`).
+    pub fn arm_toml(&self) -> &str {
+        &self.arm_toml
+    }
+
     /// Head-index blocks: fixed ranges independent of the thread count.
     fn blocks(&self, max_blocks: u64) -> Vec<(u64, u64)> {
         let h = self.kin.head_count();
@@ -345,7 +356,7 @@ impl MapBuilder {
         let header_len = MapHeader::encoded_len(kin.joints(), &self.robot, &self.arm_toml);
         let data_offset = (header_len + nc * DIR_ENTRY) as u64;
         let mut out = AtomicFile::create(path)?;
-        let io = |e: std::io::Error| BuildError::Io { path: path.to_path_buf(), source: e };
+        let io = |e: std::io::Error| BuildError::Io { path: path.to_path_buf(), error: e };
         out.writer.write_all(&vec![0u8; data_offset as usize]).map_err(io)?;
         let mut directory: Vec<DirEntry> = Vec::with_capacity(nc);
         let mut offset = data_offset;
@@ -806,68 +817,26 @@ impl Located {
     }
 }
 
-/// A file written under a temporary name in the target's directory, renamed over the target
-/// when finished; removed if dropped unfinished.
+/// The map file being written: a [`StagedFile`] (a temporary beside the target, removed if the
+/// build fails; the temporaries of killed builds are removed when the next one starts) behind a
+/// large buffer, renamed over the target when finished.
 struct AtomicFile {
-    tmp: PathBuf,
-    target: PathBuf,
-    writer: BufWriter<File>,
-    finished: bool,
+    writer: BufWriter<StagedFile>,
 }
 
 impl AtomicFile {
     fn create(path: &Path) -> Result<AtomicFile, BuildError> {
-        let io = |e: std::io::Error| BuildError::Io { path: path.to_path_buf(), source: e };
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        let name = path.file_name().ok_or_else(|| {
-            io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path does not name a file"))
-        })?;
-        let mut n = 0u32;
-        loop {
-            let tmp = dir.join(format!(".{}.tmp-{}-{n}", name.to_string_lossy(), std::process::id()));
-            match OpenOptions::new().write(true).create_new(true).open(&tmp) {
-                Ok(f) => {
-                    return Ok(AtomicFile {
-                        tmp,
-                        target: path.to_path_buf(),
-                        writer: BufWriter::with_capacity(1 << 20, f),
-                        finished: false,
-                    });
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && n < 1000 => n += 1,
-                Err(e) => return Err(io(e)),
-            }
-        }
+        let staged = StagedFile::create(path).map_err(|e| BuildError::Io { path: e.path, error: e.error })?;
+        Ok(AtomicFile { writer: BufWriter::with_capacity(1 << 20, staged) })
     }
 
-    fn finish(&mut self, header: &[u8], directory: &[u8]) -> std::io::Result<()> {
-        self.writer.flush()?;
-        let f = self.writer.get_mut();
+    fn finish(self, header: &[u8], directory: &[u8]) -> std::io::Result<()> {
+        let mut staged = self.writer.into_inner().map_err(|e| e.into_error())?;
+        let f = staged.file();
         f.seek(SeekFrom::Start(0))?;
         f.write_all(header)?;
         f.write_all(directory)?;
-        f.sync_all()?;
-        std::fs::rename(&self.tmp, &self.target)?;
-        self.finished = true;
-        if let Some(dir) = self.target.parent().filter(|d| !d.as_os_str().is_empty()) {
-            // Make the rename durable; a directory that cannot be opened for syncing (some
-            // platforms) does not make the finished map invalid.
-            if let Ok(d) = File::open(dir) {
-                let _ = d.sync_all();
-            }
-        }
-        Ok(())
-    }
-}
-
-impl Drop for AtomicFile {
-    fn drop(&mut self) {
-        if !self.finished {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
+        staged.persist().map_err(|e| e.error)
     }
 }
 

@@ -36,6 +36,20 @@ pub enum ArmError {
         /// The URDF it was used with.
         given: PathBuf,
     },
+    /// The file's `robot` names a URDF that cannot be read (a path typed wrong, or an arms file
+    /// copied without its robot).
+    #[error(
+        "robot = \"{}\": cannot read {}: {error} (fix the path, relative to the arms file, or remove the key)",
+        written.display(), described.display()
+    )]
+    MissingRobot {
+        /// The path as written.
+        written: PathBuf,
+        /// The path resolved against the arms file's folder.
+        described: PathBuf,
+        /// Why it cannot be read.
+        error: std::io::Error,
+    },
     /// No arm has the requested name.
     #[error("no arm is named '{name}' (the arms are: {known})")]
     UnknownArm {
@@ -128,12 +142,12 @@ pub enum BuildError {
         what: &'static str,
     },
     /// Writing the file failed.
-    #[error("cannot write {}: {source}", path.display())]
+    #[error("cannot write {}: {error}", path.display())]
     Io {
         /// The map file being written.
         path: PathBuf,
-        /// The IO error.
-        source: std::io::Error,
+        /// The IO error (in the message, so not a separate `source`).
+        error: std::io::Error,
     },
 }
 

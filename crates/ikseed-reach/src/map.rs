@@ -150,15 +150,14 @@ impl ReachabilityMap {
     pub fn open(path: impl AsRef<Path>) -> Result<ReachabilityMap, MapError> {
         let path = path.as_ref();
         let wrap = |e: MapError| e.in_file(path);
-        let file = std::fs::File::open(path).map_err(|e| wrap(MapError::Io(e)))?;
-        let meta = file.metadata().map_err(|e| wrap(MapError::Io(e)))?;
-        if !meta.is_file() {
-            return Err(wrap(MapError::Io(std::io::Error::other("not a file (a map is one file)"))));
-        }
-        let len = meta.len();
+        // A regular file only: a folder is refused, and a FIFO before it could block.
+        let mut file = ikseed_fs::open_regular(path).map_err(|e| wrap(MapError::Io(e)))?;
+        let len = file.metadata().map_err(|e| wrap(MapError::Io(e)))?.len();
         let storage = if len < FIXED_HEADER as u64 {
             // Too short to be a map; read it to report what is missing.
-            Storage::Owned(std::fs::read(path).map_err(|e| wrap(MapError::Io(e)))?)
+            let mut bytes = Vec::new();
+            std::io::Read::read_to_end(&mut file, &mut bytes).map_err(|e| wrap(MapError::Io(e)))?;
+            Storage::Owned(bytes)
         } else {
             // SAFETY: the mapping is read-only and every access goes through bounds-checked
             // slices of it. The writer never changes a finished map in place (it renames a new
@@ -437,11 +436,70 @@ impl ReachabilityMap {
         }
     }
 
-    /// Checks every cell block (checksum and structure): the whole file, read once.
+    /// Checks every cell block (checksum and structure), then the header's fields against the
+    /// samples (the whole file, read once): the cells hold `samples` samples in all, as many as
+    /// the joint grids make; the wrist centres of the first and last sample of every run of
+    /// consecutive samples lie in the cell that holds them and within the header's bounds; the
+    /// arm description parses. The work is bounded by the file's size, not its sample count.
     pub fn verify(&self) -> Result<(), MapError> {
         let mut ws = QueryWorkspace::new();
         for i in 0..self.entries.len() {
             self.block(i, &mut ws).map_err(|e| self.wrap(e))?;
+        }
+        self.verify_header_fields(&mut ws).map_err(|e| self.wrap(e))
+    }
+
+    fn verify_header_fields(&self, ws: &mut QueryWorkspace) -> Result<(), MapError> {
+        let h = &self.header;
+        let header = |message: String| MapError::Invalid { section: Section::Header, cell: None, message };
+        let total: u64 = self.entries.iter().map(|e| e.count as u64).sum();
+        if total != h.samples {
+            return Err(header(format!("the cells hold {total} samples, the header says {}", h.samples)));
+        }
+        let grid = h.joints.iter().fold(1u128, |p, j| p * j.grid.count as u128);
+        if grid != h.samples as u128 {
+            return Err(header(format!("the joint grids make {grid} samples, the header says {}", h.samples)));
+        }
+        crate::arm::ArmDescription::from_toml(&h.arm_toml)
+            .map_err(|e| header(format!("the arm description does not parse: {e}")))?;
+        let c = h.cell_size;
+        // Centres are computed as the build computes them; a tolerance covers a centre on a cell
+        // boundary that another rounding puts in the neighbour.
+        let tol = 1e-9 * (1.0 + h.bounds_min.abs().max(h.bounds_max.abs()).max_element());
+        let (lo, hi) = (h.bounds_min - DVec3::splat(tol), h.bounds_max + DVec3::splat(tol));
+        let mut ranges = vec![(0usize, 0usize); self.subcells()];
+        for i in 0..self.entries.len() {
+            let e = &self.entries[i];
+            let Some(cell) = key_cell(e.key) else { continue };
+            let bytes = self.block(i, ws)?;
+            let (cmin, cmax) =
+                (DVec3::from_array(cell.map(|k| k as f64 * c)), DVec3::from_array(cell.map(|k| (k + 1) as f64 * c)));
+            let (cmin, cmax) = (cmin - DVec3::splat(tol), cmax + DVec3::splat(tol));
+            let block = |message: String| MapError::Invalid { section: Section::Block, cell: Some(cell), message };
+            let mut fault: Option<MapError> = None;
+            stream_ranges(bytes, &mut ranges).map_err(|f| block(f.message().into()))?;
+            for &(a, b) in &ranges {
+                for_each_run(&bytes[a..b], h.samples, |start, len| {
+                    // The ends of every run: work bounded by the file's size (a run may stand
+                    // for billions of samples), and a wrong cell or bound shows at a run's end.
+                    for l in [start, start + len - 1] {
+                        let p = self.kin.centre(l);
+                        if fault.is_none() && !(p.cmpge(cmin).all() && p.cmple(cmax).all()) {
+                            fault = Some(block(format!("sample {l}'s wrist centre {p} is outside the cell")));
+                        } else if fault.is_none() && !(p.cmpge(lo).all() && p.cmple(hi).all()) {
+                            fault = Some(header(format!(
+                                "sample {l}'s wrist centre {p} is outside the bounds [{}, {}]",
+                                h.bounds_min, h.bounds_max
+                            )));
+                        }
+                    }
+                    Ok(())
+                })
+                .map_err(|f| block(f.message().into()))?;
+            }
+            if let Some(f) = fault {
+                return Err(f);
+            }
         }
         Ok(())
     }

@@ -131,6 +131,28 @@ fn inconsistent_headers_with_valid_checksums_are_rejected() {
     }
 }
 
+/// Header fields that opening cannot check without reading every block (the bounds, the arm
+/// description, the cells' samples against the grid) are checked by `verify`, which `ikseed map
+/// info --verify` runs: a header edited behind valid checksums opens, but does not verify.
+#[test]
+fn verify_checks_header_fields_against_the_samples() {
+    let bytes = coarse_bytes();
+    ReachabilityMap::from_bytes(bytes.clone()).unwrap().verify().unwrap();
+    type Edit = Box<dyn FnOnce(&mut MapHeader)>;
+    let edits: Vec<(&str, Edit, &str)> = vec![
+        ("bounds_max", Box::new(|h| h.bounds_max.x = h.bounds_min.x), "outside the bounds"),
+        ("bounds_min", Box::new(|h| h.bounds_min.z = h.bounds_max.z), "outside the bounds"),
+        ("arm_toml", Box::new(|h| h.arm_toml = h.arm_toml.replacen('=', "?", 1)), "arm description"),
+        ("centre", Box::new(|h| h.centre.x += 1.0), "outside"),
+    ];
+    for (what, edit, want) in edits {
+        let b = patch_header(&bytes, edit);
+        let map = ReachabilityMap::from_bytes(b).unwrap_or_else(|e| panic!("{what}: {e}"));
+        let e = map.verify().expect_err(what).to_string();
+        assert!(e.contains(want), "{what}: {e}");
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
 
@@ -321,7 +343,7 @@ fn writes_are_atomic_and_leave_no_temporary_file() {
 fn a_folder_is_not_a_map() {
     let dir = tempfile::tempdir().unwrap();
     let e = ReachabilityMap::open(dir.path()).unwrap_err().to_string();
-    assert!(e.contains("not a file") && e.contains(&dir.path().display().to_string()), "{e}");
+    assert!(e.contains("it is a folder, not a regular file") && e.contains(&dir.path().display().to_string()), "{e}");
 }
 
 #[test]

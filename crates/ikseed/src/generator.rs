@@ -463,6 +463,12 @@ impl SeedGenerator {
     ) -> Result<SeedGenerator, SeedError> {
         let path = scenario.path.clone();
         let invalid = |field: String, message: String| SeedError::Invalid { path: path.clone(), field, message };
+        if let Some(g) = options.generations.filter(|&g| g > crate::scenario::MAX_GENERATIONS) {
+            return Err(invalid(
+                "ga.generations".into(),
+                format!("the override {g} is beyond the most generations, {}", crate::scenario::MAX_GENERATIONS),
+            ));
+        }
         let model = Arc::new(Model::from_urdf_file(&scenario.urdf, &LoadOptions::default())?);
         let arms_file = ArmsFile::read(&scenario.arms)?;
         arms_file.check_robot(&scenario.urdf).map_err(|e| invalid("robot.arms".into(), e.to_string()))?;
@@ -1793,7 +1799,7 @@ fn read_lifter(path: &Path) -> Result<Option<LifterSpec>, SeedError> {
     struct Trunk {
         lifter: Option<LifterSpec>,
     }
-    let text = std::fs::read_to_string(path).map_err(|error| SeedError::Io { path: path.to_path_buf(), error })?;
+    let text = ikseed_fs::read_text(path).map_err(|error| SeedError::Io { path: path.to_path_buf(), error })?;
     let file: File = toml::from_str(&text).map_err(|e| SeedError::Invalid {
         path: path.to_path_buf(),
         field: "trunk.lifter".into(),
@@ -1834,9 +1840,91 @@ fn goodness_chain(model: &Model, tip: LinkId, online: &[VarId]) -> Result<Chain,
     if base == model.root() { Ok(full) } else { Ok(Chain::new(model, base, tip)?) }
 }
 
-/// The 64-bit FNV-1a hash of some bytes: the keys of the cache files' names.
-fn fnv1a64(bytes: impl IntoIterator<Item = u8>) -> u64 {
-    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
+use ikseed_fs::fnv1a64;
+
+/// A name from a URDF or an arms file as a part of a cache file's name: letters, digits, `-`, `_`
+/// and `.` kept, anything else (a path separator, a control character) made `_`, at most 48
+/// characters. The name is only a hint for people; the hashes beside it make the key.
+fn file_name_part(name: &str) -> String {
+    let part: String = name
+        .chars()
+        .take(48)
+        .map(|c| if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') { c } else { '_' })
+        .collect();
+    if part.is_empty() || part.chars().all(|c| c == '.') { "_".into() } else { part }
+}
+
+/// The cache file name of an arm's map: the robot and arm (sanitised), the model's fingerprint,
+/// the arm description's hash, the grid in readable form, and a hash of the grid's exact
+/// parameters (the bits of every value that defines it), so that grids that differ in any bit
+/// never share a file.
+fn map_cache_name(arm: &Arm, options: &BuildOptions) -> String {
+    let arm_hash = fnv1a64(arm.description().to_toml().into_bytes());
+    let exact = [
+        options.step_rad.to_bits(),
+        options.step_m.to_bits(),
+        options.cell_size.to_bits(),
+        options.subdivisions as u64,
+    ];
+    let grid_hash = fnv1a64(exact.iter().flat_map(|x| x.to_le_bytes()));
+    format!(
+        "{}-{}-{:016x}-{arm_hash:016x}-{:.4}deg-{:.1}mm-{grid_hash:016x}.ikmap",
+        file_name_part(arm.robot_name()),
+        file_name_part(arm.name()),
+        arm.model_fingerprint(),
+        options.step_rad.to_degrees(),
+        options.cell_size * 1000.0
+    )
+}
+
+/// Why a cached map does not fit the map the scenario asks for (`None` when it does): another
+/// model, arm or grid (a file copied under another's name, or a key collision).
+fn cached_map_mismatch(map: &ReachabilityMap, builder: &MapBuilder, options: &BuildOptions) -> Option<String> {
+    let h = map.header();
+    if h.fingerprint != builder.fingerprint() || h.arm_toml != builder.arm_toml() {
+        return Some("it was built for another robot model or arm description".into());
+    }
+    if h.cell_size.to_bits() != options.cell_size.to_bits() || h.subdivisions != options.subdivisions {
+        return Some(format!(
+            "its cells are {} m in {} subdivisions, the scenario's {} m in {}",
+            h.cell_size, h.subdivisions, options.cell_size, options.subdivisions
+        ));
+    }
+    if h.joints.len() != builder.joints().len() {
+        return Some("it samples other joints".into());
+    }
+    for (ours, want) in h.joints.iter().zip(builder.joints()) {
+        if ours != want {
+            return Some(format!(
+                "joint '{}' is sampled at {} values over [{}, {}], the scenario's grid has {} over [{}, {}]",
+                want.name,
+                ours.grid.count,
+                ours.grid.lower,
+                ours.grid.upper,
+                want.grid.count,
+                want.grid.lower,
+                want.grid.upper
+            ));
+        }
+    }
+    None
+}
+
+/// The line that ends a cached collision matrix: the FNV-1a hash of everything before it.
+fn acm_checksum_line(body: &str) -> String {
+    format!("<!-- ikseed cache checksum fnv1a64 {:016x} -->\n", fnv1a64(body.bytes()))
+}
+
+/// The body of a cached collision matrix whose checksum line matches, or why not.
+fn checked_acm_body(text: &str) -> Result<&str, String> {
+    let trimmed = text.strip_suffix('\n').unwrap_or(text);
+    let at = trimmed.rfind('\n').map_or(0, |i| i + 1);
+    let (body, last) = text.split_at(at);
+    if last.starts_with("<!-- ikseed cache checksum") && last == acm_checksum_line(body) {
+        Ok(body)
+    } else {
+        Err("its checksum does not match its contents (the file was changed or damaged)".into())
+    }
 }
 
 fn ensure_dir(dir: &Path) -> Result<(), SeedError> {
@@ -1859,38 +1947,36 @@ fn open_or_build_map(
 ) -> Result<ReachabilityMap, SeedError> {
     ensure_dir(cache)?;
     let options = BuildOptions { step_rad: scenario.map_step, cell_size: scenario.map_cell, ..BuildOptions::default() };
-    // Keyed by everything that defines the map: the robot, the arm's description (an edited
-    // arms file gets its own map, not an error about the old one) and the grid.
-    let arm_hash = fnv1a64(arm.description().to_toml().into_bytes());
-    let name = format!(
-        "{}-{}-{:016x}-{arm_hash:016x}-{:.4}deg-{:.0}mm.ikmap",
-        arm.robot_name(),
-        arm.name(),
-        arm.model_fingerprint(),
-        scenario.map_step.to_degrees(),
-        scenario.map_cell * 1000.0
-    );
-    let path = cache.join(name);
-    let what = format!("reachability map of arm '{}'", arm.name());
-    if path.exists() {
-        // Every block's checksum up front (a few milliseconds): damage found here is rebuilt,
-        // where a query would only meet it in the middle of the GA.
-        match ReachabilityMap::open(&path).and_then(|map| map.verify_checksums().map(|()| map)) {
-            Ok(map) => {
-                events(SetupEvent::Cached { what, path });
-                return Ok(map);
-            }
-            Err(e) => {
-                // A damaged cache file is rebuilt (the build replaces it atomically).
-                events(SetupEvent::Rebuilding { what, path: path.clone(), reason: e.to_string() });
-            }
-        }
-    }
+    // The options are checked (and the grid made) before any file is named or opened.
     let builder = MapBuilder::new(arm, &options).map_err(|e| SeedError::Invalid {
         path: scenario.path.clone(),
         field: "map".into(),
         message: e.to_string(),
     })?;
+    let path = cache.join(map_cache_name(arm, &options));
+    let what = format!("reachability map of arm '{}'", arm.name());
+    if path.exists() {
+        // Every block's checksum up front (a few milliseconds): damage found here is rebuilt,
+        // where a query would only meet it in the middle of the GA. So is a map whose grid is not
+        // the scenario's.
+        let checked = ReachabilityMap::open(&path)
+            .and_then(|map| map.verify_checksums().map(|()| map))
+            .map_err(|e| e.to_string())
+            .and_then(|map| match cached_map_mismatch(&map, &builder, &options) {
+                None => Ok(map),
+                Some(why) => Err(why),
+            });
+        match checked {
+            Ok(map) => {
+                events(SetupEvent::Cached { what, path });
+                return Ok(map);
+            }
+            Err(reason) => {
+                // The build replaces it atomically.
+                events(SetupEvent::Rebuilding { what, path: path.clone(), reason });
+            }
+        }
+    }
     events(SetupEvent::BuildingMap { arm: arm.name().to_string(), samples: builder.num_samples(), path: path.clone() });
     builder.build(&path, &|p| {
         events(SetupEvent::MapProgress { stage: p.stage.to_string(), done: p.done, total: p.total })
@@ -1909,19 +1995,20 @@ fn build_checker(
     ensure_dir(cache)?;
     // The matrix depends on the collision shapes as well as on the kinematics.
     let h = fnv1a64(model.links().iter().flat_map(|link| format!("{}{:?}", link.name, link.collisions).into_bytes()));
-    let path = cache.join(format!("{}-{:016x}-{h:016x}.acm.srdf", model.name(), model.fingerprint()));
-    let acm = match AllowedCollisionMatrix::from_srdf_file(&path, model) {
+    let path = cache.join(format!("{}-{:016x}-{h:016x}.acm.srdf", file_name_part(model.name()), model.fingerprint()));
+    // The file ends with a checksum line: a file that was cut or edited is made again.
+    let read = ikseed_fs::read_text(&path)
+        .map_err(|e| e.to_string())
+        .and_then(|text| checked_acm_body(&text).map(str::to_owned))
+        .and_then(|body| AllowedCollisionMatrix::from_srdf_str(&body, &path, model).map_err(|e| e.to_string()));
+    let acm = match read {
         Ok(acm) if path.exists() => {
             events(SetupEvent::Cached { what: "collision matrix".into(), path });
             acm
         }
         read => {
-            if let (Err(e), true) = (read, path.exists()) {
-                events(SetupEvent::Rebuilding {
-                    what: "collision matrix".into(),
-                    path: path.clone(),
-                    reason: e.to_string(),
-                });
+            if let (Err(reason), true) = (read, path.exists()) {
+                events(SetupEvent::Rebuilding { what: "collision matrix".into(), path: path.clone(), reason });
             }
             let plain =
                 CollisionChecker::builder(model.clone()).allowed(AllowedCollisionMatrix::adjacent(model)).build()?;
@@ -1929,7 +2016,9 @@ fn build_checker(
             events(SetupEvent::GeneratingAcm { samples: options.samples });
             let generated = ikseed_collision::generate_acm(&plain, &options, &|_| {})?;
             // The cache is an optimisation: a failed write (a read-only folder) is not an error.
-            let _ = generated.matrix.write_srdf(&path, model.name());
+            let mut text = generated.matrix.to_srdf(model.name());
+            text += &acm_checksum_line(&text);
+            let _ = ikseed_fs::write_atomic(&path, text.as_bytes());
             generated.matrix
         }
     };

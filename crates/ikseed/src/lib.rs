@@ -2,6 +2,8 @@
 
 /// Self and environment collision checking (`ikseed-collision`).
 pub use ikseed_collision as collision;
+/// Reachability maps and the arm-initial-guess provider (`ikseed-reach`).
+pub use ikseed_fs as fs;
 /// The generic genetic algorithm (`ikseed-ga`).
 pub use ikseed_ga as ga;
 /// Goodness and other manipulability measures (`ikseed-goodness`).
@@ -10,7 +12,6 @@ pub use ikseed_goodness as goodness;
 pub use ikseed_ik as ik;
 /// Robot models, FK, Jacobians and analytic sub-solvers (`ikseed-kinematics`).
 pub use ikseed_kinematics as kinematics;
-/// Reachability maps and the arm-initial-guess provider (`ikseed-reach`).
 pub use ikseed_reach as reach;
 
 mod bound;

@@ -147,6 +147,17 @@ fn check_radius(radius: f64) -> Result<(), String> {
 /// The largest GA population a scenario may ask for.
 pub const MAX_POPULATION: usize = 1_000_000;
 
+/// The most GA generations a scenario may ask for.
+pub const MAX_GENERATIONS: usize = 1_000_000;
+
+/// The largest map grid step a scenario may ask for (degrees): a joint's range is sampled at
+/// least at its two ends, so a step beyond half a turn samples nothing more.
+pub const MAX_STEP_DEG: f64 = 180.0;
+
+/// The smallest map grid step a scenario may ask for (degrees): 360 000 values a turn, far
+/// finer than any map that fits in memory.
+pub const MIN_STEP_DEG: f64 = 1e-3;
+
 /// The perturbation of the evaluation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PerturbationSpec {
@@ -436,7 +447,7 @@ impl Scenario {
     /// Reads a scenario file; relative paths in it resolve from its folder.
     pub fn load(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|error| ScenarioError::Io { path: path.into(), error })?;
+        let text = ikseed_fs::read_text(path).map_err(|error| ScenarioError::Io { path: path.into(), error })?;
         Self::parse(&text, path)
     }
 
@@ -486,7 +497,19 @@ impl Scenario {
             ));
         }
         positive("map.step_deg", raw.map.step_deg)?;
+        if !(MIN_STEP_DEG..=MAX_STEP_DEG).contains(&raw.map.step_deg) {
+            return Err(invalid(
+                "map.step_deg".into(),
+                format!("{}° is not a grid step from {MIN_STEP_DEG}° to {MAX_STEP_DEG}°", raw.map.step_deg),
+            ));
+        }
         positive("map.cell", raw.map.cell)?;
+        if !(ikseed_reach::format::MIN_CELL..=ikseed_reach::format::MAX_CELL).contains(&raw.map.cell) {
+            return Err(invalid(
+                "map.cell".into(),
+                format!("{} m is not a cell size from 0.1 mm to 1 km", raw.map.cell),
+            ));
+        }
         check_radius(raw.map.radius).map_err(|message| invalid("map.radius".into(), message))?;
         positive("goodness.d_max", raw.goodness.d_max)?;
         positive("goodness.w", raw.goodness.w)?;
@@ -602,6 +625,12 @@ impl Scenario {
                     "population {} and parents {} (need population >= 2, 1 <= parents <= population)",
                     raw.ga.population, raw.ga.parents
                 ),
+            ));
+        }
+        if raw.ga.generations > MAX_GENERATIONS {
+            return Err(invalid(
+                "ga.generations".into(),
+                format!("{} is beyond the most generations, {MAX_GENERATIONS}", raw.ga.generations),
             ));
         }
         if raw.ga.population > MAX_POPULATION {

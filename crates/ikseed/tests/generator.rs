@@ -340,7 +340,14 @@ fn bad_scenarios_are_rejected_before_the_ga() {
     let edited = dir.path().join("edited-arms.toml");
     let held = "held_wrist_joints = { r_wrist_p_joint = 0.0 }";
     assert!(text.contains(held));
-    std::fs::write(&edited, text.replacen(held, "held_wrist_joints = { r_wrist_p_joint = 0.01 }", 1)).unwrap();
+    // (Its `robot` made absolute: a copy elsewhere must still name a robot file that exists.)
+    let robot = format!("robot = \"{}\"", data().join("robots/seednoid/seednoid.urdf").display());
+    let edited_text = text.replacen(held, "held_wrist_joints = { r_wrist_p_joint = 0.01 }", 1).replacen(
+        "robot = \"seednoid.urdf\"",
+        &robot,
+        1,
+    );
+    std::fs::write(&edited, edited_text).unwrap();
     let mut scenario = Scenario::load(data().join("scenarios/front-grasp.toml")).unwrap();
     let maps_of = |scenario: &Scenario| {
         let events = std::sync::Mutex::new(Vec::new());

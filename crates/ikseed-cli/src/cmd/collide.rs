@@ -115,7 +115,7 @@ pub struct CheckArgs {
     #[arg(long, value_name = "CSV")]
     pub joints: PathBuf,
     /// Count pairs closer than this (m) as colliding.
-    #[arg(long, value_name = "M", default_value_t = 0.0)]
+    #[arg(long, value_name = "M", default_value_t = 0.0, allow_negative_numbers = true)]
     pub margin: f64,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Csv)]
@@ -151,7 +151,7 @@ pub struct AcmArgs {
     pub rng_seed: u64,
     /// A pair colliding in at least this fraction of the samples is disabled as "Always" (MoveIt
     /// uses 0.95).
-    #[arg(long, value_name = "F", default_value_t = 1.0)]
+    #[arg(long, value_name = "F", default_value_t = 1.0, allow_negative_numbers = true)]
     pub always_fraction: f64,
     /// No progress bar.
     #[arg(long)]
@@ -173,7 +173,7 @@ fn run_check(args: CheckArgs) -> Result<()> {
         acm.merge(&AllowedCollisionMatrix::from_srdf_file(path, &model)?);
     }
     if args.srdf.is_none() && args.acm.is_none() && !args.quiet {
-        eprintln!(
+        crate::out::note!(
             "note: no --srdf or --acm: only adjacent links are skipped; `ikseed collide acm` makes a matrix once per robot"
         );
     }
@@ -201,10 +201,7 @@ fn run_check(args: CheckArgs) -> Result<()> {
     };
     match &args.out {
         Some(p) => write_atomic(p, text.as_bytes()),
-        None => {
-            print!("{text}");
-            Ok(())
-        }
+        None => crate::out::print(&text),
     }
 }
 
@@ -241,11 +238,11 @@ pub fn check_rows(checker: &CollisionChecker, table: &Table, progress: bool) -> 
     let mut ws = checker.workspace();
     let mut q = model.zero_configuration();
     let mut out = Vec::with_capacity(table.rows.len());
-    for (i, row) in table.rows.iter().enumerate() {
+    for (i, (row, &line)) in table.rows.iter().zip(&table.lines).enumerate() {
         for (v, &x) in vars.iter().zip(row) {
             q[v.index()] = x;
         }
-        let at = || format!("{}: row {}", table.path.display(), i + 1);
+        let at = || format!("{}: line {line}", table.path.display());
         let pairs: Vec<(String, String)> =
             checker.colliding_pairs(&q, &mut ws).with_context(at)?.iter().map(name).collect();
         let closest = checker.min_distance(&q, &mut ws).with_context(at)?;
@@ -354,8 +351,8 @@ fn run_acm(args: AcmArgs) -> Result<()> {
     bar.finish_and_clear();
     generated.matrix.write_srdf(&args.out, model.name())?;
     let checked = generated.pairs.iter().filter(|p| p.reason.is_none()).count();
-    println!(
-        "{}: {} pairs disabled ({} adjacent, {} default, {} always, {} never), {} pairs checked, from {} samples (seed {})",
+    crate::out::print(&format!(
+        "{}: {} pairs disabled ({} adjacent, {} default, {} always, {} never), {} pairs checked, from {} samples (seed {})\n",
         args.out.display(),
         generated.matrix.allowed_pairs().count(),
         generated.count(&Reason::Adjacent),
@@ -365,8 +362,7 @@ fn run_acm(args: AcmArgs) -> Result<()> {
         checked,
         generated.samples,
         args.rng_seed,
-    );
-    Ok(())
+    ))
 }
 
 #[cfg(test)]
@@ -452,7 +448,7 @@ mod tests {
         assert!(e.contains("joints.csv") && e.contains("'r_tentacle'"), "{e}");
         std::fs::write(d.join("joints.csv"), "r_elbow_joint\nnan\n").unwrap();
         let e = format!("{:#}", run_check(check_args(d, None, None, Format::Csv)).unwrap_err());
-        assert!(e.contains("joints.csv: row 1") && e.contains("'r_elbow_joint' is NaN"), "{e}");
+        assert!(e.contains("joints.csv: line 2") && e.contains("'r_elbow_joint' is NaN"), "{e}");
         std::fs::write(
             d.join("bad.srdf"),
             "<robot name=\"seednoid\">\n<disable_collisions link1=\"body_link\" link2=\"x\"/>\n</robot>",

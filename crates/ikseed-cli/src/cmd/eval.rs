@@ -162,9 +162,11 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         snapshots: Some(snaps.clone()),
         candidate_cache_mib: None,
     };
+    // Before the work: an unwritable folder is found now, not after the GA and the trials.
+    crate::io::check_out_dir(&out)?;
     let generator = compile(scenario, &options, args.quiet)?;
     if !args.quiet {
-        eprintln!("running the seed generator ({} generations)", generator.ga_config().generations);
+        crate::out::note!("running the seed generator ({} generations)", generator.ga_config().generations);
     }
     let t0 = Instant::now();
     let run = generator.run(&mut |_, _| {})?;
@@ -179,7 +181,7 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
     for b in &baselines {
         match baseline(&generator, b, args.rng_seed) {
             Ok(s) => seeds.push(s),
-            Err(why) => eprintln!("baseline '{b}' skipped: {why}"),
+            Err(why) => crate::out::note!("baseline '{b}' skipped: {why}"),
         }
     }
     // Seeds the generator could not make feasible are evaluated too (they fail at once).
@@ -193,22 +195,21 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         let report = evaluator.run(&seeds, args.trials, args.rng_seed, *mode);
         bar.finish_and_clear();
         if !args.quiet {
-            eprintln!("IK mode {}: {:.2} s", mode.name(), t.elapsed().as_secs_f64());
+            crate::out::note!("IK mode {}: {:.2} s", mode.name(), t.elapsed().as_secs_f64());
         }
         reports.push(report);
     }
     let md = markdown(&reports, ga_s, args, &generations, &perturbation);
     // All three or none: a failure leaves an earlier evaluation's outputs as they were.
-    write_all_atomic(&[
-        (&out.join("results.md"), md.as_bytes()),
-        (
-            &out.join("results.json"),
-            serde_json::to_string_pretty(&json(&reports, generator.scenario().radius))?.as_bytes(),
-        ),
-        (&out.join("success-vs-fitness.svg"), plot(&reports).to_svg().as_bytes()),
-    ])?;
-    print!("{md}");
-    println!("wrote {}/results.md, results.json, success-vs-fitness.svg", out.display());
+    write_all_atomic(
+        &out,
+        &[
+            ("results.md", md.as_bytes()),
+            ("results.json", serde_json::to_string_pretty(&json(&reports, generator.scenario().radius))?.as_bytes()),
+            ("success-vs-fitness.svg", plot(&reports).to_svg().as_bytes()),
+        ],
+    )?;
+    crate::out::print(&format!("{md}wrote {}/results.md, results.json, success-vs-fitness.svg\n", out.display()))?;
     Ok(())
 }
 

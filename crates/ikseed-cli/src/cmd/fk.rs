@@ -22,8 +22,12 @@ pub struct FkArgs {
     #[arg(long, value_name = "URDF")]
     pub robot: PathBuf,
     /// Links whose poses to print, comma-separated.
-    #[arg(long, value_name = "L1,L2,...", value_delimiter = ',', required = true)]
+    #[arg(long, value_name = "L1,L2,...", value_delimiter = ',', required_unless_present = "link")]
     pub links: Vec<String>,
+    /// One more link, its name taken as it is (for a name that holds a comma); may be repeated.
+    /// Its poses follow those of `--links`.
+    #[arg(long, value_name = "LINK")]
+    pub link: Vec<String>,
     /// CSV of joint values: a header of variable names, one configuration per row.
     #[arg(long, value_name = "CSV")]
     pub joints: PathBuf,
@@ -39,13 +43,11 @@ pub struct FkArgs {
 pub fn run(args: FkArgs) -> Result<()> {
     let model = load_robot(&args.robot, args.virtual_base)?;
     let table = Table::read(&args.joints)?;
-    let text = fk_csv(&model, &args.links, &table)?;
+    let links: Vec<String> = args.links.iter().chain(&args.link).cloned().collect();
+    let text = fk_csv(&model, &links, &table)?;
     match &args.out {
         Some(p) => write_atomic(p, text.as_bytes()),
-        None => {
-            print!("{text}");
-            Ok(())
-        }
+        None => crate::out::print(&text),
     }
 }
 
@@ -69,19 +71,30 @@ pub fn fk_csv(model: &Model, links: &[String], table: &Table) -> Result<String> 
     out.push_str(&cols.join(","));
     out.push('\n');
     let mut q = model.zero_configuration();
-    for (r, row) in table.rows.iter().enumerate() {
+    for (row, &line) in table.rows.iter().zip(&table.lines) {
         for (v, &x) in vars.iter().zip(row) {
             if !x.is_finite() {
                 bail!(
-                    "{}: row {}: variable '{}' is {x} (every value must be finite)",
+                    "{}: line {line}: variable '{}' is {x} (every value must be finite)",
                     table.path.display(),
-                    r + 1,
                     model.variable(*v).name
                 );
             }
             q[v.index()] = x;
         }
-        let cells: Vec<String> = chains.iter().flat_map(|c| pose_to_xyz_quat(&c.fk(&q)).into_iter().map(num)).collect();
+        let mut cells: Vec<String> = Vec::with_capacity(7 * chains.len());
+        for (c, l) in chains.iter().zip(links) {
+            let pose = pose_to_xyz_quat(&c.fk(&q));
+            // Finite origins and values can still overflow (1e300 m offsets): a pose that is not
+            // finite is an error, never printed as `inf` with success.
+            if pose.iter().any(|x| !x.is_finite()) {
+                bail!(
+                    "{}: line {line}: the pose of link '{l}' is not finite (the robot's offsets or these joint values overflow)",
+                    table.path.display()
+                );
+            }
+            cells.extend(pose.into_iter().map(num));
+        }
         writeln!(out, "{}", cells.join(",")).expect("writing to a String");
     }
     Ok(out)

@@ -129,7 +129,7 @@ pub struct BatchArgs {
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub rng_seed: u64,
     /// A wall-time budget per solve, in milliseconds (results then depend on the machine's speed).
-    #[arg(long, value_name = "T")]
+    #[arg(long, value_name = "T", allow_negative_numbers = true)]
     pub timeout_ms: Option<f64>,
     /// The iteration budget per solve, over all restarts.
     #[arg(long, value_name = "K", default_value_t = IkConfig::default().max_iterations)]
@@ -138,10 +138,10 @@ pub struct BatchArgs {
     #[arg(long, value_enum, default_value_t = Switch::On)]
     pub restarts: Switch,
     /// The position tolerance per component (m).
-    #[arg(long, value_name = "M", default_value_t = 1e-5)]
+    #[arg(long, value_name = "M", default_value_t = 1e-5, allow_negative_numbers = true)]
     pub position_tolerance: f64,
     /// The rotation tolerance per component (rad).
-    #[arg(long, value_name = "RAD", default_value_t = 1e-5)]
+    #[arg(long, value_name = "RAD", default_value_t = 1e-5, allow_negative_numbers = true)]
     pub rotation_tolerance: f64,
     /// Worker threads [default: all cores]. Results do not depend on it (without --timeout-ms).
     #[arg(long, value_name = "N")]
@@ -180,10 +180,8 @@ struct Batch {
 
 fn run_batch(args: BatchArgs) -> Result<()> {
     let model = load_robot(&args.robot, args.virtual_base)?;
-    let text = std::fs::read_to_string(&args.targets)
-        .with_context(|| format!("cannot read the targets file {}", args.targets.display()))?;
-    let table = Table::parse(&text, &args.targets)?;
-    let lines = data_lines(&text);
+    let table = Table::read(&args.targets)?;
+    let lines = table.lines.clone();
     let batch = prepare(&model, &args, &table, &lines)?;
 
     let pool = crate::cmd::rayon_pool(args.threads)?;
@@ -219,9 +217,9 @@ fn run_batch(args: BatchArgs) -> Result<()> {
     match &args.out {
         Some(p) => {
             write_atomic(p, csv.as_bytes())?;
-            println!("{summary}");
+            crate::out::print(&format!("{summary}\n"))?;
         }
-        None => println!("{csv}{summary}"),
+        None => crate::out::print(&format!("{csv}{summary}\n"))?,
     }
     Ok(())
 }
@@ -230,17 +228,6 @@ impl Batch {
     fn model_len(&self) -> usize {
         self.solver.num_variables()
     }
-}
-
-/// The 1-based line number of every data row of a CSV text, by the rule `Table::parse` uses
-/// (blank lines and `#` lines are skipped; the first remaining line is the header).
-fn data_lines(text: &str) -> Vec<usize> {
-    text.lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
-        .skip(1)
-        .map(|(i, _)| i + 1)
-        .collect()
 }
 
 /// Builds the solver and the jobs from the arguments and the table; every error names the file,

@@ -58,13 +58,13 @@ pub struct BuildArgs {
     pub arm_name: Option<String>,
     /// The grid step of revolute joints, in degrees. Each joint gets
     /// floor(range / step + 1e-9) + 1 points, both limits included, evenly spaced.
-    #[arg(long, value_name = "DEG", default_value_t = 2.0)]
+    #[arg(long, value_name = "DEG", default_value_t = 2.0, allow_negative_numbers = true)]
     pub step_deg: f64,
     /// The grid step of prismatic arm joints, in millimetres.
-    #[arg(long, value_name = "MM", default_value_t = 10.0)]
+    #[arg(long, value_name = "MM", default_value_t = 10.0, allow_negative_numbers = true)]
     pub step_mm: f64,
     /// The edge of a voxel cell, in metres.
-    #[arg(long, value_name = "M", default_value_t = 0.05)]
+    #[arg(long, value_name = "M", default_value_t = 0.05, allow_negative_numbers = true)]
     pub cell: f64,
     /// Sub-cells per axis in each cell (1 to 16): the stored samples are grouped by sub-cell.
     /// Queries read only the cells' head tables, so finer sub-cells just make the file larger.
@@ -74,7 +74,7 @@ pub struct BuildArgs {
     /// more than about 8e9 samples); larger maps take several passes. It also bounds the table
     /// of per-cell counts (8 bytes per cell of the box around the wrist centres): cells too small
     /// for it are refused.
-    #[arg(long, value_name = "GIB", default_value_t = 4.0)]
+    #[arg(long, value_name = "GIB", default_value_t = 4.0, allow_negative_numbers = true)]
     pub memory_gib: f64,
     /// Worker threads (default: all cores). The file is byte-identical for any number.
     #[arg(long, value_name = "N")]
@@ -120,7 +120,7 @@ pub struct QueryArgs {
     #[arg(long)]
     pub grasp: bool,
     /// The radius around the wrist centre the pose demands, in metres.
-    #[arg(long, value_name = "M", default_value_t = 0.01)]
+    #[arg(long, value_name = "M", default_value_t = 0.01, allow_negative_numbers = true)]
     pub radius: f64,
     /// Add a virtual mobile base in front of the URDF's root link (as when building).
     #[arg(long, value_enum, default_value_t = VirtualBaseArg::None)]
@@ -134,18 +134,12 @@ pub struct QueryArgs {
 pub fn run(args: MapArgs) -> Result<()> {
     match args.command {
         MapCommand::Build(a) => build(a),
-        MapCommand::Info(a) => {
-            print!("{}", info(&a.file, a.verify)?);
-            Ok(())
-        }
+        MapCommand::Info(a) => crate::out::print(&info(&a.file, a.verify)?),
         MapCommand::Query(a) => {
             let text = query(&a)?;
             match &a.out {
                 Some(p) => write_atomic(p, text.as_bytes()),
-                None => {
-                    print!("{text}");
-                    Ok(())
-                }
+                None => crate::out::print(&text),
             }
         }
     }
@@ -210,7 +204,7 @@ fn build(a: BuildArgs) -> Result<()> {
         memory_budget: (a.memory_gib * (1u64 << 30) as f64) as u64,
     };
     let builder = MapBuilder::new(&arm, &options)?;
-    eprintln!(
+    crate::out::note!(
         "arm '{}' of '{}': {} samples ({}), {} m cells",
         arm.name(),
         model.name(),
@@ -237,7 +231,7 @@ fn build(a: BuildArgs) -> Result<()> {
     }?;
     bar.finish_and_clear();
     let secs = start.elapsed().as_secs_f64();
-    eprintln!(
+    crate::out::note!(
         "wrote {}: {} samples in {} cells, {} bytes ({:.3} bytes/sample), {:.1} s ({:.1} M samples/s)",
         report.path.display(),
         report.samples,
@@ -358,7 +352,7 @@ pub fn query(a: &QueryArgs) -> Result<String> {
         out.push_str(&s.iter().map(|&x| num(x)).collect::<Vec<_>>().join(","));
         out.push('\n');
     }
-    eprintln!("{} candidates from {} map samples within {} m", states.len(), ws.samples().len(), a.radius);
+    crate::out::note!("{} candidates from {} map samples within {} m", states.len(), ws.samples().len(), a.radius);
     Ok(out)
 }
 

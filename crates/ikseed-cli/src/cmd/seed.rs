@@ -72,9 +72,12 @@ pub fn compile(scenario: Scenario, options: &GeneratorOptions, quiet: bool) -> R
         }
         let mut bar = bar.lock().expect("progress bar lock");
         match e {
-            SetupEvent::Cached { what, path } => eprintln!("using the cached {what}: {}", path.display()),
+            SetupEvent::Cached { what, path } => crate::out::note!("using the cached {what}: {}", path.display()),
             SetupEvent::BuildingMap { arm, samples, path } => {
-                eprintln!("building the reachability map of arm '{arm}' ({samples} samples) -> {}", path.display());
+                crate::out::note!(
+                    "building the reachability map of arm '{arm}' ({samples} samples) -> {}",
+                    path.display()
+                );
                 let b = ProgressBar::new(samples);
                 b.set_style(
                     ProgressStyle::with_template("  {msg:12} [{bar:40}] {percent:>3}% {elapsed_precise}")
@@ -95,10 +98,12 @@ pub fn compile(scenario: Scenario, options: &GeneratorOptions, quiet: bool) -> R
                 }
             }
             SetupEvent::Rebuilding { what, path, reason } => {
-                eprintln!("the cached {what} is damaged, making it again ({}): {reason}", path.display())
+                crate::out::note!("the cached {what} is damaged, making it again ({}): {reason}", path.display())
             }
             SetupEvent::GeneratingAcm { samples } => {
-                eprintln!("generating the allowed-collision matrix from {samples} random states (cached afterwards)")
+                crate::out::note!(
+                    "generating the allowed-collision matrix from {samples} random states (cached afterwards)"
+                )
             }
         }
     };
@@ -115,7 +120,8 @@ fn run_in_pool(args: &SeedArgs) -> Result<()> {
         scenario.set_radius(r).context("--radius")?;
     }
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
-    anyhow::ensure!(!out.exists() || out.is_dir(), "--out {}: it is a file, not a folder", out.display());
+    // Before the work: an unwritable folder is found now, not after the GA.
+    crate::io::check_out_dir(&out)?;
     let options = GeneratorOptions {
         cache_dir: args.map_cache.clone(),
         rng_seed: args.rng_seed,
@@ -141,7 +147,12 @@ fn run_in_pool(args: &SeedArgs) -> Result<()> {
     bar.finish_and_clear();
     let ga_time = t1.elapsed();
     write_outputs(&generator, &run, &out)?;
-    print!("{}", summary(&generator, &run, setup.as_secs_f64(), ga_time.as_secs_f64(), &out));
+    crate::out::print(&summary(&generator, &run, setup.as_secs_f64(), ga_time.as_secs_f64(), &out))?;
+    if run.best.fitness <= 0.0 {
+        // The outputs are written (they hold the diagnosis), but no seed is feasible: a script
+        // must not take this run for a success.
+        return Err(anyhow::Error::new(crate::out::NoFeasibleSeed { fitness: run.best.fitness }));
+    }
     Ok(())
 }
 
@@ -247,11 +258,10 @@ fn write_outputs(generator: &SeedGenerator, run: &SeedRun, out: &Path) -> Result
         y_from_zero: true,
     };
     // All three or none: a failure leaves an earlier run's outputs as they were.
-    write_all_atomic(&[
-        (&out.join("seeds.json"), seeds.as_bytes()),
-        (&out.join("history.csv"), csv.as_bytes()),
-        (&out.join("fitness.svg"), plot.to_svg().as_bytes()),
-    ])
+    write_all_atomic(
+        out,
+        &[("seeds.json", seeds.as_bytes()), ("history.csv", csv.as_bytes()), ("fitness.svg", plot.to_svg().as_bytes())],
+    )
 }
 
 fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, out: &Path) -> String {
