@@ -161,14 +161,25 @@ pub enum VirtualBaseArg {
     XyzTheta,
 }
 
-/// Loads a URDF with the given virtual-base option.
-pub fn load_robot(path: &Path, vb: VirtualBaseArg) -> Result<Model> {
-    let virtual_base = match vb {
+/// The virtual base a `--virtual-base` value stands for.
+pub fn virtual_base(vb: VirtualBaseArg) -> Option<VirtualBase> {
+    match vb {
         VirtualBaseArg::None => None,
         VirtualBaseArg::Planar => Some(VirtualBase::planar()),
         VirtualBaseArg::XyzTheta => Some(VirtualBase::xyz_theta()),
-    };
-    Ok(Model::from_urdf_file(path, &LoadOptions { virtual_base })?)
+    }
+}
+
+/// Loads a URDF with the given virtual-base option. What the ecosystem's loaders tolerate is an
+/// error with `strict` (`--strict`), and otherwise a `warning: FILE: ...` line on standard error
+/// per [`Model::warnings`] entry.
+pub fn load_robot(path: &Path, vb: VirtualBaseArg, strict: bool) -> Result<Model> {
+    let options = LoadOptions { virtual_base: virtual_base(vb), strict };
+    let model = Model::from_urdf_file(path, &options)?;
+    for w in model.warnings() {
+        crate::out::note!("warning: {}: {w}", path.display());
+    }
+    Ok(model)
 }
 
 /// Formats an `f64` so that it reads back to the same bits (Rust's shortest round-trip form).

@@ -106,12 +106,15 @@ const NUMBERS: &[&str] = &[
 
 // ---- The mutation engine (the same in every fuzz test file of the workspace) ----
 
+/// The structural units of a document: byte ranges and their kinds.
+type Units = Vec<(usize, usize, u8)>;
+
 /// What the mutations know of a format: its structural units (XML elements and attributes,
 /// TOML tables and lines; each with its kind, as a structural edit pairs units of one kind),
 /// where units start (`<` of an XML element, the start of a line), the
 /// tokens they insert and the values numbers become.
 struct Dict {
-    units: fn(&[u8]) -> Vec<(usize, usize, u8)>,
+    units: fn(&[u8]) -> Units,
     boundary: u8,
     tokens: Vec<String>,
     numbers: &'static [&'static str],
@@ -449,7 +452,8 @@ proptest! {
     /// non-empty names; an error names the file.
     #[test]
     fn mutated_tables_parse_or_fail_cleanly((doc, edits) in case()) {
-        let bytes = mutate(*doc.get(DOCUMENTS), &edits, dict());
+        let doc: &str = doc.get::<&str>(DOCUMENTS);
+        let bytes = mutate(doc, &edits, dict());
         check_text(&String::from_utf8_lossy(&bytes))?;
     }
 }
@@ -461,7 +465,8 @@ proptest! {
     /// line end, a NUL), which no joint or column is named with.
     #[test]
     fn mutated_tables_have_no_control_characters_in_names((doc, edits) in case()) {
-        let bytes = mutate(*doc.get(DOCUMENTS), &edits, dict());
+        let doc: &str = doc.get::<&str>(DOCUMENTS);
+        let bytes = mutate(doc, &edits, dict());
         if let Ok(t) = Table::parse(&String::from_utf8_lossy(&bytes), csv_path()) {
             for h in &t.header {
                 prop_assert!(!h.chars().any(char::is_control), "the column name {:?} holds a control character", h);

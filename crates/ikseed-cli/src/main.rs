@@ -29,6 +29,8 @@ enum Command {
     Seed(cmd::seed::SeedArgs),
     /// Reachability maps: build one for an arm, describe a map file, list candidates for a pose.
     Map(cmd::map::MapArgs),
+    /// Inspect a URDF: its chains, arms and spherical wrists, and a draft arms file.
+    Robot(cmd::robot::RobotArgs),
     /// Evaluate seeds under perturbed targets: IK success per step, with confidence intervals.
     Eval(cmd::eval::EvalArgs),
 }
@@ -42,6 +44,7 @@ fn main() {
         Command::Seed(args) => cmd::seed::run(args),
         Command::Eval(args) => cmd::eval::run(args),
         Command::Map(args) => cmd::map::run(args),
+        Command::Robot(args) => cmd::robot::run(args),
     };
     if let Err(e) = result {
         if e.downcast_ref::<out::BrokenPipe>().is_some() {

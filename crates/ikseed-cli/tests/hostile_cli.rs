@@ -404,7 +404,7 @@ fn errors_are_clear() {
     std::fs::write(&csv, "j1\n0\n").unwrap();
     let (ok, stdout, stderr) = ikseed(&["fk", "--robot", s(&big), "--links", "c", "--joints", s(&csv)]);
     assert!(
-        !ok && stderr.contains("line 2: the pose of link 'c' is not finite") && !stdout.contains("inf"),
+        !ok && stderr.contains("joint 'j1': origin xyz") && stderr.contains("beyond 1e9") && !stdout.contains("inf"),
         "{stderr}"
     );
     // A link whose name holds a comma can be asked for with --link.

@@ -156,3 +156,56 @@ fn a_failed_write_leaves_the_earlier_outputs_alone() {
     assert!(ok, "{stderr}");
     assert!(std::fs::read_to_string(out.path().join("seeds.json")).unwrap().contains("ikseed-seeds-1"));
 }
+
+/// `ikseed eval --seeds seeds.json` evaluates the seeds `ikseed seed` wrote, without the GA, and
+/// refuses seeds made for another scenario or robot.
+#[test]
+fn eval_reads_existing_seeds_and_refuses_others() {
+    let out = tempfile::tempdir().unwrap();
+    let (ok, _, stderr) = seed("front-grasp.toml", out.path(), "8", &[]);
+    assert!(ok, "{stderr}");
+    let seeds = out.path().join("seeds.json");
+    let sc = scenario("front-grasp.toml");
+    let eval_out = out.path().join("eval");
+    let cache = cache();
+    let args = |seeds: &Path, sc: &Path| {
+        vec![
+            "eval".to_string(),
+            "--scenario".into(),
+            sc.display().to_string(),
+            "--seeds".into(),
+            seeds.display().to_string(),
+            "--out".into(),
+            eval_out.display().to_string(),
+            "--map-cache".into(),
+            cache.display().to_string(),
+            "--trials".into(),
+            "6".into(),
+            "--mode".into(),
+            "local".into(),
+            "--baselines".into(),
+            "none".into(),
+            "--quiet".into(),
+        ]
+    };
+    let run = |a: Vec<String>| ikseed(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let (ok, stdout, stderr) = run(args(&seeds, &sc));
+    assert!(ok, "{stderr}");
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&seeds).unwrap()).unwrap();
+    let best = format!("best (gen {})", doc["best_generation"]);
+    assert!(stdout.contains(&best) && stdout.contains("gen 7"), "{stdout}");
+    assert!(!stderr.contains("running the seed generator"), "{stderr}");
+    // Seeds of another scenario, or of another version of the robot, are refused by name.
+    let (ok, _, stderr) = run(args(&seeds, &scenario("pouring.toml")));
+    assert!(!ok && stderr.contains("--seeds") && stderr.contains("scenario"), "{stderr}");
+    let text = std::fs::read_to_string(&seeds).unwrap();
+    let fp = doc["model_fingerprint"].as_str().unwrap().to_string();
+    let other = out.path().join("other.json");
+    std::fs::write(&other, text.replace(&fp, "0123456789abcdef")).unwrap();
+    let (ok, _, stderr) = run(args(&other, &sc));
+    assert!(!ok && stderr.contains("model_fingerprint") && stderr.contains("another version"), "{stderr}");
+    let broken = out.path().join("broken.json");
+    std::fs::write(&broken, text.replacen("\"r_elbow_joint\": ", "\"r_elbow_joint\": \"x\", \"was\": ", 1)).unwrap();
+    let (ok, _, stderr) = run(args(&broken, &sc));
+    assert!(!ok && stderr.contains("r_elbow_joint"), "{stderr}");
+}

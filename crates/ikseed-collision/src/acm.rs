@@ -171,18 +171,45 @@ impl AllowedCollisionMatrix {
     }
 
     /// Reads the `<disable_collisions>`, `<enable_collisions>` and `<disable_default_collisions>`
-    /// elements of an SRDF file; every other element is ignored. Every link must exist in
-    /// `model`, a pair must name two different links, and the root's `name`, when given, must be
-    /// the model's robot name (as MoveIt requires); errors name the file, line and column.
+    /// elements of an SRDF file; every other element is ignored. A pair must name two different
+    /// links; errors name the file, line and column. What MoveIt (and Pinocchio) tolerate is
+    /// read leniently and its warnings are dropped: see [`Self::from_srdf_file_with`].
     pub fn from_srdf_file(path: impl AsRef<Path>, model: &Model) -> Result<Self, CollisionError> {
-        let path = path.as_ref();
-        let text =
-            ikseed_fs::read_text(path).map_err(|error| CollisionError::Io { path: path.to_path_buf(), error })?;
-        Self::from_srdf_str(&text, path, model)
+        Self::from_srdf_file_with(path, model, false).map(|(acm, _)| acm)
     }
 
     /// Parses SRDF text (see [`Self::from_srdf_file`]); `path` names the source in errors.
     pub fn from_srdf_str(text: &str, path: impl AsRef<Path>, model: &Model) -> Result<Self, CollisionError> {
+        Self::from_srdf_str_with(text, path, model, false).map(|(acm, _)| acm)
+    }
+
+    /// Reads an SRDF file as [`Self::from_srdf_file`] does, and returns its warnings, each
+    /// `PATH:LINE:COLUMN: ...`, in file order. What MoveIt reads with a logged error, and
+    /// Pinocchio too, is a warning, or an error with `strict`:
+    /// - a root `name` that is not the model's robot name (MoveIt logs "Semantic description is
+    ///   not specified for the same robot as the URDF" and goes on): the entries are read;
+    /// - an entry naming a link the model does not have (an SRDF of the whole robot on a URDF of
+    ///   a part of it, as example-robot-data's TALOS arm): the entry is skipped, one warning per
+    ///   unknown link.
+    pub fn from_srdf_file_with(
+        path: impl AsRef<Path>,
+        model: &Model,
+        strict: bool,
+    ) -> Result<(Self, Vec<String>), CollisionError> {
+        let path = path.as_ref();
+        let text =
+            ikseed_fs::read_text(path).map_err(|error| CollisionError::Io { path: path.to_path_buf(), error })?;
+        Self::from_srdf_str_with(&text, path, model, strict)
+    }
+
+    /// Parses SRDF text as [`Self::from_srdf_file_with`] does; `path` names the source in errors
+    /// and warnings.
+    pub fn from_srdf_str_with(
+        text: &str,
+        path: impl AsRef<Path>,
+        model: &Model,
+        strict: bool,
+    ) -> Result<(Self, Vec<String>), CollisionError> {
         let path = path.as_ref().to_path_buf();
         ikseed_fs::xml::check_depth(text, ikseed_fs::xml::MAX_XML_DEPTH).map_err(|e| CollisionError::Srdf {
             path: path.clone(),
@@ -205,17 +232,24 @@ impl AllowedCollisionMatrix {
                 message: format!("the root element is <{}>, expected <robot>", root.tag_name().name()),
             });
         }
+        let mut warnings = Vec::new();
         if let Some(name) = root.attribute("name")
             && name != model.name()
         {
             let pos = at(root);
-            return Err(CollisionError::Srdf {
-                path,
-                line: pos.row,
-                column: pos.col,
-                message: format!("the SRDF describes robot '{name}', but the URDF is robot '{}'", model.name()),
-            });
+            let message = format!("the SRDF describes robot '{name}', but the URDF is robot '{}'", model.name());
+            if strict {
+                return Err(CollisionError::Srdf { path, line: pos.row, column: pos.col, message });
+            }
+            warnings.push(format!(
+                "{}:{}:{}: {message}: its entries are read anyway",
+                path.display(),
+                pos.row,
+                pos.col
+            ));
         }
+        // Unknown links, skipped: each with where it first appears and how many entries name it.
+        let mut unknown: Vec<(String, roxmltree::TextPos, usize)> = Vec::new();
         let mut acm = Self::new();
         for node in root.children().filter(|n| n.is_element()) {
             let tag = node.tag_name().name();
@@ -231,9 +265,17 @@ impl AllowedCollisionMatrix {
                     message: format!("<{tag}> lacks the attribute '{name}'"),
                 })
             };
-            let link = |name: &str| -> Result<String, CollisionError> {
-                let l = attr(name)?;
-                if model.link_id(l).is_err() {
+            let names: Vec<&str> = if tag == "disable_default_collisions" {
+                vec![attr("link")?]
+            } else {
+                vec![attr("link1")?, attr("link2")?]
+            };
+            let mut skip = false;
+            for (k, l) in names.iter().enumerate() {
+                if model.link_id(l).is_ok() || names[..k].contains(l) {
+                    continue;
+                }
+                if strict {
                     return Err(CollisionError::SrdfUnknownLink {
                         path: path.clone(),
                         line: pos.row,
@@ -242,11 +284,17 @@ impl AllowedCollisionMatrix {
                         robot: model.name().to_string(),
                     });
                 }
-                Ok(l.to_string())
-            };
-            let pair = || -> Result<(String, String), CollisionError> {
-                let (a, b) = (link("link1")?, link("link2")?);
-                if a == b {
+                match unknown.iter_mut().find(|(name, _, _)| name == l) {
+                    Some((_, _, count)) => *count += 1,
+                    None => unknown.push((l.to_string(), pos, 1)),
+                }
+                skip = true;
+            }
+            if skip {
+                continue;
+            }
+            match names.as_slice() {
+                [a, b] if a == b => {
                     return Err(CollisionError::Srdf {
                         path: path.clone(),
                         line: pos.row,
@@ -254,25 +302,30 @@ impl AllowedCollisionMatrix {
                         message: format!("<{tag}> names link '{a}' twice: a link is never checked against itself"),
                     });
                 }
-                Ok((a, b))
-            };
-            match tag {
-                "disable_collisions" => {
-                    let (a, b) = pair()?;
+                [a, b] if tag == "disable_collisions" => {
                     let reason = node.attribute("reason").map(Reason::parse).unwrap_or(Reason::User);
-                    acm.allow(&a, &b, reason);
+                    acm.allow(a, b, reason);
                 }
-                "enable_collisions" => {
-                    let (a, b) = pair()?;
-                    acm.enforce(&a, &b);
-                }
-                _ => {
-                    let l = link("link")?;
-                    acm.allow_all(&l);
-                }
+                [a, b] => acm.enforce(a, b),
+                [l] => acm.allow_all(l),
+                _ => {}
             }
         }
-        Ok(acm)
+        for (link, pos, count) in unknown {
+            let entries = if count == 1 {
+                "the entry naming it is".to_string()
+            } else {
+                format!("the {count} entries naming it are")
+            };
+            warnings.push(format!(
+                "{}:{}:{}: the robot '{}' has no link '{link}': {entries} ignored",
+                path.display(),
+                pos.row,
+                pos.col,
+                model.name()
+            ));
+        }
+        Ok((acm, warnings))
     }
 
     /// The matrix as an SRDF document for robot `robot_name`: one `<disable_collisions>` per

@@ -820,6 +820,11 @@ impl CollisionChecker {
                 best_code = code;
             }
         }
+        if best_code == u32::MAX {
+            // No pair had a finite bound (coordinates so large that the arithmetic overflows):
+            // there is no closest pair to name.
+            return Ok(None);
+        }
         let pair = self.pair_of_code(best_code as usize);
         Ok(Some(Proximity { distance: best, pair, points: best_pts }))
     }

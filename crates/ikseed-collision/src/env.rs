@@ -255,13 +255,16 @@ impl RawObject {
         ];
         for (key, v) in sizes {
             if let Some(v) = v
-                && !v.iter().all(|x| x.is_finite() && *x >= 0.0)
+                && !v.iter().all(|x| x.is_finite() && (0.0..=crate::shape::MAX_SIZE).contains(x))
             {
-                let shown = if v.len() == 1 { format!("{}", v[0]) } else { format!("{v:?}") };
-                return Err(format!("'{key}' = {shown} must be finite and not negative"));
+                let shown = if v.len() == 1 { format!("{:?}", v[0]) } else { format!("{v:?}") };
+                return Err(format!("'{key}' = {shown} must be finite, from 0 to 1e6 m"));
             }
         }
         finite(&o.xyz, "xyz")?;
+        if o.xyz.iter().any(|x| x.abs() > crate::shape::MAX_SIZE) {
+            return Err(format!("'xyz' = {:?} is more than {} m away", o.xyz, crate::shape::MAX_SIZE));
+        }
         let pose = match (o.rpy, o.quat) {
             (Some(_), Some(_)) => return Err("give 'rpy' or 'quat', not both".into()),
             (Some(rpy), None) => {

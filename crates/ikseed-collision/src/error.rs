@@ -1,7 +1,7 @@
 //! The errors of building collision geometry, reading allowed-collision matrices and environment
 //! files: each names the file, line, link, object or path at fault, and says how to fix it.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Everything that can go wrong while building a collision checker or reading its files.
 ///
@@ -11,8 +11,9 @@ use std::path::PathBuf;
 pub enum CollisionError {
     /// A mesh file named by a link's (or an environment object's) geometry was not found in any
     /// of the places it may be. Fix: pass the folder that holds the package as a search path
-    /// (`MeshLoader::search_path`), or set `ROS_PACKAGE_PATH`.
-    #[error("{owner}: mesh '{uri}' not found; tried {}", display_paths(.tried))]
+    /// (`MeshLoader::search_path`), or set `ROS_PACKAGE_PATH`. The message ends with the fix in
+    /// the command line's and the scenario file's terms (`--mesh-path`, `mesh_path`).
+    #[error("{}", mesh_not_found(.owner, .uri, .tried))]
     MeshNotFound {
         /// The link or object whose geometry names the mesh (e.g. `link 'panda_link3'`).
         owner: String,
@@ -73,8 +74,9 @@ pub enum CollisionError {
         /// What is wrong.
         message: String,
     },
-    /// An SRDF names a link the robot does not have. Fix: check that the SRDF belongs to this
-    /// URDF (the names must match exactly).
+    /// An SRDF names a link the robot does not have (only in strict mode: otherwise the entry is
+    /// skipped with a warning, as MoveIt and Pinocchio skip it). Fix: check that the SRDF belongs
+    /// to this URDF (the names must match exactly).
     #[error("{}:{line}:{column}: the robot '{robot}' has no link '{link}'", path.display())]
     SrdfUnknownLink {
         /// The file.
@@ -112,9 +114,20 @@ pub enum CollisionError {
     Model(#[from] ikseed_kinematics::ModelError),
 }
 
-fn display_paths(paths: &[PathBuf]) -> String {
-    if paths.is_empty() {
-        return "nothing (no search path applies; add one with MeshLoader::search_path or ROS_PACKAGE_PATH)".into();
-    }
-    paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+fn mesh_not_found(owner: &str, uri: &str, tried: &[PathBuf]) -> String {
+    let tried = if tried.is_empty() {
+        ": no search path applies".to_string()
+    } else {
+        format!("; tried {}", tried.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "))
+    };
+    let scenario = "or `mesh_path = [\"DIR\"]` in the scenario's [robot] table";
+    let fix = if let Some(rest) = uri.strip_prefix("package://") {
+        let package = rest.split_once('/').map_or(rest, |(p, _)| p);
+        format!("give the folder that holds package '{package}' with --mesh-path DIR, {scenario}")
+    } else if Path::new(uri.strip_prefix("file://").unwrap_or(uri)).is_absolute() {
+        "the path is absolute: correct it in the file that names it".to_string()
+    } else {
+        format!("give the folder it is relative to with --mesh-path DIR, {scenario}")
+    };
+    format!("{owner}: mesh '{uri}' not found{tried} ({fix})")
 }

@@ -30,9 +30,15 @@ pub struct AcmOptions {
     pub default_configuration: Option<Vec<f64>>,
 }
 
+/// The random states an allowed-collision matrix is generated from by default: twice MoveIt
+/// Setup Assistant's default sampling density (10 000), for `ikseed collide acm` and the seed
+/// generator alike. On the Seednoid, PR2, TALOS and TIAGo++ it takes a few seconds; a larger
+/// count only re-confirms pairs that never collide.
+pub const DEFAULT_ACM_SAMPLES: usize = 20_000;
+
 impl Default for AcmOptions {
     fn default() -> Self {
-        AcmOptions { samples: 100_000, seed: 0, always_fraction: 1.0, default_configuration: None }
+        AcmOptions { samples: DEFAULT_ACM_SAMPLES, seed: 0, always_fraction: 1.0, default_configuration: None }
     }
 }
 

@@ -17,7 +17,9 @@ pub use checker::{
 };
 pub use env::{EnvObject, Environment};
 pub use error::CollisionError;
-pub use generate::{AcmOptions, GeneratedAcm, PairStatistics, default_configuration, generate_acm};
+pub use generate::{
+    AcmOptions, DEFAULT_ACM_SAMPLES, GeneratedAcm, PairStatistics, default_configuration, generate_acm,
+};
 pub use mesh::MeshLoader;
 pub use shape::CollisionShape;
 

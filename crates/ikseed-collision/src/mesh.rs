@@ -1,10 +1,10 @@
 //! Mesh files: resolving `package://`, `file://` and relative paths, reading STL, OBJ and Collada
 //! through `mesh-loader`, and turning each mesh into a convex hull, cached per file and scale.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet, VecDeque};
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use glam::DVec3;
 use parry3d_f64::shape::ConvexPolyhedron;
@@ -15,11 +15,22 @@ use crate::error::CollisionError;
 /// (or by the robot and the environment) is read and hulled once.
 ///
 /// Where a mesh name is looked for, in order:
-/// - `package://PKG/REST`: `ROOT/PKG/REST` and, when `ROOT` itself is named `PKG`, `ROOT/REST`,
-///   for every search path `ROOT` (the ones added with [`MeshLoader::search_path`] first, then
-///   the entries of `ROS_PACKAGE_PATH`); then `ANCESTOR/REST` for the nearest ancestor folder of
-///   the URDF (or environment file) that is named `PKG` — the usual layout of a package that
-///   holds both its URDF and its meshes. Like ROS, a package is found by its folder name.
+/// - `package://PKG/REST`, as ROS finds a package: for every search path `ROOT` in order (the
+///   ones added with [`MeshLoader::search_path`] first, then the entries of `ROS_PACKAGE_PATH`),
+///   `ROOT/PKG/REST`; `ROOT/REST` when `ROOT` itself is named `PKG`; and `DIR/REST` for every
+///   package folder `DIR` in `ROOT` or below it, at most [`PACKAGE_SEARCH_DEPTH`] levels down,
+///   whose `package.xml` says `<name>PKG</name>` (ROS 2 packages often live in folders named
+///   otherwise, `src/my_robot` holding `my_robot_description`). Then `ANCESTOR/REST` for the
+///   nearest ancestor folder of the URDF (or environment file) that is named `PKG` or whose
+///   `package.xml` names `PKG` — the usual layout of a package that holds both its URDF and its
+///   meshes.
+///
+///   The search below a root goes breadth first, folders in name order, skipping hidden folders
+///   and those holding a `CATKIN_IGNORE`, `COLCON_IGNORE` or `AMENT_IGNORE` file, and does not
+///   look inside a package (ROS packages do not nest). A folder reached twice (through a
+///   symbolic link) is searched once, and at most [`PACKAGE_SEARCH_FOLDERS`] folders are looked
+///   at per root. Each root is searched once per loader (and its clones), when a mesh is not
+///   found before it.
 /// - `file:///ABS/PATH`: that path (a relative `file://` path is resolved like a plain one).
 /// - an absolute path: itself.
 /// - a relative path: from the folder of the URDF or environment file, then from every search
@@ -34,6 +45,93 @@ pub struct MeshLoader {
     cache: HashMap<(PathBuf, [u64; 3]), Arc<ConvexPolyhedron>>,
     points: HashMap<PathBuf, Arc<Vec<DVec3>>>,
     files_read: usize,
+    packages: Arc<Mutex<PackageIndex>>,
+}
+
+/// How many folder levels below a search path are searched for a `package.xml` that names a
+/// `package://` package (the search path itself is level 0): a workspace's `src/repo/package`.
+pub const PACKAGE_SEARCH_DEPTH: usize = 3;
+
+/// At most this many folders are looked at below one search path in the `package.xml` search.
+pub const PACKAGE_SEARCH_FOLDERS: usize = 10_000;
+
+/// What the `package.xml` search found, kept for the loader's life.
+#[derive(Debug, Default)]
+struct PackageIndex {
+    /// Per search path: every package folder below it and its name, in search order.
+    roots: HashMap<PathBuf, Arc<Vec<(String, PathBuf)>>>,
+    /// Per folder: the name its `package.xml` gives, if it has one.
+    names: HashMap<PathBuf, Option<String>>,
+}
+
+impl PackageIndex {
+    fn package_name(&mut self, dir: &Path) -> Option<String> {
+        if let Some(name) = self.names.get(dir) {
+            return name.clone();
+        }
+        let name = read_package_name(&dir.join("package.xml"));
+        self.names.insert(dir.to_path_buf(), name.clone());
+        name
+    }
+
+    fn packages_below(&mut self, root: &Path) -> Arc<Vec<(String, PathBuf)>> {
+        if let Some(found) = self.roots.get(root) {
+            return found.clone();
+        }
+        let mut found = Vec::new();
+        let mut seen: HashSet<PathBuf> = HashSet::new();
+        let mut queue: VecDeque<(PathBuf, usize)> = VecDeque::from([(root.to_path_buf(), 0)]);
+        let mut looked_at = 0;
+        while let Some((dir, depth)) = queue.pop_front() {
+            let Ok(real) = dir.canonicalize() else { continue };
+            if !real.is_dir() || !seen.insert(real) {
+                continue;
+            }
+            looked_at += 1;
+            if looked_at > PACKAGE_SEARCH_FOLDERS {
+                break;
+            }
+            if ["CATKIN_IGNORE", "COLCON_IGNORE", "AMENT_IGNORE"].iter().any(|f| dir.join(f).exists()) {
+                continue;
+            }
+            if let Some(name) = self.package_name(&dir) {
+                found.push((name, dir));
+                continue;
+            }
+            if depth == PACKAGE_SEARCH_DEPTH {
+                continue;
+            }
+            let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+            let mut children: Vec<PathBuf> = entries
+                .filter_map(Result::ok)
+                .filter(|e| !e.file_name().to_string_lossy().starts_with('.'))
+                .map(|e| e.path())
+                .filter(|p| p.is_dir())
+                .collect();
+            children.sort();
+            queue.extend(children.into_iter().map(|c| (c, depth + 1)));
+        }
+        let found = Arc::new(found);
+        self.roots.insert(root.to_path_buf(), found.clone());
+        found
+    }
+}
+
+/// The `<name>` of a ROS `package.xml`, or `None` when the file is missing or not one.
+fn read_package_name(path: &Path) -> Option<String> {
+    if !path.is_file() {
+        return None;
+    }
+    let text = ikseed_fs::read_text(path).ok()?;
+    ikseed_fs::xml::check_depth(&text, ikseed_fs::xml::MAX_XML_DEPTH).ok()?;
+    let doc = roxmltree::Document::parse(&text).ok()?;
+    let root = doc.root_element();
+    if root.tag_name().name() != "package" {
+        return None;
+    }
+    let name = root.children().find(|n| n.is_element() && n.tag_name().name() == "name")?;
+    let name = name.text()?.trim();
+    (!name.is_empty()).then(|| name.to_string())
 }
 
 impl MeshLoader {
@@ -85,43 +183,94 @@ impl MeshLoader {
     }
 
     /// The candidate paths for a mesh name, in the order they are tried (see the type's
-    /// documentation). `base_dir` is the folder of the file that names the mesh.
+    /// documentation), each once. `base_dir` is the folder of the file that names the mesh.
+    /// Listing them all searches every root for `package.xml` files (once per loader).
     pub fn candidates(&self, uri: &str, base_dir: Option<&Path>) -> Vec<PathBuf> {
         let mut out = Vec::new();
+        self.each_candidate(uri, base_dir, &mut |p| {
+            if !out.contains(&p) {
+                out.push(p);
+            }
+            false
+        });
+        out
+    }
+
+    /// Calls `stop` with each candidate in order until it returns true; the `package.xml`
+    /// search of a root runs only when the candidates before it are all refused.
+    fn each_candidate(&self, uri: &str, base_dir: Option<&Path>, stop: &mut dyn FnMut(PathBuf) -> bool) {
         if let Some(rest) = uri.strip_prefix("package://") {
             let (pkg, rel) = rest.split_once('/').unwrap_or((rest, ""));
+            let index = || self.packages.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
             for root in self.roots() {
-                out.push(root.join(pkg).join(rel));
-                if root.file_name() == Some(OsStr::new(pkg)) {
-                    out.push(root.join(rel));
+                if stop(root.join(pkg).join(rel)) {
+                    return;
+                }
+                if root.file_name() == Some(OsStr::new(pkg)) && stop(root.join(rel)) {
+                    return;
+                }
+                let below = index().packages_below(root);
+                for (_, dir) in below.iter().filter(|(name, _)| name == pkg) {
+                    if stop(dir.join(rel)) {
+                        return;
+                    }
                 }
             }
-            if let Some(anc) = base_dir.and_then(|d| d.ancestors().find(|a| a.file_name() == Some(OsStr::new(pkg)))) {
-                out.push(anc.join(rel));
+            if let Some(dir) = base_dir {
+                let named = |a: &Path| {
+                    a.file_name() == Some(OsStr::new(pkg)) || index().package_name(a).as_deref() == Some(pkg)
+                };
+                if let Some(anc) = dir.ancestors().find(|a| !a.as_os_str().is_empty() && named(a)) {
+                    if stop(anc.join(rel)) {
+                        return;
+                    }
+                }
+                // The same through the real path, when the URDF was reached through a symbolic
+                // link (a package linked into a workspace).
+                if let Ok(real) = std::fs::canonicalize(dir)
+                    && real != dir
+                    && let Some(anc) = real.ancestors().find(|a| !a.as_os_str().is_empty() && named(a))
+                {
+                    stop(anc.join(rel));
+                }
             }
-            return out;
+            return;
         }
         let path = uri.strip_prefix("file://").unwrap_or(uri);
         let path = Path::new(path);
         if path.is_absolute() {
-            out.push(path.to_path_buf());
-            return out;
+            stop(path.to_path_buf());
+            return;
         }
-        if let Some(dir) = base_dir {
-            out.push(dir.join(path));
+        if let Some(dir) = base_dir
+            && stop(dir.join(path))
+        {
+            return;
         }
         for root in self.roots() {
-            out.push(root.join(path));
+            if stop(root.join(path)) {
+                return;
+            }
         }
-        out
     }
 
     /// Resolves a mesh name to an existing file (the first candidate that is a file), or the
     /// error listing every path tried.
     pub fn resolve(&self, owner: &str, uri: &str, base_dir: Option<&Path>) -> Result<PathBuf, CollisionError> {
-        let tried = self.candidates(uri, base_dir);
-        match tried.iter().find(|p| p.is_file()) {
-            Some(p) => Ok(p.clone()),
+        let mut tried: Vec<PathBuf> = Vec::new();
+        let mut found = None;
+        self.each_candidate(uri, base_dir, &mut |p| {
+            if p.is_file() {
+                found = Some(p);
+                return true;
+            }
+            if !tried.contains(&p) {
+                tried.push(p);
+            }
+            false
+        });
+        match found {
+            Some(p) => Ok(p),
             None => Err(CollisionError::MeshNotFound { owner: owner.to_string(), uri: uri.to_string(), tried }),
         }
     }

@@ -57,6 +57,9 @@ pub struct CollisionShape {
 /// turn about x, written exactly.
 const Y_TO_Z: DMat3 = DMat3::from_cols(DVec3::X, DVec3::Z, DVec3::NEG_Y);
 
+/// The largest size, scale and origin offset of a collision shape (m): 1000 km.
+pub const MAX_SIZE: f64 = 1e6;
+
 impl CollisionShape {
     /// Compiles a URDF-style geometry at `origin` (in the owner's frame). Meshes are read and
     /// hulled through `loader`, relative names resolved from `base_dir`. `owner` and `index` name
@@ -77,39 +80,49 @@ impl CollisionShape {
         if !origin.is_finite() {
             return Err(bad("the origin is not finite".into()));
         }
-        let size_ok = |x: f64| x.is_finite() && x >= 0.0;
+        // Sizes up to 1000 km (beyond, the distance arithmetic loses every digit); -0 is 0 (parry
+        // asserts a positive sign).
+        let size_ok = |x: f64| x.is_finite() && (0.0..=MAX_SIZE).contains(&x);
+        if origin.translation.abs().max_element() > MAX_SIZE {
+            return Err(bad(format!("the origin {} is more than {MAX_SIZE} m away", origin.translation)));
+        }
         let (core, radius, local) = match geometry {
             Geometry::Box { size } => {
                 if !(size_ok(size.x) && size_ok(size.y) && size_ok(size.z)) {
-                    return Err(bad(format!("box size {size} must be finite and not negative")));
+                    return Err(bad(format!("box size {size:?} must be finite, from 0 to 1e6 m")));
                 }
-                (Core::Cuboid(Cuboid::new(*size * 0.5)), 0.0, origin)
+                (Core::Cuboid(Cuboid::new(size.abs() * 0.5)), 0.0, origin)
             }
             Geometry::Sphere { radius } => {
                 if !size_ok(*radius) {
-                    return Err(bad(format!("sphere radius {radius} must be finite and not negative")));
+                    return Err(bad(format!("sphere radius {radius:?} must be finite, from 0 to 1e6 m")));
                 }
-                (Core::Point, *radius, origin)
+                (Core::Point, radius.abs(), origin)
             }
             Geometry::Capsule { radius, length } => {
                 if !(size_ok(*radius) && size_ok(*length)) {
                     return Err(bad(format!(
-                        "capsule radius {radius} and length {length} must be finite and not negative"
+                        "capsule radius {radius:?} and length {length:?} must be finite, from 0 to 1e6 m"
                     )));
                 }
-                (Core::Segment(0.5 * length), *radius, origin)
+                (Core::Segment(0.5 * length.abs()), radius.abs(), origin)
             }
             Geometry::Cylinder { radius, length } => {
                 if !(size_ok(*radius) && size_ok(*length)) {
                     return Err(bad(format!(
-                        "cylinder radius {radius} and length {length} must be finite and not negative"
+                        "cylinder radius {radius:?} and length {length:?} must be finite, from 0 to 1e6 m"
                     )));
                 }
                 let local = DAffine3::from_mat3_translation(origin.matrix3 * Y_TO_Z, origin.translation);
-                (Core::Cylinder(Cylinder::new(0.5 * length, *radius)), 0.0, local)
+                (Core::Cylinder(Cylinder::new(0.5 * length.abs(), radius.abs())), 0.0, local)
             }
             Geometry::Mesh { filename, scale } => {
-                if !scale.is_finite() || scale.x == 0.0 || scale.y == 0.0 || scale.z == 0.0 {
+                if !scale.is_finite()
+                    || scale.x == 0.0
+                    || scale.y == 0.0
+                    || scale.z == 0.0
+                    || scale.abs().max_element() > MAX_SIZE
+                {
                     return Err(bad(format!("mesh '{filename}' has a zero or non-finite scale {scale}")));
                 }
                 let hull = loader.hull(owner, filename, *scale, base_dir)?;

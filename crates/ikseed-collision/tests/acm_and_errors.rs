@@ -93,7 +93,9 @@ fn srdf_round_trips_and_reads_moveit_files() {
 #[test]
 fn bad_srdf_files_name_the_file_line_and_link() {
     let m = model();
-    let parse = |t: &str| AllowedCollisionMatrix::from_srdf_str(t, "bad.srdf", &m).unwrap_err();
+    // Strict: what is a warning otherwise (another robot's name, an unknown link; see
+    // tests/tolerance.rs) is an error too.
+    let parse = |t: &str| AllowedCollisionMatrix::from_srdf_str_with(t, "bad.srdf", &m, true).unwrap_err();
     match parse("<robot name=\"seednoid\">\n  <disable_collisions link1=\"body_link\" link2=\"head_link\">\n</robot>") {
         CollisionError::Srdf { path, line, .. } => {
             assert_eq!(path.to_str(), Some("bad.srdf"));
@@ -162,7 +164,7 @@ fn bad_names_objects_shapes_configurations_and_options_are_errors() {
       <collision><geometry><cylinder radius="0.1" length="-2"/></geometry></collision></link></robot>"#;
     let bad = Model::from_urdf_str(urdf, &LoadOptions::default()).unwrap();
     let e = CollisionChecker::builder(bad).build().unwrap_err().to_string();
-    assert_eq!(e, "link 'a': collision shape 1: cylinder radius 0.1 and length -2 must be finite and not negative");
+    assert_eq!(e, "link 'a': collision shape 1: cylinder radius 0.1 and length -2.0 must be finite, from 0 to 1e6 m");
     // Configurations: wrong length, not finite.
     let c = checker(false);
     let mut ws = c.workspace();

@@ -60,7 +60,9 @@ pub enum ModelError {
     /// Every link has a parent: the joints form a cycle.
     #[error("the joints form a cycle through link '{0}'")]
     Cycle(String),
-    /// A joint's `<mimic>` names a joint that does not exist.
+    /// A joint's `<mimic>` names a joint that does not exist. Only in strict mode
+    /// ([`LoadOptions::strict`](crate::LoadOptions::strict)); otherwise the `<mimic>` is ignored
+    /// with a warning.
     #[error("joint '{joint}' mimics joint '{source_joint}', which does not exist")]
     MimicUnknownJoint {
         /// The mimic joint.
@@ -71,7 +73,8 @@ pub enum ModelError {
     /// Mimic joints mimic each other in a cycle.
     #[error("mimic joints form a cycle through joint '{0}'")]
     MimicCycle(String),
-    /// A mimic names a joint that is fixed, planar or floating.
+    /// A mimic names a joint that is fixed, planar or floating. Only in strict mode; otherwise
+    /// the `<mimic>` is ignored with a warning.
     #[error("joint '{joint}' mimics '{source_joint}', which is not a revolute, continuous or prismatic joint")]
     MimicSourceNotSingleDof {
         /// The mimic joint.
@@ -79,7 +82,8 @@ pub enum ModelError {
         /// The joint it names.
         source_joint: String,
     },
-    /// A mimic joint is itself planar, floating or fixed.
+    /// A mimic joint is itself planar, floating or fixed (fixed: only in strict mode; otherwise
+    /// its `<mimic>` is ignored with a warning).
     #[error("joint '{0}' has a <mimic> but is not a revolute, continuous or prismatic joint")]
     MimicNotSingleDof(String),
     /// A revolute or prismatic joint without a `<limit>` element (URDF requires one for them; a
@@ -88,9 +92,22 @@ pub enum ModelError {
         "joint '{0}' is revolute or prismatic but has no <limit> (URDF requires one with lower, upper, effort and velocity; use type=\"continuous\" for a joint without limits)"
     )]
     MissingLimit(String),
+    /// A revolute or prismatic joint whose written `<limit>` is all zeros (a CAD exporter's
+    /// placeholder). Only in strict mode; otherwise the joint is loaded locked at 0, as written,
+    /// with a warning.
+    #[error(
+        "joint '{0}' has <limit lower=\"0\" upper=\"0\" effort=\"0\" velocity=\"0\">, which locks it at 0 (give it its real limits, or type=\"continuous\")"
+    )]
+    ZeroLimit(String),
+    /// A `<texture>` without a filename (urdfdom ignores it). Only in strict mode; otherwise it
+    /// is ignored with a warning. The string names the owner: `link 'X'` or `material 'M'`.
+    #[error("{0}: its <texture> has no filename")]
+    TextureWithoutFilename(String),
     /// A joint limit is NaN or its lower bound exceeds its upper bound (after intersecting with
     /// the limits a mimic joint implies).
-    #[error("joint '{joint}' has invalid limits [{lower}, {upper}]")]
+    #[error(
+        "joint '{joint}' has invalid limits [{lower:?}, {upper:?}] (both finite with lower <= upper and a finite width, or both infinite for a continuous joint)"
+    )]
     InvalidLimits {
         /// The joint.
         joint: String,
@@ -102,6 +119,16 @@ pub enum ModelError {
     /// A moving joint's axis is zero or not finite.
     #[error("joint '{0}' has a zero or non-finite axis")]
     ZeroAxis(String),
+    /// A number in a joint is beyond [`crate::model::MAX_COORDINATE`] in magnitude.
+    #[error("joint '{joint}': {field} {value:e} is beyond 1e9 in magnitude (no robot is that large)")]
+    OutOfRange {
+        /// The joint.
+        joint: String,
+        /// Which field.
+        field: &'static str,
+        /// The value.
+        value: f64,
+    },
     /// A number in a joint is not finite.
     #[error("joint '{joint}' has a non-finite {field}")]
     NonFinite {

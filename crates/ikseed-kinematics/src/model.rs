@@ -6,7 +6,7 @@
 //! degrees of freedom of an optional virtual mobile base. Fixed joints are folded into constant
 //! transforms; a mimic joint follows `multiplier * source + offset`.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use glam::{DAffine3, DMat3, DVec3};
@@ -86,6 +86,10 @@ pub struct Link {
     /// The link's `<collision>` shapes, in the link frame.
     pub collisions: Vec<Shape>,
 }
+
+/// The largest magnitude of a joint's origin coordinates and of a mimic's multiplier and offset
+/// (1e9 m, or a ratio): larger values are no robot, and their sums overflow.
+pub const MAX_COORDINATE: f64 = 1e9;
 
 /// A mimic relation: `value = multiplier * source + offset`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -176,6 +180,10 @@ pub struct VirtualBase {
     pub planar_limit: f64,
     /// The limit of the z translation, symmetric (m).
     pub z_limit: f64,
+    /// Where the URDF's root link sits in the world frame when every base joint is 0 (m): e.g.
+    /// a humanoid rooted at its pelvis, 1.08 m above the floor, has `[0, 0, 1.08]`. It is the
+    /// origin of the last base joint, so `theta` turns the robot about the vertical through it.
+    pub origin: [f64; 3],
 }
 
 impl VirtualBase {
@@ -190,6 +198,7 @@ impl VirtualBase {
             prefix: "base".into(),
             planar_limit: 10.0,
             z_limit: 1.0,
+            origin: [0.0; 3],
         }
     }
 
@@ -204,6 +213,11 @@ impl VirtualBase {
 pub struct LoadOptions {
     /// Add a virtual mobile base in front of the root link.
     pub virtual_base: Option<VirtualBase>,
+    /// Refuse what the ecosystem's loaders tolerate instead of loading it with a warning
+    /// ([`Model::warnings`]): with `strict`, every case listed there is an error naming the
+    /// joint or link. Off by default, as urdfdom (and Pinocchio, KDL and MoveIt through it)
+    /// loads such files.
+    pub strict: bool,
 }
 
 /// The elementary motion of a kinematic node.
@@ -303,6 +317,7 @@ pub struct Model {
     joint_index: HashMap<String, JointId>,
     var_index: HashMap<String, VarId>,
     fingerprint: u64,
+    warnings: Vec<String>,
 }
 
 impl Model {
@@ -321,18 +336,67 @@ impl Model {
     /// Loads a URDF from a string.
     ///
     /// Elements nested deeper than [`ikseed_fs::xml::MAX_XML_DEPTH`] levels are refused before
-    /// the XML parser (which recurses) sees them.
+    /// the XML parser (which recurses) sees them. What urdfdom tolerates is loaded with a warning
+    /// (see [`Model::warnings`]), or refused with [`LoadOptions::strict`].
     pub fn from_urdf_str(urdf: &str, options: &LoadOptions) -> Result<Model, ModelError> {
         ikseed_fs::xml::check_depth(urdf, ikseed_fs::xml::MAX_XML_DEPTH)
             .map_err(|e| ModelError::Parse(e.to_string()))?;
-        let robot = urdf_rs::read_from_string(urdf)
-            .map_err(|e| ModelError::Parse(bad_number(urdf).unwrap_or_else(|| e.to_string())))?;
-        Self::from_urdf_robot(&robot, options)
+        let mut warnings = Warnings { strict: options.strict, list: Vec::new() };
+        let robot = match urdf_rs::read_from_string(urdf) {
+            Ok(robot) => robot,
+            Err(e) => {
+                // urdf-rs requires a `<texture>`'s filename, urdfdom does not: a visual-only
+                // element kinematics never reads. Without such textures the error stands.
+                let Some((stripped, owners)) = without_empty_textures(urdf) else {
+                    return Err(ModelError::Parse(bad_number(urdf).unwrap_or_else(|| e.to_string())));
+                };
+                // One warning for them all (iCub has 28): they change nothing ikseed reads.
+                let warning = match owners.len() {
+                    1 => format!("{}: its <texture> has no filename and is ignored", owners[0]),
+                    2 => format!(
+                        "{} and 1 other link or material: their <texture> has no filename and is ignored",
+                        owners[0]
+                    ),
+                    n => format!(
+                        "{} and {} other links or materials: their <texture> has no filename and is ignored",
+                        owners[0],
+                        n - 1
+                    ),
+                };
+                let first = owners.into_iter().next().unwrap_or_default();
+                warnings.tolerate(0, ModelError::TextureWithoutFilename(first), warning)?;
+                urdf_rs::read_from_string(&stripped)
+                    .map_err(|e| ModelError::Parse(bad_number(urdf).unwrap_or_else(|| e.to_string())))?
+            }
+        };
+        let explicit_zero = explicit_zero_limits(urdf, &robot);
+        build(&robot, options, &explicit_zero, warnings)
     }
 
     /// Builds a model from an already parsed `urdf-rs` robot.
+    ///
+    /// Without the text it cannot tell a revolute or prismatic joint whose `<limit>` is all zeros
+    /// from one without `<limit>` (urdf-rs reads both as zeros), so it refuses both
+    /// ([`ModelError::MissingLimit`]); [`Model::from_urdf_str`] loads the first with a warning.
     pub fn from_urdf_robot(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelError> {
-        build(robot, options)
+        build(robot, options, &HashSet::new(), Warnings { strict: options.strict, list: Vec::new() })
+    }
+
+    /// What the loader tolerated, one sentence per element at fault naming it (links' first, then
+    /// joints', each group in file order); empty for a clean URDF. Each is what urdfdom (the URDF
+    /// reader of Pinocchio, KDL and MoveIt) loads too, and each is an error instead with
+    /// [`LoadOptions::strict`]:
+    /// - a `<mimic>` on a fixed joint: ignored (a fixed joint has nothing to drive);
+    /// - a `<mimic>` of a joint that does not exist, or of one that is not revolute, continuous or
+    ///   prismatic (a fixed one, typically): ignored, so the joint is a variable of its own, as
+    ///   MoveIt makes it;
+    /// - a revolute or prismatic joint whose `<limit>` is all zeros (lower, upper, effort and
+    ///   velocity; CAD exporters write that placeholder): kept as written, locked at 0;
+    /// - a `<texture>` without a filename (visual only): ignored (one warning for all of them).
+    ///
+    /// The model's file is not part of the text; [`Model::source`] names it.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     /// The robot's name from the URDF.
@@ -678,7 +742,117 @@ fn add_link(
     Ok(id)
 }
 
-fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelError> {
+/// The warnings of one load, each with the place it concerns (0 for links, `1 + index` for the
+/// joint of that index), or the first of them as an error in strict mode.
+struct Warnings {
+    strict: bool,
+    list: Vec<(usize, String)>,
+}
+
+impl Warnings {
+    /// In strict mode `error`; otherwise `warning` is kept and loading goes on.
+    fn tolerate(&mut self, place: usize, error: ModelError, warning: String) -> Result<(), ModelError> {
+        if self.strict {
+            return Err(error);
+        }
+        self.list.push((place, warning));
+        Ok(())
+    }
+
+    /// The warnings in file order (links' first, then joints').
+    fn into_sorted(mut self) -> Vec<String> {
+        self.list.sort_by_key(|(place, _)| *place);
+        self.list.into_iter().map(|(_, w)| w).collect()
+    }
+}
+
+/// The URDF text without its `<texture>` elements that have no filename (which urdf-rs cannot
+/// read), and who owns each (`link 'X'` or `material 'M'`), in file order; `None` when it has
+/// none (or is not XML roxmltree reads).
+fn without_empty_textures(urdf: &str) -> Option<(String, Vec<String>)> {
+    let doc = roxmltree::Document::parse(urdf).ok()?;
+    let empty: Vec<roxmltree::Node<'_, '_>> = doc
+        .descendants()
+        .filter(|n| n.is_element() && n.tag_name().name() == "texture" && n.attribute("filename").is_none())
+        .collect();
+    if empty.is_empty() {
+        return None;
+    }
+    let owners = empty
+        .iter()
+        .map(|t| {
+            let owner = t.ancestors().find(|a| a.tag_name().name() == "link").or_else(|| t.parent_element());
+            match owner {
+                Some(o) => format!("{} '{}'", o.tag_name().name(), o.attribute("name").unwrap_or("?")),
+                None => "the robot".to_string(),
+            }
+        })
+        .collect();
+    let mut text = String::with_capacity(urdf.len());
+    let mut at = 0;
+    for t in &empty {
+        let r = t.range();
+        text.push_str(&urdf[at..r.start]);
+        at = r.end;
+    }
+    text.push_str(&urdf[at..]);
+    Some((text, owners))
+}
+
+/// The revolute and prismatic joints whose `<limit>` is written and all zeros. urdf-rs reads a
+/// missing `<limit>` as zeros too; the text tells them apart (parsed again only when a joint has
+/// such limits).
+fn explicit_zero_limits(urdf: &str, robot: &urdf_rs::Robot) -> HashSet<String> {
+    let zero: HashSet<&str> = robot
+        .joints
+        .iter()
+        .filter(|j| matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic))
+        .filter(|j| all_zero(&j.limit))
+        .map(|j| j.name.as_str())
+        .collect();
+    if zero.is_empty() {
+        return HashSet::new();
+    }
+    let Ok(doc) = roxmltree::Document::parse(urdf) else {
+        return HashSet::new();
+    };
+    doc.root_element()
+        .children()
+        .filter(|n| n.is_element() && n.tag_name().name() == "joint")
+        .filter(|j| j.children().any(|c| c.is_element() && c.tag_name().name() == "limit"))
+        .filter_map(|j| j.attribute("name"))
+        .filter(|name| zero.contains(name))
+        .map(str::to_string)
+        .collect()
+}
+
+/// A `<limit>` of zeros: what urdf-rs makes of a missing one.
+fn all_zero(l: &urdf_rs::JointLimit) -> bool {
+    l.lower == 0.0 && l.upper == 0.0 && l.effort == 0.0 && l.velocity == 0.0
+}
+
+fn single_dof(kind: JointKind) -> bool {
+    matches!(kind, JointKind::Revolute | JointKind::Continuous | JointKind::Prismatic)
+}
+
+fn kind_name(kind: JointKind) -> &'static str {
+    match kind {
+        JointKind::Fixed => "fixed",
+        JointKind::Revolute => "revolute",
+        JointKind::Continuous => "continuous",
+        JointKind::Prismatic => "prismatic",
+        JointKind::Planar => "planar",
+        JointKind::Floating => "floating",
+        JointKind::Spherical => "spherical",
+    }
+}
+
+fn build(
+    robot: &urdf_rs::Robot,
+    options: &LoadOptions,
+    explicit_zero_limits: &HashSet<String>,
+    mut warnings: Warnings,
+) -> Result<Model, ModelError> {
     if robot.links.is_empty() {
         return Err(ModelError::NoLinks);
     }
@@ -715,6 +889,10 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
         if xyz.iter().chain(&rpy).any(|x| !x.is_finite()) {
             return Err(ModelError::NonFinite { joint: j.name.clone(), field: "origin" });
         }
+        // Beyond this no robot reaches, and sums of such offsets overflow (an FK of `inf`).
+        if let Some(&x) = xyz.iter().find(|x| x.abs() > MAX_COORDINATE) {
+            return Err(ModelError::OutOfRange { joint: j.name.clone(), field: "origin xyz", value: x });
+        }
         let axis = DVec3::from_array(vec3(&j.axis.xyz));
         let moving_axis =
             matches!(kind, JointKind::Revolute | JointKind::Continuous | JointKind::Prismatic | JointKind::Planar);
@@ -727,18 +905,29 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
         } else {
             DVec3::X
         };
-        if matches!(kind, JointKind::Revolute | JointKind::Prismatic) {
-            // urdf-rs fills a missing <limit> with zeros; an all-zero one is as good as missing.
-            let l = &j.limit;
-            if l.lower == 0.0 && l.upper == 0.0 && l.effort == 0.0 && l.velocity == 0.0 {
+        if matches!(kind, JointKind::Revolute | JointKind::Prismatic) && all_zero(&j.limit) {
+            // urdf-rs fills a missing <limit> with zeros (urdfdom refuses a missing one); a
+            // written one of zeros is what CAD exporters leave, and urdfdom reads it as it is.
+            if !explicit_zero_limits.contains(&j.name) {
                 return Err(ModelError::MissingLimit(j.name.clone()));
             }
+            let warning = format!(
+                "joint '{}' has <limit lower=\"0\" upper=\"0\" effort=\"0\" velocity=\"0\">: it is locked at 0 (give it its real limits, or type=\"continuous\")",
+                j.name
+            );
+            warnings.tolerate(1 + raw.len(), ModelError::ZeroLimit(j.name.clone()), warning)?;
         }
         let (lower, upper) = match kind {
             JointKind::Revolute | JointKind::Prismatic => (j.limit.lower, j.limit.upper),
             _ => (f64::NEG_INFINITY, f64::INFINITY),
         };
-        if lower.is_nan() || upper.is_nan() || lower > upper {
+        // Both limits finite (or both infinite, for a continuous joint), with a finite width.
+        if lower.is_nan() || upper.is_nan() || lower > upper || lower.is_finite() != upper.is_finite() {
+            return Err(ModelError::InvalidLimits { joint: j.name.clone(), lower, upper });
+        }
+        // (Huge limits, such as the `-1e16 1e16` some files write for "unlimited", are kept as
+        // written; only a range too wide to measure is refused.)
+        if !(upper - lower).is_finite() && lower.is_finite() {
             return Err(ModelError::InvalidLimits { joint: j.name.clone(), lower, upper });
         }
         let velocity = if j.limit.velocity > 0.0 { j.limit.velocity } else { f64::INFINITY };
@@ -749,6 +938,13 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
                 let off = m.offset.unwrap_or(0.0);
                 if !mult.is_finite() || !off.is_finite() {
                     return Err(ModelError::NonFinite { joint: j.name.clone(), field: "mimic multiplier or offset" });
+                }
+                if let Some(&x) = [mult, off].iter().find(|x| x.abs() > MAX_COORDINATE) {
+                    return Err(ModelError::OutOfRange {
+                        joint: j.name.clone(),
+                        field: "mimic multiplier or offset",
+                        value: x,
+                    });
                 }
                 Some((m.joint.clone(), mult, off))
             }
@@ -798,12 +994,20 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
                 name
             };
             let lim = if limit.is_finite() { *limit } else { f64::INFINITY };
+            let origin = if i + 1 == dofs.len() {
+                if !vb.origin.iter().all(|x| x.is_finite()) {
+                    return Err(ModelError::VirtualBase(format!("the origin {:?} is not finite", vb.origin)));
+                }
+                DAffine3::from_translation(DVec3::from_array(vb.origin))
+            } else {
+                DAffine3::IDENTITY
+            };
             raw.push(RawJoint {
                 name: format!("{}_{}_joint", vb.prefix, dof),
                 kind: *kind,
                 parent: parent.clone(),
                 child: child.clone(),
-                origin: DAffine3::IDENTITY,
+                origin,
                 axis: *axis,
                 lower: -lim,
                 upper: lim,
@@ -889,14 +1093,47 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
         return Err(ModelError::Cycle(links[first].name.clone()));
     }
 
-    // Mimics: resolve to a non-mimic source, detect cycles.
+    // Mimics. What urdfdom's readers load is loaded (MoveIt ignores such a <mimic> too):
+    // a <mimic> on a fixed joint, or of a joint that does not exist or has not one degree of
+    // freedom, is ignored with a warning (an error in strict mode).
+    let mut mimic_of: Vec<Option<(String, f64, f64)>> = raw.iter().map(|j| j.mimic.clone()).collect();
+    for (i, mimic) in mimic_of.iter_mut().enumerate() {
+        let Some((src, _, _)) = mimic.as_ref() else { continue };
+        match joints[i].kind {
+            kind if single_dof(kind) => {}
+            JointKind::Fixed => {
+                let warning = format!("joint '{}' is fixed: its <mimic> of '{src}' is ignored", joints[i].name);
+                warnings.tolerate(1 + i, ModelError::MimicNotSingleDof(joints[i].name.clone()), warning)?;
+                *mimic = None;
+            }
+            _ => return Err(ModelError::MimicNotSingleDof(joints[i].name.clone())),
+        }
+    }
+    for i in 0..mimic_of.len() {
+        let Some((src, _, _)) = mimic_of[i].as_ref() else { continue };
+        let name = &joints[i].name;
+        let (error, what) = match joint_index.get(src) {
+            None => (
+                ModelError::MimicUnknownJoint { joint: name.clone(), source_joint: src.clone() },
+                "does not exist".to_string(),
+            ),
+            Some(&sid) if !single_dof(joints[sid.index()].kind) => (
+                ModelError::MimicSourceNotSingleDof { joint: name.clone(), source_joint: src.clone() },
+                format!("is a {} joint", kind_name(joints[sid.index()].kind)),
+            ),
+            Some(_) => continue,
+        };
+        let warning = format!(
+            "joint '{name}' mimics '{src}', which {what}: its <mimic> is ignored and '{name}' is a variable of its own"
+        );
+        warnings.tolerate(1 + i, error, warning)?;
+        mimic_of[i] = None;
+    }
+    // Resolve each to a non-mimic source, detect cycles.
     for i in 0..joints.len() {
-        let Some((src_name, mult, off)) = raw[i].mimic.clone() else {
+        let Some((src_name, mult, off)) = mimic_of[i].clone() else {
             continue;
         };
-        if !matches!(joints[i].kind, JointKind::Revolute | JointKind::Continuous | JointKind::Prismatic) {
-            return Err(ModelError::MimicNotSingleDof(joints[i].name.clone()));
-        }
         let (mut m, mut a, mut b) = (src_name, mult, off);
         let mut steps = 0;
         let source = loop {
@@ -906,7 +1143,7 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
             if sid.index() == i {
                 return Err(ModelError::MimicCycle(raw[i].name.clone()));
             }
-            match &raw[sid.index()].mimic {
+            match &mimic_of[sid.index()] {
                 None => break sid,
                 Some((next, m2, o2)) => {
                     // value = a * (m2 * next + o2) + b
@@ -920,10 +1157,18 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
                 }
             }
         };
-        if !matches!(joints[source.index()].kind, JointKind::Revolute | JointKind::Continuous | JointKind::Prismatic) {
+        if !single_dof(joints[source.index()].kind) {
             return Err(ModelError::MimicSourceNotSingleDof {
                 joint: raw[i].name.clone(),
                 source_joint: raw[source.index()].name.clone(),
+            });
+        }
+        // A chain of mimics multiplies: its product must stay a usable number.
+        if let Some(&x) = [a, b].iter().find(|x| !(x.is_finite() && x.abs() <= MAX_COORDINATE)) {
+            return Err(ModelError::OutOfRange {
+                joint: raw[i].name.clone(),
+                field: "mimic multiplier or offset (its chain of mimics resolved)",
+                value: x,
             });
         }
         joints[i].mimic = Some(Mimic { source, multiplier: a, offset: b });
@@ -1088,6 +1333,7 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
         joint_index,
         var_index,
         fingerprint: 0,
+        warnings: warnings.into_sorted(),
     };
     model.fingerprint = compute_fingerprint(&model);
     Ok(model)

@@ -17,7 +17,18 @@ fn rev(name: &str, parent: &str, child: &str, extra: &str) -> String {
 
 /// One case: URDF body, a predicate on the error, and words its message must contain.
 fn check(body: &str, is: fn(&ModelError) -> bool, words: &[&str]) {
-    let err = load(body).expect_err(body);
+    check_err(load(body).expect_err(body), body, is, words);
+}
+
+/// A case that is an error only in strict mode (tests/tolerance.rs checks the warnings).
+fn check_strict(body: &str, is: fn(&ModelError) -> bool, words: &[&str]) {
+    let strict = LoadOptions { strict: true, ..LoadOptions::default() };
+    let urdf = format!(r#"<robot name="t">{body}</robot>"#);
+    check_err(Model::from_urdf_str(&urdf, &strict).expect_err(body), body, is, words);
+    assert!(load(body).is_ok(), "tolerated without strict: {body}");
+}
+
+fn check_err(err: ModelError, body: &str, is: fn(&ModelError) -> bool, words: &[&str]) {
     assert!(is(&err), "wrong error {err:?} for {body}");
     let msg = err.to_string();
     for w in words {
@@ -88,7 +99,7 @@ fn malformed_urdfs_give_their_errors() {
         );
         check(&body, |e| matches!(e, ModelError::MissingLimit(_)), &["'nolimit'", "<limit>"]);
     }
-    check(
+    check_strict(
         &format!("{links}{}{}", rev("j1", "a", "b", ""), rev("j2", "b", "c", r#"<mimic joint="nope"/>"#)),
         |e| matches!(e, ModelError::MimicUnknownJoint { .. }),
         &["'j2'", "'nope'"],
@@ -107,7 +118,7 @@ fn malformed_urdfs_give_their_errors() {
         |e| matches!(e, ModelError::MimicCycle(_)),
         &["'j1'"],
     );
-    check(
+    check_strict(
         &format!(
             r#"{links}<joint name="f" type="fixed"><parent link="a"/><child link="b"/></joint>{}"#,
             rev("j2", "b", "c", r#"<mimic joint="f"/>"#)
@@ -214,7 +225,11 @@ fn files_and_queries_name_what_is_wrong() {
 fn virtual_base_options() {
     let body = format!(r#"<link name="a"/><link name="b"/>{}"#, rev("j", "a", "b", ""));
     let urdf = format!(r#"<robot name="t">{body}</robot>"#);
-    let m = Model::from_urdf_str(&urdf, &LoadOptions { virtual_base: Some(VirtualBase::planar()) }).unwrap();
+    let m = Model::from_urdf_str(
+        &urdf,
+        &LoadOptions { virtual_base: Some(VirtualBase::planar()), ..LoadOptions::default() },
+    )
+    .unwrap();
     let names: Vec<&str> = m.variable_names().collect();
     assert_eq!(names, ["base_x_joint", "base_y_joint", "base_theta_joint", "j"]);
     assert_eq!(m.link(m.root()).name, "world");
@@ -224,10 +239,15 @@ fn virtual_base_options() {
     // Clashing names and an empty base are errors.
     let clash =
         format!(r#"<robot name="t"><link name="world"/><link name="b"/>{}</robot>"#, rev("j", "world", "b", ""));
-    let e = Model::from_urdf_str(&clash, &LoadOptions { virtual_base: Some(VirtualBase::planar()) }).unwrap_err();
+    let e = Model::from_urdf_str(
+        &clash,
+        &LoadOptions { virtual_base: Some(VirtualBase::planar()), ..LoadOptions::default() },
+    )
+    .unwrap_err();
     assert!(matches!(e, ModelError::VirtualBase(ref s) if s.contains("'world'")), "{e}");
     let none = VirtualBase { x: false, y: false, z: false, theta: false, ..VirtualBase::planar() };
-    let e = Model::from_urdf_str(&urdf, &LoadOptions { virtual_base: Some(none) }).unwrap_err();
+    let e =
+        Model::from_urdf_str(&urdf, &LoadOptions { virtual_base: Some(none), ..LoadOptions::default() }).unwrap_err();
     assert!(matches!(e, ModelError::VirtualBase(_)));
 }
 

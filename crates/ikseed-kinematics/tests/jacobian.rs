@@ -292,7 +292,8 @@ proptest! {
 
 fn panda_on_base() -> Model {
     let path = ikseed_kinematics::testing::panda_path();
-    Model::from_urdf_file(path, &LoadOptions { virtual_base: Some(VirtualBase::xyz_theta()) }).unwrap()
+    Model::from_urdf_file(path, &LoadOptions { virtual_base: Some(VirtualBase::xyz_theta()), ..LoadOptions::default() })
+        .unwrap()
 }
 
 /// A tree with every joint kind: planar and floating joints, a prismatic joint, negative and

@@ -61,12 +61,59 @@ pub struct ArmDescription {
     /// Wrist joints held at a fixed value (rad); the remaining three form the spherical wrist.
     #[serde(default)]
     pub held_wrist_joints: BTreeMap<String, f64>,
+    /// The arm's rest pose: the value of each named joint (rad or m) when the arm has no target
+    /// (an idle arm), for the joints nothing else sets. Not part of the map: maps do not depend
+    /// on it ([`ArmDescription::to_toml`] leaves it out).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub rest: BTreeMap<String, f64>,
 }
 
-/// An arms TOML file: the robot's URDF (relative to the file) and its arms.
-///
-/// Other top-level tables (such as the Seednoid's `[trunk]`) belong to other layers and are
-/// ignored here.
+/// The `[trunk] lifter` of an arms file: a parallelogram lifter's two actuated joints (their
+/// mimics follow by the URDF) and its base and top links.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LifterSpec {
+    /// The ankle joint.
+    pub ankle: String,
+    /// The knee joint.
+    pub knee: String,
+    /// The lifter's base link.
+    pub base_link: String,
+    /// The lifter's top link.
+    pub top_link: String,
+}
+
+/// The `[trunk] virtual_base` of an arms file: the robot's mobile-base joints by role.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VirtualBaseJoints {
+    /// Translation along world x.
+    pub x: Option<String>,
+    /// Translation along world y.
+    pub y: Option<String>,
+    /// Translation along world z.
+    pub z: Option<String>,
+    /// Rotation about world z.
+    pub theta: Option<String>,
+}
+
+/// The `[trunk]` table of an arms file: what sits between the base and the arms.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrunkSpec {
+    /// A parallelogram lifter (the Seednoid's), for scenarios' `lifter = "height-only"`.
+    pub lifter: Option<LifterSpec>,
+    /// The waist joints, in chain order (documentation for tools such as `ikseed robot inspect`).
+    #[serde(default)]
+    pub waist: Vec<String>,
+    /// The mobile-base joints by role (documentation; a scenario's `[robot] virtual_base` adds
+    /// them to a URDF that has none).
+    pub virtual_base: Option<VirtualBaseJoints>,
+}
+
+/// An arms TOML file, its one owner: the robot's URDF (relative to the file), its arms, its
+/// trunk and the rest pose of joints nothing else sets. Unknown keys anywhere are errors that
+/// name them, as in scenario files.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ArmsFile {
     /// The file the description was read from, if any.
@@ -75,16 +122,30 @@ pub struct ArmsFile {
     pub robot: Option<PathBuf>,
     /// The arms, in file order.
     pub arms: Vec<ArmDescription>,
+    /// The `[trunk]` table.
+    pub trunk: TrunkSpec,
+    /// The `[rest]` table: rest values of joints outside the arms (a head, a torso, a gripper).
+    pub rest: BTreeMap<String, f64>,
 }
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RawArmsFile {
     robot: Option<String>,
     #[serde(default)]
     arm: Vec<ArmDescription>,
+    #[serde(default)]
+    trunk: TrunkSpec,
+    #[serde(default)]
+    rest: BTreeMap<String, f64>,
 }
 
 impl ArmsFile {
+    /// Every rest value of the file: the `[rest]` table and each arm's `rest`, by joint name.
+    pub fn rest_values(&self) -> impl Iterator<Item = (&str, f64)> + '_ {
+        self.rest.iter().chain(self.arms.iter().flat_map(|a| &a.rest)).map(|(j, x)| (j.as_str(), *x))
+    }
+
     /// Reads an arms TOML file. Errors name the file, and the arm and field at fault.
     pub fn read(path: impl AsRef<Path>) -> Result<ArmsFile, ArmError> {
         let path = path.as_ref();
@@ -107,7 +168,27 @@ impl ArmsFile {
                 return Err(ArmError::DuplicateArm(a.name.clone()));
             }
         }
-        Ok(ArmsFile { path: None, robot: raw.robot.map(PathBuf::from), arms: raw.arm })
+        for (joint, x) in raw.rest.iter().chain(raw.arm.iter().flat_map(|a| &a.rest)) {
+            if !x.is_finite() {
+                return Err(ArmError::Toml(format!("rest: joint '{joint}' = {x} is not a finite value")));
+            }
+        }
+        for (i, a) in raw.arm.iter().enumerate() {
+            if let Some(j) = a
+                .rest
+                .keys()
+                .find(|j| raw.rest.contains_key(*j) || raw.arm[..i].iter().any(|b| b.rest.contains_key(*j)))
+            {
+                return Err(ArmError::Toml(format!("rest: joint '{j}' is given two rest values (arm '{}')", a.name)));
+            }
+        }
+        Ok(ArmsFile {
+            path: None,
+            robot: raw.robot.map(PathBuf::from),
+            arms: raw.arm,
+            trunk: raw.trunk,
+            rest: raw.rest,
+        })
     }
 
     /// Checks that these arms may be used with the robot at `urdf`: when the file names its
@@ -156,7 +237,10 @@ impl ArmDescription {
         struct One<'a> {
             arm: [&'a ArmDescription; 1],
         }
-        toml::to_string(&One { arm: [self] }).expect("an arm description serialises to TOML")
+        // The rest pose is not part of what a map is built from.
+        let mut plain = self.clone();
+        plain.rest.clear();
+        toml::to_string(&One { arm: [&plain] }).expect("an arm description serialises to TOML")
     }
 
     /// Parses the TOML of a single `[[arm]]` table, as written by [`ArmDescription::to_toml`].
@@ -171,6 +255,33 @@ impl ArmDescription {
             }),
         }
     }
+}
+
+/// The fingerprint of what an arm's map depends on: every joint from the arm-base link to the
+/// arm's last link (its name, type, origin, axis, limits and mimic), FNV-1a over their exact
+/// values. What lies above the arm base (a virtual base, its origin, the trunk, the other arm)
+/// does not change it, so a map built from the plain URDF serves a scenario that adds a base.
+fn arm_fingerprint(model: &Model, base: LinkId, tip: LinkId) -> u64 {
+    let mut bytes = Vec::new();
+    for j in model.joints_between(base, tip).unwrap_or_default() {
+        let joint = model.joint(j);
+        let mimic =
+            joint.mimic.map(|m| (model.joint(m.source).name.clone(), m.multiplier.to_bits(), m.offset.to_bits()));
+        bytes.extend(
+            format!(
+                "{}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?};",
+                joint.name,
+                joint.kind,
+                joint.origin,
+                joint.axis,
+                joint.lower.to_bits(),
+                joint.upper.to_bits(),
+                mimic
+            )
+            .bytes(),
+        );
+    }
+    ikseed_fs::fnv1a64(bytes)
 }
 
 /// How one sampled joint moves.
@@ -347,7 +458,12 @@ impl Arm {
             }
             let var = j.variables[0];
             let v = model.variable(var);
-            if v.is_unbounded() {
+            // A continuous joint is a circle: one turn, [-pi, pi], holds every pose it can take.
+            let (lower, upper) = match kind {
+                ArmJointKind::Revolute if v.is_unbounded() => model.sampling_range(v),
+                _ => (v.lower, v.upper),
+            };
+            if !(lower.is_finite() && upper.is_finite()) {
                 return Err(field_err(
                     arm,
                     "arm_joints",
@@ -355,15 +471,7 @@ impl Arm {
                 ));
             }
             debug_assert_eq!(v.kind == VarKind::Prismatic, kind == ArmJointKind::Prismatic);
-            joints.push(ArmJoint {
-                name: j.name.clone(),
-                var,
-                kind,
-                lower: v.lower,
-                upper: v.upper,
-                pre: acc * j.origin,
-                axis: j.axis,
-            });
+            joints.push(ArmJoint { name: j.name.clone(), var, kind, lower, upper, pre: acc * j.origin, axis: j.axis });
             acc = DAffine3::IDENTITY;
         }
         if joints.len() != arm_ids.len() {
@@ -479,7 +587,7 @@ impl Arm {
             wrist_slots,
             wrist_limits,
             hand_to_grasp,
-            fingerprint: model.fingerprint(),
+            fingerprint: arm_fingerprint(model, base_link, grasp_link.unwrap_or(hand_link)),
             robot: model.name().to_string(),
         })
     }
@@ -550,7 +658,8 @@ impl Arm {
         &self.robot
     }
 
-    /// The fingerprint of the model the arm was resolved against.
+    /// The fingerprint of the arm's kinematics: every joint from its base link to its last link
+    /// (what its map depends on; the rest of the robot does not change it).
     pub fn model_fingerprint(&self) -> u64 {
         self.fingerprint
     }

@@ -228,7 +228,7 @@ pub enum MapError {
     },
     /// The map was built for another robot (or another version of its URDF).
     #[error(
-        "the map was built for robot '{map_robot}' with model fingerprint {map:016x}, the given model '{model_robot}' has {model:016x}"
+        "the map was built for an arm of robot '{map_robot}' whose joints from the arm base to the hand have fingerprint {map:016x}; the given arm of '{model_robot}' has {model:016x} (the URDF changed along the arm: build the map again)"
     )]
     WrongRobot {
         /// The fingerprint in the map.

@@ -186,6 +186,19 @@ fn affine_f64s(a: &DAffine3) -> [f64; 12] {
     [m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8], t.x, t.y, t.z]
 }
 
+/// The largest offset a map's transforms, centre and bounds may hold (m): an arm is metres long,
+/// and beyond this the arithmetic of queries loses its precision.
+pub const MAX_OFFSET: f64 = 1e6;
+
+/// Whether a transform is rigid (an orthonormal rotation, to 1e-9) with a translation within
+/// [`MAX_OFFSET`].
+fn rigid(a: &DAffine3) -> bool {
+    let m = a.matrix3;
+    let ortho =
+        (m.transpose() * m - ikseed_kinematics::glam::DMat3::IDENTITY).to_cols_array().iter().all(|x| x.abs() < 1e-9);
+    ortho && m.determinant() > 0.0 && a.translation.abs().max_element() <= MAX_OFFSET
+}
+
 impl MapHeader {
     /// The encoded header (its length is `header_len`; the offsets must already be set).
     pub fn encode(&self) -> Vec<u8> {
@@ -317,6 +330,11 @@ impl MapHeader {
             if !(axis.is_finite() && (axis.length() - 1.0).abs() < 1e-9 && pre.is_finite()) {
                 return Err(invalid(format!("joint '{name}': the axis or origin is not finite or not unit")));
             }
+            if !rigid(&pre) {
+                return Err(invalid(format!(
+                    "joint '{name}': the origin is not a rigid transform within {MAX_OFFSET} m"
+                )));
+            }
             joints.push(JointSpec { name, kind, grid: JointGrid { lower, upper, count }, pre, axis });
         }
         let robot_len = r.u32().ok_or_else(short)? as usize;
@@ -339,6 +357,12 @@ impl MapHeader {
         }
         if !(tail.is_finite() && centre.is_finite() && bounds_min.is_finite() && bounds_max.is_finite()) {
             return Err(invalid("the tail, centre or bounds are not finite".into()));
+        }
+        let within = |v: DVec3| v.abs().max_element() <= MAX_OFFSET;
+        if !(rigid(&tail) && within(centre) && within(bounds_min) && within(bounds_max)) {
+            return Err(invalid(format!(
+                "the tail is not a rigid transform, or the centre or bounds lie beyond {MAX_OFFSET} m"
+            )));
         }
         let dir_len = cells.checked_mul(DIR_ENTRY as u64);
         if directory_offset != header_len as u64

@@ -142,14 +142,6 @@ impl ArmInitialGuessProvider {
             Some(p) => e.in_file(p),
             None => e,
         };
-        if h.fingerprint != arm.model_fingerprint() {
-            return Err(wrap(MapError::WrongRobot {
-                map: h.fingerprint,
-                model: arm.model_fingerprint(),
-                map_robot: h.robot.clone(),
-                model_robot: arm.robot_name().to_string(),
-            }));
-        }
         let wrong = |message: String| wrap(MapError::WrongArm { arm: arm.name().to_string(), message });
         let names: Vec<&str> = h.joints.iter().map(|j| j.name.as_str()).collect();
         let arm_names: Vec<&str> = arm.joints().iter().map(|j| j.name.as_str()).collect();
@@ -176,6 +168,16 @@ impl ArmInitialGuessProvider {
             || !close(&h.centre.to_array(), &arm.wrist().center_in_lower_arm().to_array())
         {
             return Err(wrong("the lower-arm link or the wrist centre differ from the map's".into()));
+        }
+        // Last: the same joints and kinematics, but another version of the chain (a limit or an
+        // origin of a joint between the arm base and the hand changed in the URDF).
+        if h.fingerprint != arm.model_fingerprint() {
+            return Err(wrap(MapError::WrongRobot {
+                map: h.fingerprint,
+                model: arm.model_fingerprint(),
+                map_robot: h.robot.clone(),
+                model_robot: arm.robot_name().to_string(),
+            }));
         }
         let (lo, hi) = arm.wrist_limits()[0];
         let hint = 0f64.clamp(lo, hi);

@@ -261,12 +261,20 @@ impl TailIndex {
         let reach = pre_f + slack + 1e-9;
         let ext = hi - lo + DVec3::splat(2.0 * reach);
         let mut g = (reach / 1.5).max(1e-4);
+        // Coarser until the grid fits; bounded, so that no input (a header validated but
+        // extreme) can keep it going: past the bound, one voxel holds every tail.
+        let mut tries = 0;
         let dims = loop {
             let dims: [usize; 3] = core::array::from_fn(|a| (ext[a] / g).floor() as usize + 1);
             let voxels = dims.iter().map(|&d| d as f64).product::<f64>();
             let per_tail = ((2.0 * reach) / g + 2.0).powi(3);
             if voxels <= MAX_VOXELS && per_tail * tails.len() as f64 <= MAX_ENTRIES {
                 break dims;
+            }
+            tries += 1;
+            if tries > 200 || !g.is_finite() {
+                g = ext.max_element().max(1e-4);
+                break [1, 1, 1];
             }
             g *= 1.5;
         };

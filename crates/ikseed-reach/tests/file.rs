@@ -104,7 +104,9 @@ fn another_robots_map_is_rejected() {
     let arm = Arm::new(&other, arms.arm("right").unwrap()).unwrap();
     let map = ReachabilityMap::open(common::right_map(8.0)).unwrap();
     let e = ArmInitialGuessProvider::new(arm, map).unwrap_err();
-    assert!(matches!(e.root(), MapError::WrongRobot { .. }), "{e}");
+    // (The arm's kinematics are compared first and name the joint; the fingerprint catches what
+    // they do not, such as a limit of a joint the map does not sample.)
+    assert!(matches!(e.root(), MapError::WrongRobot { .. } | MapError::WrongArm { .. }), "{e}");
     assert!(e.to_string().contains("right-8.map"), "the error names the file: {e}");
 }
 

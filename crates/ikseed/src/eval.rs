@@ -252,8 +252,27 @@ impl<'a> Evaluator<'a> {
     }
 
     /// Runs `trials` trials of every seed (in parallel over trials; the result does not depend
-    /// on the thread count).
-    pub fn run(&self, seeds: &[SeedSet], trials: usize, rng_seed: u64, mode: IkMode) -> EvalReport {
+    /// on the thread count). A seed with a state of the wrong length or a value that is not
+    /// finite is an error naming the seed, step and variable: never a row of failures.
+    pub fn run(&self, seeds: &[SeedSet], trials: usize, rng_seed: u64, mode: IkMode) -> Result<EvalReport, SeedError> {
+        let model = self.generator.model();
+        let sc = self.generator.scenario();
+        for seed in seeds {
+            for (k, state) in seed.states.iter().enumerate() {
+                let Some(q) = state else { continue };
+                let invalid = |message: String| SeedError::Invalid {
+                    path: sc.path.clone(),
+                    field: format!("seed '{}', step '{}'", seed.name, sc.steps.get(k).map_or("?", |s| s.name.as_str())),
+                    message,
+                };
+                if q.len() != model.num_variables() {
+                    return Err(invalid(format!("{} values for {} variables", q.len(), model.num_variables())));
+                }
+                if let Some((i, x)) = q.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+                    return Err(invalid(format!("variable '{}' is {x}", model.variables()[i].name)));
+                }
+            }
+        }
         let n = self.steps.len();
         let results = seeds
             .iter()
@@ -291,13 +310,13 @@ impl<'a> Evaluator<'a> {
                 SeedResult { name: seed.name.clone(), fitness: seed.fitness, steps, total, trajectories }
             })
             .collect();
-        EvalReport {
+        Ok(EvalReport {
             scenario: self.generator.scenario().name.clone(),
             step_names: self.generator.scenario().steps.iter().map(|s| s.name.clone()).collect(),
             trials,
             mode,
             seeds: results,
-        }
+        })
     }
 
     /// One trial: the outcome of every step (`None`: not attempted) and whether the whole
@@ -353,8 +372,100 @@ pub fn seed_set(generator: &SeedGenerator, name: &str, seeds: &Seeds) -> SeedSet
     SeedSet { name: name.to_string(), fitness: Some(seeds.fitness), states }
 }
 
+/// The seed sets of a `seeds.json` written by `ikseed seed` (format `ikseed-seeds-1`): its
+/// snapshots, named `gen N`, and its best, named `best (gen N)`, as [`seed_set`] makes them from
+/// a run. Seeds made for another scenario (its name), robot (its name and, when the file records
+/// it, its model fingerprint) or variable list are refused, as is any value that is missing, not
+/// a number or not finite; errors name the file and the field.
+pub fn seeds_from_json(
+    generator: &SeedGenerator,
+    text: &str,
+    path: &std::path::Path,
+) -> Result<Vec<SeedSet>, SeedError> {
+    let sc = generator.scenario();
+    let model = generator.model();
+    let invalid =
+        |field: &str, message: String| SeedError::Invalid { path: path.to_path_buf(), field: field.into(), message };
+    let doc: serde_json::Value = serde_json::from_str(text).map_err(|e| invalid("", format!("not JSON: {e}")))?;
+    if doc["format"] != "ikseed-seeds-1" {
+        return Err(invalid("format", format!("{} is not \"ikseed-seeds-1\"", doc["format"])));
+    }
+    if doc["scenario"] != sc.name.as_str() {
+        return Err(invalid(
+            "scenario",
+            format!("the seeds were made for scenario {}, not '{}'", doc["scenario"], sc.name),
+        ));
+    }
+    if doc["robot"] != model.name() {
+        return Err(invalid(
+            "robot",
+            format!("the seeds were made for robot {}, not '{}'", doc["robot"], model.name()),
+        ));
+    }
+    if let Some(fp) = doc.get("model_fingerprint").and_then(|f| f.as_str()) {
+        let ours = format!("{:016x}", model.fingerprint());
+        if fp != ours {
+            return Err(invalid(
+                "model_fingerprint",
+                format!(
+                    "the seeds were made for another version of robot '{}' ({fp}, the URDF now gives {ours})",
+                    model.name()
+                ),
+            ));
+        }
+    }
+    let names = generator.variable_names();
+    let vars: Vec<&str> =
+        doc["variables"].as_array().map(|v| v.iter().filter_map(|x| x.as_str()).collect()).unwrap_or_default();
+    if vars != names.iter().map(String::as_str).collect::<Vec<_>>() {
+        return Err(invalid(
+            "variables",
+            "the seeds' variables are not the robot's (another robot or virtual base)".into(),
+        ));
+    }
+    let set = |v: &serde_json::Value, name: String, field: &str| -> Result<SeedSet, SeedError> {
+        let fitness = v["fitness"]
+            .as_f64()
+            .ok_or_else(|| invalid(&format!("{field}.fitness"), "missing or not a number".into()))?;
+        let mut states = vec![None; sc.steps.len()];
+        for (i, st) in v["steps"].as_array().into_iter().flatten().enumerate() {
+            let f = format!("{field}.steps[{i}]");
+            let k = st["step"].as_u64().map(|k| k as usize).filter(|&k| k < sc.steps.len());
+            let Some(k) = k else { return Err(invalid(&f, "no valid `step` index".into())) };
+            if st["name"] != sc.steps[k].name.as_str() {
+                return Err(invalid(
+                    &f,
+                    format!("step {k} is named {}, the scenario's is '{}'", st["name"], sc.steps[k].name),
+                ));
+            }
+            if st["state"].is_null() {
+                continue;
+            }
+            let mut q = vec![0.0; names.len()];
+            for (j, n) in names.iter().enumerate() {
+                let x = st["state"][n.as_str()].as_f64().filter(|x| x.is_finite());
+                q[j] =
+                    x.ok_or_else(|| invalid(&format!("{f}.state.{n}"), "missing, not a number or not finite".into()))?;
+            }
+            states[k] = Some(q);
+        }
+        Ok(SeedSet { name, fitness: Some(fitness), states })
+    };
+    let mut out = Vec::new();
+    for (i, snap) in doc["snapshots"].as_array().into_iter().flatten().enumerate() {
+        let g = snap["generation"]
+            .as_u64()
+            .ok_or_else(|| invalid(&format!("snapshots[{i}].generation"), "missing".into()))?;
+        out.push(set(snap, format!("gen {g}"), &format!("snapshots[{i}]"))?);
+    }
+    let g = doc["best_generation"].as_u64().ok_or_else(|| invalid("best_generation", "missing".into()))?;
+    out.push(set(&doc["best"], format!("best (gen {g})"), "best")?);
+    Ok(out)
+}
+
 /// The baseline seeds: `random` (uniform genes decoded into the trunk, every arm joint uniform in
-/// its limits), `mid` (mid-range genes, arms at the middle of their limits) and `zero` (every
+/// its limits, a continuous joint in [-pi, pi]), `mid` (mid-range genes, arms at the middle of
+/// their limits, a continuous joint at 0) and `zero` (every
 /// variable at 0, where 0 is inside the limits and the gene ranges). The error says why a
 /// baseline cannot be made: an unknown kind, the gene or joint whose range keeps 0 out, or a trunk
 /// state the genes do not decode to.
@@ -383,9 +494,12 @@ pub fn baseline(generator: &SeedGenerator, kind: &str, rng_seed: u64) -> Result<
             .ok_or_else(|| format!("the lifter coupling has no solution for the {kind} genes"))?;
         for v in generator.arm_variables() {
             let var = model.variable(v);
+            // Unbounded (continuous) joints sample [-pi, pi] and sit at 0 in the middle.
+            let (lo, hi) = model.sampling_range(var);
             q[v.index()] = match kind {
-                "random" => rng.random_range(var.lower..=var.upper),
-                "mid" => 0.5 * (var.lower + var.upper),
+                "random" => rng.random_range(lo..=hi),
+                "mid" if var.is_unbounded() => 0.0,
+                "mid" => 0.5 * (lo + hi),
                 _ => {
                     if var.lower <= 0.0 && 0.0 <= var.upper {
                         0.0
@@ -394,6 +508,9 @@ pub fn baseline(generator: &SeedGenerator, kind: &str, rng_seed: u64) -> Result<
                     }
                 }
             };
+        }
+        if let Some((i, x)) = q.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(format!("variable '{}' would be {x}", model.variables()[i].name));
         }
         states[k] = Some(q);
     }

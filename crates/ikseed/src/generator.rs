@@ -12,7 +12,9 @@ use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 
 use glam::{DAffine3, DQuat, DVec3};
-use ikseed_collision::{AcmOptions, AllowedCollisionMatrix, CollisionChecker, CollisionWorkspace, Environment};
+use ikseed_collision::{
+    AcmOptions, AllowedCollisionMatrix, CollisionChecker, CollisionWorkspace, Environment, MeshLoader,
+};
 use ikseed_ga::{Ga, GaConfig, GaResult};
 use ikseed_goodness::{GoodnessEvaluator, GoodnessParams, GoodnessWorkspace, Measure};
 use ikseed_ik::{IkConfig, IkSolver, IkTip, IkWorkspace, Target};
@@ -136,6 +138,14 @@ pub enum SetupEvent {
         /// The number of random states.
         samples: usize,
     },
+    /// Something the ecosystem's loaders tolerate was loaded with a warning (a `<mimic>` on a
+    /// fixed joint, an SRDF for another robot name); `[robot] strict = true` makes it an error.
+    Warning {
+        /// The file.
+        path: PathBuf,
+        /// What was tolerated.
+        message: String,
+    },
 }
 
 /// One gene: a variable, its range, and the seeded step it belongs to (`None`: every step).
@@ -252,7 +262,20 @@ pub struct TargetDiagnosis {
     /// Genes that give it a collision-free candidate (other arms of the step at rest) from which
     /// the exact target is reachable (when the scenario checks that).
     pub collision_free: usize,
+    /// Candidates examined (up to [`DIAGNOSIS_CANDIDATES`] per gene, until a valid one).
+    pub candidates: usize,
+    /// Of those, the ones rejected because they collide.
+    pub colliding: usize,
+    /// Of those, the collision-free ones rejected by the reach check (the exact target is not
+    /// reachable from them within the joint limits).
+    pub unreachable: usize,
+    /// The link (or environment object) pairs the colliding candidates collide in, most frequent
+    /// first (at most 5): (first, second, candidates).
+    pub colliding_pairs: Vec<(String, String, usize)>,
 }
+
+/// The most candidates [`SeedGenerator::diagnose`] examines per gene and target.
+pub const DIAGNOSIS_CANDIDATES: usize = 64;
 
 /// The best state of a generation, kept for the evaluation.
 #[derive(Clone, Debug, PartialEq)]
@@ -469,16 +492,35 @@ impl SeedGenerator {
                 format!("the override {g} is beyond the most generations, {}", crate::scenario::MAX_GENERATIONS),
             ));
         }
-        let model = Arc::new(Model::from_urdf_file(&scenario.urdf, &LoadOptions::default())?);
+        let load = LoadOptions { virtual_base: scenario.virtual_base.clone(), strict: scenario.strict };
+        let model = Arc::new(Model::from_urdf_file(&scenario.urdf, &load)?);
+        for message in model.warnings() {
+            events(SetupEvent::Warning { path: scenario.urdf.clone(), message: message.clone() });
+        }
         let arms_file = ArmsFile::read(&scenario.arms)?;
         arms_file.check_robot(&scenario.urdf).map_err(|e| invalid("robot.arms".into(), e.to_string()))?;
         let cache = options.cache_dir.clone().or_else(|| scenario.map_cache.clone()).unwrap_or_else(default_cache_dir);
+        if let Some(arm) = scenario.map_files.keys().find(|a| arms_file.arm(a).is_err()) {
+            let known: Vec<&str> = arms_file.arms.iter().map(|a| a.name.as_str()).collect();
+            return Err(invalid(
+                format!("map.files.{arm}"),
+                format!("no arm '{arm}' in {} (arms: {known:?})", scenario.arms.display()),
+            ));
+        }
 
         // Variables by name, with the field that names them.
         let var = |field: &str, name: &str| {
             model.variable_id(name).map_err(|_| {
+                let base_joint = ["base_x_joint", "base_y_joint", "base_z_joint", "base_theta_joint"].contains(&name);
                 let hint = if model.joint_id(name).is_ok() {
                     "is a fixed or mimic joint, not a variable".to_string()
+                } else if base_joint && scenario.virtual_base.is_none() {
+                    format!(
+                        "the robot '{}' has no joint '{name}': to add a mobile base in front of its root link, set \
+                         `virtual_base = \"planar\"` (x, y, theta) or \"xyz-theta\" in the scenario's [robot] table \
+                         (or pass --virtual-base planar)",
+                        model.name()
+                    )
                 } else {
                     format!("the robot '{}' has no joint '{name}'", model.name())
                 };
@@ -493,6 +535,19 @@ impl SeedGenerator {
             .iter()
             .map(|v| if v.lower <= 0.0 && 0.0 <= v.upper { 0.0 } else { 0.5 * (v.lower + v.upper) })
             .collect();
+        // The arms file's rest pose, for the joints that nothing else sets (an idle arm, a head).
+        for (name, value) in arms_file.rest_values() {
+            let field = format!("rest.{name} ({})", scenario.arms.display());
+            let v = var(&field, name)?;
+            let vv = model.variable(v);
+            if value < vv.lower || value > vv.upper {
+                return Err(invalid(
+                    field,
+                    format!("{value} is outside the joint's limits [{}, {}]", vv.lower, vv.upper),
+                ));
+            }
+            rest[v.index()] = value;
+        }
         for (name, &value) in &scenario.fixed {
             let v = var(&format!("trunk.fixed.{name}"), name)?;
             let vv = model.variable(v);
@@ -543,7 +598,7 @@ impl SeedGenerator {
         let lifter = match scenario.lifter {
             LifterMode::Free => None,
             LifterMode::HeightOnly => {
-                let spec = read_lifter(&scenario.arms)?.ok_or_else(|| {
+                let spec = arms_file.trunk.lifter.clone().ok_or_else(|| {
                     invalid("trunk.lifter".into(), format!("{} describes no [trunk] lifter", scenario.arms.display()))
                 })?;
                 let lifter = Lifter::from_names(&model, &spec.ankle, &spec.knee, &spec.base_link, &spec.top_link)?;
@@ -573,7 +628,10 @@ impl SeedGenerator {
             })?;
             let arm = Arm::new(&model, desc)
                 .map_err(|e| invalid(format!("robot.arms ({})", scenario.arms.display()), e.to_string()))?;
-            let map = open_or_build_map(&arm, &scenario, &cache, events)?;
+            let map = match scenario.map_files.get(name) {
+                Some(file) => open_map_file(&arm, &scenario, file)?,
+                None => open_or_build_map(&arm, &scenario, &cache, events)?,
+            };
             let base_chain = Chain::new(&model, model.root(), arm.base_link())?;
             let provider = ArmInitialGuessProvider::new(arm, map)?;
             arms.push(ArmSlot { name: name.to_string(), provider, base_chain });
@@ -681,7 +739,7 @@ impl SeedGenerator {
                 // Relative mesh names resolve from the scenario's folder, as its other paths.
                 env.set_base_dir(scenario.path.parent().map(Path::to_path_buf).unwrap_or_default());
             }
-            Some(build_checker(&model, env, &cache, events)?)
+            Some(build_checker(&model, env, &scenario, &cache, events)?)
         } else {
             None
         };
@@ -1721,9 +1779,14 @@ impl SeedGenerator {
                     samples,
                     reached: 0,
                     collision_free: 0,
+                    candidates: 0,
+                    colliding: 0,
+                    unreachable: 0,
+                    colliding_pairs: Vec::new(),
                 })
             })
             .collect();
+        let mut pairs: Vec<HashMap<(String, String), usize>> = vec![HashMap::new(); out.len()];
         for _ in 0..samples {
             let genes: Vec<f64> = self.genes.iter().map(|g| rng.random_range(g.range.0..=g.range.1)).collect();
             let mut g = 0;
@@ -1738,15 +1801,42 @@ impl SeedGenerator {
                         let mut q = s.q.clone();
                         let mut any = false;
                         let mut free = false;
+                        let mut examined = 0usize;
+                        let d = &mut out[g];
+                        let counts = &mut pairs[g];
                         let (ik, ik_out) = (&mut s.ik[g], &mut s.ik_out);
                         slot.provider.for_each_candidate(&s.queries[g], |values| {
                             any = true;
+                            examined += 1;
+                            d.candidates += 1;
                             apply(&mut q, &target.arm_vars, values);
-                            free = match (&self.checker, s.collision.as_mut()) {
-                                (Some(c), Some(ws)) => !c.in_collision(&q, ws).unwrap_or(true),
+                            let clear = match (&self.checker, s.collision.as_mut()) {
+                                (Some(c), Some(ws)) => match c.colliding_pairs(&q, ws) {
+                                    Ok([]) => true,
+                                    Ok(hits) => {
+                                        for h in hits {
+                                            let names =
+                                                (c.body_name(h.first).to_string(), c.body_name(h.second).to_string());
+                                            *counts.entry(names).or_default() += 1;
+                                        }
+                                        false
+                                    }
+                                    Err(_) => false,
+                                },
                                 _ => true,
-                            } && self.reaches(target, &q, ik, ik_out);
-                            if free { std::ops::ControlFlow::Break(()) } else { std::ops::ControlFlow::Continue(()) }
+                            };
+                            if !clear {
+                                d.colliding += 1;
+                            }
+                            free = clear && self.reaches(target, &q, ik, ik_out);
+                            if clear && !free {
+                                d.unreachable += 1;
+                            }
+                            if free || examined >= DIAGNOSIS_CANDIDATES {
+                                std::ops::ControlFlow::Break(())
+                            } else {
+                                std::ops::ControlFlow::Continue(())
+                            }
                         });
                         out[g].reached += any as usize;
                         out[g].collision_free += free as usize;
@@ -1754,6 +1844,12 @@ impl SeedGenerator {
                     g += 1;
                 }
             }
+        }
+        for (d, counts) in out.iter_mut().zip(pairs) {
+            let mut v: Vec<(String, String, usize)> = counts.into_iter().map(|((a, b), n)| (a, b, n)).collect();
+            v.sort_by(|x, y| y.2.cmp(&x.2).then_with(|| (&x.0, &x.1).cmp(&(&y.0, &y.1))));
+            v.truncate(5);
+            d.colliding_pairs = v;
         }
         out
     }
@@ -1779,33 +1875,6 @@ impl SeedGenerator {
     pub fn variable_names(&self) -> Vec<String> {
         self.model.variable_names().map(str::to_string).collect()
     }
-}
-
-/// The `[trunk] lifter` entry of an arm-description file.
-#[derive(serde::Deserialize)]
-struct LifterSpec {
-    ankle: String,
-    knee: String,
-    base_link: String,
-    top_link: String,
-}
-
-fn read_lifter(path: &Path) -> Result<Option<LifterSpec>, SeedError> {
-    #[derive(serde::Deserialize)]
-    struct File {
-        trunk: Option<Trunk>,
-    }
-    #[derive(serde::Deserialize)]
-    struct Trunk {
-        lifter: Option<LifterSpec>,
-    }
-    let text = ikseed_fs::read_text(path).map_err(|error| SeedError::Io { path: path.to_path_buf(), error })?;
-    let file: File = toml::from_str(&text).map_err(|e| SeedError::Invalid {
-        path: path.to_path_buf(),
-        field: "trunk.lifter".into(),
-        message: e.to_string(),
-    })?;
-    Ok(file.trunk.and_then(|t| t.lifter))
 }
 
 /// Row `c` of a flat buffer of rows of `width` values.
@@ -1939,6 +2008,39 @@ fn ensure_dir(dir: &Path) -> Result<(), SeedError> {
 }
 
 /// Opens the cached map of an arm, or builds it (atomically) on first use.
+/// The map builder of an arm at the scenario's grid (its options checked, the grid made).
+fn scenario_builder(arm: &Arm, scenario: &Scenario) -> Result<(MapBuilder, BuildOptions), SeedError> {
+    let options = BuildOptions { step_rad: scenario.map_step, cell_size: scenario.map_cell, ..BuildOptions::default() };
+    let builder = MapBuilder::new(arm, &options).map_err(|e| SeedError::Invalid {
+        path: scenario.path.clone(),
+        field: "map".into(),
+        message: e.to_string(),
+    })?;
+    Ok((builder, options))
+}
+
+/// Opens a map the scenario names (`[map] files`, built by `ikseed map build`), checked as a
+/// cached one is: every block's checksum, and a grid, cell size, model and arm that are the
+/// scenario's. A map that does not fit is an error naming the file (it is the user's, never
+/// rebuilt).
+fn open_map_file(arm: &Arm, scenario: &Scenario, file: &Path) -> Result<ReachabilityMap, SeedError> {
+    let (builder, options) = scenario_builder(arm, scenario)?;
+    let field = format!("map.files.{}", arm.name());
+    let invalid = |message: String| SeedError::Invalid { path: scenario.path.clone(), field: field.clone(), message };
+    let map = ReachabilityMap::open(file)
+        .and_then(|map| map.verify_checksums().map(|()| map))
+        .map_err(|e| invalid(e.to_string()))?;
+    if let Some(why) = cached_map_mismatch(&map, &builder, &options) {
+        return Err(invalid(format!(
+            "{}: {why} (build it with `ikseed map build --step-deg {} --cell {}` for this arm, or remove the key)",
+            file.display(),
+            scenario.map_step.to_degrees(),
+            scenario.map_cell
+        )));
+    }
+    Ok(map)
+}
+
 fn open_or_build_map(
     arm: &Arm,
     scenario: &Scenario,
@@ -1946,13 +2048,8 @@ fn open_or_build_map(
     events: &(dyn Fn(SetupEvent) + Sync),
 ) -> Result<ReachabilityMap, SeedError> {
     ensure_dir(cache)?;
-    let options = BuildOptions { step_rad: scenario.map_step, cell_size: scenario.map_cell, ..BuildOptions::default() };
     // The options are checked (and the grid made) before any file is named or opened.
-    let builder = MapBuilder::new(arm, &options).map_err(|e| SeedError::Invalid {
-        path: scenario.path.clone(),
-        field: "map".into(),
-        message: e.to_string(),
-    })?;
+    let (builder, options) = scenario_builder(arm, scenario)?;
     let path = cache.join(map_cache_name(arm, &options));
     let what = format!("reachability map of arm '{}'", arm.name());
     if path.exists() {
@@ -1984,14 +2081,65 @@ fn open_or_build_map(
     Ok(ReachabilityMap::open(&path)?)
 }
 
+/// The mesh loader of a scenario: its `[robot] mesh_path` folders, then `ROS_PACKAGE_PATH`.
+pub fn scenario_mesh_loader(scenario: &Scenario) -> MeshLoader {
+    let mut loader = MeshLoader::new();
+    for dir in &scenario.mesh_path {
+        loader.add_search_path(dir);
+    }
+    loader
+}
+
 /// The collision checker: adjacent pairs and, cached per model, the pairs an automatic matrix
-/// (MoveIt Setup Assistant's method) finds never or always colliding.
+/// (MoveIt Setup Assistant's method) finds never or always colliding; with `[collision] srdf`,
+/// the SRDF's pairs beside them (or instead, with `generate_matrix = false`); every check with
+/// the scenario's `[collision] margin`.
 fn build_checker(
     model: &Arc<Model>,
     env: Environment,
+    scenario: &Scenario,
     cache: &Path,
     events: &(dyn Fn(SetupEvent) + Sync),
 ) -> Result<CollisionChecker, SeedError> {
+    let mut acm =
+        match &scenario.srdf {
+            Some(srdf) => {
+                let (acm, warnings) = AllowedCollisionMatrix::from_srdf_file_with(srdf, model, scenario.strict)
+                    .map_err(|e| SeedError::Invalid {
+                        path: scenario.path.clone(),
+                        field: "collision.srdf".into(),
+                        message: e.to_string(),
+                    })?;
+                for message in warnings {
+                    events(SetupEvent::Warning { path: srdf.clone(), message });
+                }
+                acm
+            }
+            None => AllowedCollisionMatrix::new(),
+        };
+    let mut loader = scenario_mesh_loader(scenario);
+    if scenario.generate_matrix {
+        let (generated, l) = generated_matrix(model, loader, cache, events)?;
+        acm.merge(&generated);
+        loader = l;
+    } else {
+        acm.merge(&AllowedCollisionMatrix::adjacent(model));
+    }
+    Ok(CollisionChecker::builder(model.clone())
+        .mesh_loader(loader)
+        .allowed(acm)
+        .environment(env)
+        .margin(scenario.collision_margin)
+        .build()?)
+}
+
+/// The generated allowed-collision matrix of a model, cached.
+fn generated_matrix(
+    model: &Arc<Model>,
+    loader: MeshLoader,
+    cache: &Path,
+    events: &(dyn Fn(SetupEvent) + Sync),
+) -> Result<(AllowedCollisionMatrix, MeshLoader), SeedError> {
     ensure_dir(cache)?;
     // The matrix depends on the collision shapes as well as on the kinematics.
     let h = fnv1a64(model.links().iter().flat_map(|link| format!("{}{:?}", link.name, link.collisions).into_bytes()));
@@ -2001,6 +2149,7 @@ fn build_checker(
         .map_err(|e| e.to_string())
         .and_then(|text| checked_acm_body(&text).map(str::to_owned))
         .and_then(|body| AllowedCollisionMatrix::from_srdf_str(&body, &path, model).map_err(|e| e.to_string()));
+    let mut loader = loader;
     let acm = match read {
         Ok(acm) if path.exists() => {
             events(SetupEvent::Cached { what: "collision matrix".into(), path });
@@ -2010,9 +2159,13 @@ fn build_checker(
             if let (Err(reason), true) = (read, path.exists()) {
                 events(SetupEvent::Rebuilding { what: "collision matrix".into(), path: path.clone(), reason });
             }
-            let plain =
-                CollisionChecker::builder(model.clone()).allowed(AllowedCollisionMatrix::adjacent(model)).build()?;
-            let options = AcmOptions { samples: 20_000, ..AcmOptions::default() };
+            let (plain, l) = CollisionChecker::builder(model.clone())
+                .mesh_loader(loader)
+                .allowed(AllowedCollisionMatrix::adjacent(model))
+                .build_keeping_loader()?;
+            loader = l;
+            // The default of `ikseed collide acm` too.
+            let options = AcmOptions::default();
             events(SetupEvent::GeneratingAcm { samples: options.samples });
             let generated = ikseed_collision::generate_acm(&plain, &options, &|_| {})?;
             // The cache is an optimisation: a failed write (a read-only folder) is not an error.
@@ -2022,5 +2175,5 @@ fn build_checker(
             generated.matrix
         }
     };
-    Ok(CollisionChecker::builder(model.clone()).allowed(acm).environment(env).build()?)
+    Ok((acm, loader))
 }

@@ -184,6 +184,16 @@ pub struct Scenario {
     pub urdf: PathBuf,
     /// The arm descriptions.
     pub arms: PathBuf,
+    /// The virtual mobile base added in front of the URDF's root link (`[robot] virtual_base`,
+    /// placed by `virtual_base_origin`), if any.
+    pub virtual_base: Option<ikseed_kinematics::VirtualBase>,
+    /// Extra folders where `package://` and relative mesh names are looked up (`[robot]
+    /// mesh_path`, resolved against the scenario's folder), before `ROS_PACKAGE_PATH`.
+    pub mesh_path: Vec<PathBuf>,
+    /// Refuse what the ecosystem's loaders tolerate (`[robot] strict`).
+    pub strict: bool,
+    /// Maps built by `ikseed map build` to use instead of cached ones, by arm (`[map] files`).
+    pub map_files: BTreeMap<String, PathBuf>,
     /// Reachability-map grid step (rad).
     pub map_step: f64,
     /// Reachability-map cell size (m).
@@ -219,6 +229,13 @@ pub struct Scenario {
     pub genes: Vec<GeneSpec>,
     /// Whether candidates are checked for collisions.
     pub collision: bool,
+    /// The clearance every collision check demands (m; `[collision] margin`, default 0).
+    pub collision_margin: f64,
+    /// A MoveIt SRDF whose `<disable_collisions>` pairs are allowed (`[collision] srdf`).
+    pub srdf: Option<PathBuf>,
+    /// Whether ikseed generates its allowed-collision matrix (`[collision] generate_matrix`,
+    /// default true); with an SRDF and `false`, the SRDF's pairs replace it.
+    pub generate_matrix: bool,
     /// Environment objects, as the collision layer's TOML (`[[object]]` tables), or empty.
     pub environment_toml: String,
     /// The time steps.
@@ -256,6 +273,12 @@ struct RawScenario {
 struct RawRobot {
     urdf: PathBuf,
     arms: PathBuf,
+    virtual_base: Option<String>,
+    virtual_base_origin: Option<[f64; 3]>,
+    #[serde(default)]
+    mesh_path: Vec<PathBuf>,
+    #[serde(default)]
+    strict: bool,
 }
 
 #[derive(Deserialize)]
@@ -270,6 +293,8 @@ struct RawMap {
     #[serde(default = "default_true")]
     verify_reach: bool,
     cache: Option<PathBuf>,
+    #[serde(default)]
+    files: BTreeMap<String, PathBuf>,
 }
 
 fn default_step_deg() -> f64 {
@@ -290,6 +315,7 @@ impl Default for RawMap {
             radius: default_radius(),
             verify_reach: true,
             cache: None,
+            files: BTreeMap::new(),
         }
     }
 }
@@ -386,13 +412,31 @@ struct RawGene {
 struct RawCollision {
     #[serde(default = "default_true")]
     enabled: bool,
+    #[serde(default)]
+    margin: f64,
+    srdf: Option<PathBuf>,
+    #[serde(default = "default_true")]
+    generate_matrix: bool,
     #[serde(default, rename = "object")]
     objects: Vec<toml::Spanned<toml::Table>>,
 }
 
 impl Default for RawCollision {
     fn default() -> Self {
-        RawCollision { enabled: true, objects: Vec::new() }
+        RawCollision { enabled: true, margin: 0.0, srdf: None, generate_matrix: true, objects: Vec::new() }
+    }
+}
+
+/// The largest collision margin a scenario may ask for (m).
+pub const MAX_COLLISION_MARGIN: f64 = 1.0;
+
+/// The virtual base a `[robot] virtual_base` value names (`--virtual-base` takes the same).
+pub fn virtual_base_named(name: &str) -> Option<Option<ikseed_kinematics::VirtualBase>> {
+    match name {
+        "none" => Some(None),
+        "planar" => Some(Some(ikseed_kinematics::VirtualBase::planar())),
+        "xyz-theta" => Some(Some(ikseed_kinematics::VirtualBase::xyz_theta())),
+        _ => None,
     }
 }
 
@@ -697,12 +741,51 @@ impl Scenario {
             );
             environment_toml = toml::to_string(&t).map_err(|e| invalid("collision.object".into(), e.to_string()))?;
         }
+        let mut virtual_base = match raw.robot.virtual_base.as_deref() {
+            None => None,
+            Some(v) => virtual_base_named(v).ok_or_else(|| {
+                invalid("robot.virtual_base".into(), format!("'{v}' is not \"none\", \"planar\" or \"xyz-theta\""))
+            })?,
+        };
+        if let Some(o) = raw.robot.virtual_base_origin {
+            if let Some((i, x)) = o.iter().enumerate().find(|(_, x)| !x.is_finite() || x.abs() > 1e3) {
+                return Err(invalid(
+                    format!("robot.virtual_base_origin[{i}]"),
+                    format!("{x} is not a finite offset within 1 km"),
+                ));
+            }
+            match virtual_base.as_mut() {
+                Some(vb) => vb.origin = o,
+                None => {
+                    return Err(invalid(
+                        "robot.virtual_base_origin".into(),
+                        "needs a virtual base: add `virtual_base = \"planar\"` (or \"xyz-theta\")".into(),
+                    ));
+                }
+            }
+        }
+        if !(raw.collision.margin.is_finite() && (0.0..=MAX_COLLISION_MARGIN).contains(&raw.collision.margin)) {
+            return Err(invalid(
+                "collision.margin".into(),
+                format!("{} m is not a clearance from 0 to {MAX_COLLISION_MARGIN} m", raw.collision.margin),
+            ));
+        }
+        if raw.collision.srdf.is_none() && !raw.collision.generate_matrix {
+            return Err(invalid(
+                "collision.generate_matrix".into(),
+                "false needs an `srdf`: without one, only adjacent links would be allowed to touch".into(),
+            ));
+        }
         Ok(Scenario {
             path: path.to_path_buf(),
             name: raw.name,
             description: raw.description,
             urdf: dir.join(raw.robot.urdf),
             arms: dir.join(raw.robot.arms),
+            virtual_base,
+            mesh_path: raw.robot.mesh_path.iter().map(|p| dir.join(p)).collect(),
+            strict: raw.robot.strict,
+            map_files: raw.map.files.iter().map(|(k, v)| (k.clone(), dir.join(v))).collect(),
             map_step: raw.map.step_deg.to_radians(),
             map_cell: raw.map.cell,
             radius: raw.map.radius,
@@ -720,6 +803,9 @@ impl Scenario {
             lifter: raw.trunk.lifter,
             genes,
             collision: raw.collision.enabled,
+            collision_margin: raw.collision.margin,
+            srdf: raw.collision.srdf.map(|p| dir.join(p)),
+            generate_matrix: raw.collision.generate_matrix,
             environment_toml,
             steps,
             perturbation,

@@ -62,15 +62,20 @@ pub struct RobotArgs {
     /// Add a virtual mobile base in front of the URDF's root link.
     #[arg(long, value_enum, default_value_t = VirtualBaseArg::None)]
     pub virtual_base: VirtualBaseArg,
+    /// Refuse what the ecosystem's loaders tolerate (a <mimic> on a fixed joint, an SRDF for
+    /// another robot name) instead of warning.
+    #[arg(long)]
+    pub strict: bool,
     /// A folder to look in for `package://` and relative mesh names (repeatable; searched before
-    /// `ROS_PACKAGE_PATH`).
+    /// `ROS_PACKAGE_PATH`). `package://NAME/...` is found in DIR/NAME, in DIR itself when it is
+    /// named NAME, and in any folder up to 3 levels below DIR whose package.xml names NAME.
     #[arg(long = "mesh-path", value_name = "DIR")]
     pub mesh_paths: Vec<PathBuf>,
 }
 
 impl RobotArgs {
     fn load(&self) -> Result<(Arc<Model>, MeshLoader)> {
-        let model = Arc::new(load_robot(&self.robot, self.virtual_base)?);
+        let model = Arc::new(load_robot(&self.robot, self.virtual_base, self.strict)?);
         let mut loader = MeshLoader::new();
         for p in &self.mesh_paths {
             loader.add_search_path(p);
@@ -170,7 +175,11 @@ fn run_check(args: CheckArgs) -> Result<()> {
     let (model, loader) = args.robot.load()?;
     let mut acm = AllowedCollisionMatrix::new();
     for path in [&args.srdf, &args.acm].into_iter().flatten() {
-        acm.merge(&AllowedCollisionMatrix::from_srdf_file(path, &model)?);
+        let (read, warnings) = AllowedCollisionMatrix::from_srdf_file_with(path, &model, args.robot.strict)?;
+        for w in warnings {
+            crate::out::note!("warning: {w}");
+        }
+        acm.merge(&read);
     }
     if args.srdf.is_none() && args.acm.is_none() && !args.quiet {
         crate::out::note!(
@@ -376,7 +385,7 @@ mod tests {
     }
 
     fn robot() -> RobotArgs {
-        RobotArgs { robot: seednoid(), virtual_base: VirtualBaseArg::None, mesh_paths: vec![] }
+        RobotArgs { robot: seednoid(), virtual_base: VirtualBaseArg::None, strict: false, mesh_paths: vec![] }
     }
 
     fn check_args(dir: &Path, acm: Option<PathBuf>, env: Option<PathBuf>, format: Format) -> CheckArgs {
@@ -454,8 +463,13 @@ mod tests {
             "<robot name=\"seednoid\">\n<disable_collisions link1=\"body_link\" link2=\"x\"/>\n</robot>",
         )
         .unwrap();
-        let e = format!("{:#}", run_check(check_args(d, Some(d.join("bad.srdf")), None, Format::Csv)).unwrap_err());
+        let mut strict = check_args(d, Some(d.join("bad.srdf")), None, Format::Csv);
+        strict.robot.strict = true;
+        let e = format!("{:#}", run_check(strict).unwrap_err());
         assert!(e.contains("bad.srdf:2:1") && e.contains("no link 'x'"), "{e}");
+        // Without --strict the entry is skipped with a warning (as MoveIt skips it).
+        std::fs::write(d.join("joints.csv"), "r_elbow_joint\n0\n").unwrap();
+        run_check(check_args(d, Some(d.join("bad.srdf")), None, Format::Csv)).unwrap();
         std::fs::write(d.join("env.toml"), "[[object]]\nname = \"t\"\nshape = \"cone\"\n").unwrap();
         let e = format!("{:#}", run_check(check_args(d, None, Some(d.join("env.toml")), Format::Csv)).unwrap_err());
         assert!(e.contains("env.toml") && e.contains("unknown shape 'cone'"), "{e}");

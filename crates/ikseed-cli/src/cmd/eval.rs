@@ -68,9 +68,16 @@ pub struct EvalArgs {
     /// Where reachability maps are cached (as for `ikseed seed`).
     #[arg(long, value_name = "DIR")]
     pub map_cache: Option<PathBuf>,
+    /// Evaluate the seeds of this `seeds.json` (written by `ikseed seed` for this scenario and
+    /// robot: its snapshots and best) instead of running the GA; `--generations` does not apply.
+    #[arg(long, value_name = "FILE", conflicts_with = "generations")]
+    pub seeds: Option<PathBuf>,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
+    /// The robot options that override the scenario's `[robot]` table.
+    #[command(flatten)]
+    pub robot: crate::cmd::seed::ScenarioRobotArgs,
 }
 
 /// The most trials per seed `ikseed eval` runs (the paper used 1000; the outcomes are kept in
@@ -90,6 +97,7 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         args.trials
     );
     let mut scenario = Scenario::load(&args.scenario)?;
+    args.robot.apply(&mut scenario);
     if let Some(r) = args.radius {
         scenario.set_radius(r).context("--radius")?;
     }
@@ -164,19 +172,28 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
     };
     // Before the work: an unwritable folder is found now, not after the GA and the trials.
     crate::io::check_out_dir(&out)?;
+    let seeds_text = match &args.seeds {
+        Some(p) => Some(ikseed::fs::read_text(p).with_context(|| format!("--seeds: cannot read {}", p.display()))?),
+        None => None,
+    };
     let generator = compile(scenario, &options, args.quiet)?;
-    if !args.quiet {
-        crate::out::note!("running the seed generator ({} generations)", generator.ga_config().generations);
-    }
-    let t0 = Instant::now();
-    let run = generator.run(&mut |_, _| {})?;
-    let ga_s = t0.elapsed().as_secs_f64();
     let mut seeds: Vec<SeedSet> = Vec::new();
-    for s in &run.snapshots {
-        seeds.push(seed_set(&generator, &format!("gen {}", s.generation), &s.seeds));
-    }
-    if want_best {
-        seeds.push(seed_set(&generator, &format!("best (gen {})", run.best_generation), &run.best));
+    let mut ga_s = 0.0;
+    if let (Some(text), Some(p)) = (&seeds_text, &args.seeds) {
+        seeds = ikseed::eval::seeds_from_json(&generator, text, p).context("--seeds")?;
+    } else {
+        if !args.quiet {
+            crate::out::note!("running the seed generator ({} generations)", generator.ga_config().generations);
+        }
+        let t0 = Instant::now();
+        let run = generator.run(&mut |_, _| {})?;
+        ga_s = t0.elapsed().as_secs_f64();
+        for s in &run.snapshots {
+            seeds.push(seed_set(&generator, &format!("gen {}", s.generation), &s.seeds));
+        }
+        if want_best {
+            seeds.push(seed_set(&generator, &format!("best (gen {})", run.best_generation), &run.best));
+        }
     }
     for b in &baselines {
         match baseline(&generator, b, args.rng_seed) {
@@ -192,7 +209,7 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         bar.set_message(format!("{} trials x {} seeds, IK mode {}", args.trials, seeds.len(), mode.name()));
         bar.enable_steady_tick(std::time::Duration::from_millis(200));
         let t = Instant::now();
-        let report = evaluator.run(&seeds, args.trials, args.rng_seed, *mode);
+        let report = evaluator.run(&seeds, args.trials, args.rng_seed, *mode)?;
         bar.finish_and_clear();
         if !args.quiet {
             crate::out::note!("IK mode {}: {:.2} s", mode.name(), t.elapsed().as_secs_f64());

@@ -34,6 +34,10 @@ pub struct FkArgs {
     /// Add a virtual mobile base in front of the URDF's root link.
     #[arg(long, value_enum, default_value_t = VirtualBaseArg::None)]
     pub virtual_base: VirtualBaseArg,
+    /// Refuse what the ecosystem's loaders tolerate (a <mimic> on a fixed joint, an SRDF for
+    /// another robot name) instead of warning.
+    #[arg(long)]
+    pub strict: bool,
     /// Write the CSV to this file (atomically) instead of standard output.
     #[arg(long, value_name = "CSV")]
     pub out: Option<PathBuf>,
@@ -41,7 +45,7 @@ pub struct FkArgs {
 
 /// Runs `ikseed fk`.
 pub fn run(args: FkArgs) -> Result<()> {
-    let model = load_robot(&args.robot, args.virtual_base)?;
+    let model = load_robot(&args.robot, args.virtual_base, args.strict)?;
     let table = Table::read(&args.joints)?;
     let links: Vec<String> = args.links.iter().chain(&args.link).cloned().collect();
     let text = fk_csv(&model, &links, &table)?;
@@ -98,4 +102,42 @@ pub fn fk_csv(model: &Model, links: &[String], table: &Table) -> Result<String> 
         writeln!(out, "{}", cells.join(",")).expect("writing to a String");
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strict_refuses_a_mimic_on_a_fixed_joint_that_the_default_loads() {
+        let dir = tempfile::tempdir().unwrap();
+        let urdf = dir.path().join("talos_like.urdf");
+        std::fs::write(
+            &urdf,
+            r#"<robot name="t"><link name="a"/><link name="b"/><link name="c"/>
+  <joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="finger_joint" type="fixed"><parent link="b"/><child link="c"/><origin xyz="0.5 0 0"/>
+    <mimic joint="j"/></joint>
+</robot>"#,
+        )
+        .unwrap();
+        let joints = dir.path().join("j.csv");
+        std::fs::write(&joints, "j\n0\n").unwrap();
+        let out = dir.path().join("out.csv");
+        let args = |strict| FkArgs {
+            robot: urdf.clone(),
+            links: vec!["c".into()],
+            link: vec![],
+            joints: joints.clone(),
+            virtual_base: VirtualBaseArg::None,
+            strict,
+            out: Some(out.clone()),
+        };
+        run(args(false)).unwrap();
+        let text = std::fs::read_to_string(&out).unwrap();
+        assert!(text.lines().nth(1).is_some_and(|row| row.starts_with("0.5,0.0,0.0,")), "{text}");
+        let e = format!("{:#}", run(args(true)).unwrap_err());
+        assert!(e.contains("talos_like.urdf") && e.contains("'finger_joint'"), "{e}");
+    }
 }

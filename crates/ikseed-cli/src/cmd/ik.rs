@@ -102,6 +102,10 @@ pub struct BatchArgs {
     /// Add a virtual mobile base in front of the URDF's root link.
     #[arg(long, value_enum, default_value_t = VirtualBaseArg::None)]
     pub virtual_base: VirtualBaseArg,
+    /// Refuse what the ecosystem's loaders tolerate (a <mimic> on a fixed joint, an SRDF for
+    /// another robot name) instead of warning.
+    #[arg(long)]
+    pub strict: bool,
     /// The link the target poses are expressed in (the chains' base).
     #[arg(long, value_name = "LINK")]
     pub base: String,
@@ -179,7 +183,7 @@ struct Batch {
 }
 
 fn run_batch(args: BatchArgs) -> Result<()> {
-    let model = load_robot(&args.robot, args.virtual_base)?;
+    let model = load_robot(&args.robot, args.virtual_base, args.strict)?;
     let table = Table::read(&args.targets)?;
     let lines = table.lines.clone();
     let batch = prepare(&model, &args, &table, &lines)?;

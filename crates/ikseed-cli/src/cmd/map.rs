@@ -82,6 +82,10 @@ pub struct BuildArgs {
     /// Add a virtual mobile base in front of the URDF's root link (as for `ikseed fk`).
     #[arg(long, value_enum, default_value_t = VirtualBaseArg::None)]
     pub virtual_base: VirtualBaseArg,
+    /// Refuse what the ecosystem's loaders tolerate (a <mimic> on a fixed joint, an SRDF for
+    /// another robot name) instead of warning.
+    #[arg(long)]
+    pub strict: bool,
     /// The map file to write.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
@@ -125,6 +129,10 @@ pub struct QueryArgs {
     /// Add a virtual mobile base in front of the URDF's root link (as when building).
     #[arg(long, value_enum, default_value_t = VirtualBaseArg::None)]
     pub virtual_base: VirtualBaseArg,
+    /// Refuse what the ecosystem's loaders tolerate (a <mimic> on a fixed joint, an SRDF for
+    /// another robot name) instead of warning.
+    #[arg(long)]
+    pub strict: bool,
     /// Write the CSV to this file (atomically) instead of standard output.
     #[arg(long, value_name = "CSV")]
     pub out: Option<PathBuf>,
@@ -186,7 +194,7 @@ fn build(a: BuildArgs) -> Result<()> {
             bail!("{flag} must be a positive number, got {v}");
         }
     }
-    let model = load_robot(&a.robot, a.virtual_base)?;
+    let model = load_robot(&a.robot, a.virtual_base, a.strict)?;
     let desc = resolve_arm(&a.robot, &a.arm, a.arms.as_deref(), a.arm_name.as_deref())?;
     let arm = Arm::new(&model, &desc).with_context(|| {
         let file = match (&a.arms, Path::new(&a.arm).is_file()) {
@@ -321,7 +329,7 @@ pub fn query(a: &QueryArgs) -> Result<String> {
     if !(a.radius.is_finite() && (0.0..=max).contains(&a.radius)) {
         bail!("--radius must be from 0 to {max} m, got {}", a.radius);
     }
-    let model: Model = load_robot(&a.robot, a.virtual_base)?;
+    let model: Model = load_robot(&a.robot, a.virtual_base, a.strict)?;
     let map = ReachabilityMap::open(&a.file)?;
     let desc = ArmDescription::from_toml(&map.header().arm_toml)
         .with_context(|| format!("{}: the arm description", a.file.display()))?;
@@ -381,6 +389,7 @@ mod tests {
             memory_gib: 1.0,
             threads: Some(2),
             virtual_base: VirtualBaseArg::None,
+            strict: false,
             out: out.clone(),
         })
         .unwrap();
@@ -389,7 +398,7 @@ mod tests {
             assert!(text.contains(want), "{want} in\n{text}");
         }
         // The mid configuration's hand pose (wrist pitch 0), from `ikseed fk`'s machinery.
-        let model = load_robot(&robot, VirtualBaseArg::None).unwrap();
+        let model = load_robot(&robot, VirtualBaseArg::None, false).unwrap();
         let q = model.mid_configuration();
         let hand = ikseed::kinematics::Chain::from_names(&model, "body_link", "r_hand_link").unwrap().fk(&q);
         let p = ikseed::kinematics::math::pose_to_xyz_quat(&hand);
@@ -400,6 +409,7 @@ mod tests {
             grasp: false,
             radius: 0.05,
             virtual_base: VirtualBaseArg::None,
+            strict: false,
             out: None,
         };
         let csv = query(&args).unwrap();

@@ -5,6 +5,7 @@ pub mod eval;
 pub mod fk;
 pub mod ik;
 pub mod map;
+pub mod robot;
 pub mod seed;
 
 /// The most worker threads a command accepts: far beyond any machine's cores, far below what

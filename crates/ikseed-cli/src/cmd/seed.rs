@@ -52,9 +52,46 @@ pub struct SeedArgs {
     /// Results do not depend on it.
     #[arg(long, value_name = "MIB")]
     pub candidate_cache_mib: Option<usize>,
+    /// The robot options that override the scenario's `[robot]` table.
+    #[command(flatten)]
+    pub robot: ScenarioRobotArgs,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// Flags of `seed` and `eval` that override a scenario's `[robot]` table.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ScenarioRobotArgs {
+    /// Add a virtual mobile base in front of the URDF's root link (overrides `[robot]
+    /// virtual_base`; `virtual_base_origin` still places it).
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub virtual_base: Option<crate::io::VirtualBaseArg>,
+    /// Refuse what the ecosystem's loaders tolerate (a <mimic> on a fixed joint, an SRDF for
+    /// another robot name) instead of warning (as `[robot] strict = true`).
+    #[arg(long)]
+    pub strict: bool,
+    /// A folder to look in for `package://` and relative mesh names, before the scenario's
+    /// `[robot] mesh_path` and `ROS_PACKAGE_PATH`; may be repeated.
+    #[arg(long, value_name = "DIR")]
+    pub mesh_path: Vec<PathBuf>,
+}
+
+impl ScenarioRobotArgs {
+    /// Applies the flags to a loaded scenario.
+    pub fn apply(&self, scenario: &mut Scenario) {
+        if let Some(vb) = self.virtual_base {
+            let origin = scenario.virtual_base.as_ref().map(|v| v.origin);
+            scenario.virtual_base = crate::io::virtual_base(vb);
+            if let (Some(v), Some(o)) = (scenario.virtual_base.as_mut(), origin) {
+                v.origin = o;
+            }
+        }
+        scenario.strict |= self.strict;
+        let mut paths = self.mesh_path.clone();
+        paths.append(&mut scenario.mesh_path);
+        scenario.mesh_path = paths;
+    }
 }
 
 /// Runs `ikseed seed`.
@@ -67,6 +104,11 @@ pub fn run(args: SeedArgs) -> Result<()> {
 pub fn compile(scenario: Scenario, options: &GeneratorOptions, quiet: bool) -> Result<SeedGenerator> {
     let bar: Mutex<Option<ProgressBar>> = Mutex::new(None);
     let events = |e: SetupEvent| {
+        // Warnings are shown even with --quiet (it hides progress, not problems).
+        if let SetupEvent::Warning { path, message } = &e {
+            crate::out::note!("warning: {}: {message}", path.display());
+            return;
+        }
         if quiet {
             return;
         }
@@ -100,6 +142,7 @@ pub fn compile(scenario: Scenario, options: &GeneratorOptions, quiet: bool) -> R
             SetupEvent::Rebuilding { what, path, reason } => {
                 crate::out::note!("the cached {what} is damaged, making it again ({}): {reason}", path.display())
             }
+            SetupEvent::Warning { .. } => {}
             SetupEvent::GeneratingAcm { samples } => {
                 crate::out::note!(
                     "generating the allowed-collision matrix from {samples} random states (cached afterwards)"
@@ -116,6 +159,7 @@ pub fn compile(scenario: Scenario, options: &GeneratorOptions, quiet: bool) -> R
 
 fn run_in_pool(args: &SeedArgs) -> Result<()> {
     let mut scenario = Scenario::load(&args.scenario)?;
+    args.robot.apply(&mut scenario);
     if let Some(r) = args.radius {
         scenario.set_radius(r).context("--radius")?;
     }
@@ -212,6 +256,7 @@ pub fn seeds_document(generator: &SeedGenerator, run: &SeedRun) -> serde_json::V
         "scenario": sc.name,
         "scenario_file": sc.path.display().to_string(),
         "robot": generator.model().name(),
+        "model_fingerprint": format!("{:016x}", generator.model().fingerprint()),
         "map": {"step_deg": sc.map_step.to_degrees(), "cell": sc.map_cell, "radius": sc.radius},
         "variables": names,
         "ga": {
@@ -264,6 +309,45 @@ fn write_outputs(generator: &SeedGenerator, run: &SeedRun, out: &Path) -> Result
     )
 }
 
+/// The diagnosis of infeasible targets, one block per target: how often random genes reach it,
+/// and why the candidates were rejected, with the colliding pairs by name.
+pub fn diagnosis_text(diagnoses: &[ikseed::generator::TargetDiagnosis]) -> String {
+    let mut s = String::new();
+    for d in diagnoses {
+        let pct = |n: usize, of: usize| if of == 0 { 0.0 } else { 100.0 * n as f64 / of as f64 };
+        let _ = writeln!(
+            s,
+            "  step '{}', arm '{}': {:.1}% of genes reach it, {:.1}% with a valid candidate",
+            d.step,
+            d.arm,
+            pct(d.reached, d.samples),
+            pct(d.collision_free, d.samples)
+        );
+        if d.reached < d.samples {
+            let _ = writeln!(
+                s,
+                "    {} of {} genes: out of reach (no map sample within the radius of the wrist centre the target demands)",
+                d.samples - d.reached,
+                d.samples
+            );
+        }
+        if d.candidates > 0 {
+            let _ = writeln!(
+                s,
+                "    {} candidates examined: {} colliding, {} rejected by the reach check, {} valid",
+                d.candidates,
+                d.colliding,
+                d.unreachable,
+                d.candidates - d.colliding - d.unreachable
+            );
+        }
+        for (a, b, n) in &d.colliding_pairs {
+            let _ = writeln!(s, "      {a} - {b}: in {n} colliding candidates");
+        }
+    }
+    s
+}
+
 fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, out: &Path) -> String {
     let mut s = String::new();
     let sc = generator.scenario();
@@ -299,21 +383,12 @@ fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, ou
     let genes: Vec<String> =
         generator.genes().iter().zip(&run.best.genes).map(|(g, x)| format!("{} = {x:.4}", g.name)).collect();
     let _ = writeln!(s, "  genes: {}", genes.join(", "));
-    if run.best.fitness <= 0.0 {
+    if run.best.fitness <= 0.0 || run.best.steps.iter().any(|st| st.state.is_none()) {
         let _ = writeln!(
             s,
-            "no gene reached every target without collision. How often 2000 random genes reach each target:"
+            "no gene reached every target without collision. How often 2000 random genes reach each target, and why candidates were rejected:"
         );
-        for d in generator.diagnose(2000, 7) {
-            let _ = writeln!(
-                s,
-                "  step '{}', arm '{}': {:.1}% reached, {:.1}% with a collision-free candidate that reaches the target",
-                d.step,
-                d.arm,
-                100.0 * d.reached as f64 / d.samples as f64,
-                100.0 * d.collision_free as f64 / d.samples as f64
-            );
-        }
+        s.push_str(&diagnosis_text(&generator.diagnose(2000, 7)));
     }
     let _ = writeln!(s, "wrote {}/seeds.json, history.csv, fitness.svg", out.display());
     s

@@ -1,0 +1,719 @@
+//! Proptest fuzzing of the environment reader (issue 31), on stable Rust with a bounded number
+//! of cases: environment files (every shape and pose form, and the objects of the bundled
+//! scenarios) under random structure-aware mutations. `Environment::from_toml_str` and
+//! `Environment::from_toml_file` never panic; what they accept has uniquely named objects with
+//! finite sizes and rigid poses, which compile to collision shapes and serve a checker; errors
+//! name the file.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, OnceLock};
+
+use ikseed_collision::shape::CollisionShape;
+use ikseed_collision::{CollisionChecker, CollisionError, Environment, MeshLoader};
+use ikseed_kinematics::glam::DMat3;
+use ikseed_kinematics::{Geometry, LoadOptions, Model};
+use proptest::prelude::*;
+use proptest::sample::Index;
+
+/// Every shape and pose form (the module documentation's example and more).
+const EVERY_FORM: &str = r#"# Poses in the robot's root frame.
+[[object]]
+name = "table"
+shape = "box"
+size = [1.2, 0.8, 0.04]
+xyz = [0.9, 0.0, 0.68]
+rpy = [0.0, 0.0, 1.5707963267948966]
+
+[[object]]
+name = "bottle"
+shape = "cylinder"
+radius = 0.04
+length = 0.25
+xyz = [0.7, 0.1, 0.825]
+quat = [0.0, 0.0, 0.3826834323650898, 0.9238795325112867]
+
+[[object]]
+name = "ball"
+shape = "sphere"
+radius = 0.05
+xyz = [0.6, -0.2, 0.75]
+
+[[object]]
+name = "pill"
+shape = "capsule"
+radius = 0.01
+length = 0.1
+xyz = [0.5, 0.3, 0.7]
+quat = [0.0, 0.0, 2.0, 0.0]
+
+[[object]]
+name = "shelf"
+shape = "mesh"
+file = "meshes/shelf.stl"
+scale = [1.0, 1.0, 1.0]
+xyz = [1.5, 0.0, 0.0]
+"#;
+
+/// [`EVERY_FORM`] without its mesh (whose file is not there), so that a checker can be built.
+fn primitives() -> &'static str {
+    &EVERY_FORM[..EVERY_FORM.find("[[object]]\nname = \"shelf\"").expect("the mesh object")]
+}
+
+/// The path the string reader is given.
+fn env_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/fuzz-environment.toml")
+}
+
+/// The documents the mutations start from: every form, and the objects of each bundled
+/// scenario that has some, as an environment file.
+fn documents() -> &'static [String] {
+    static DOCS: OnceLock<Vec<String>> = OnceLock::new();
+    DOCS.get_or_init(|| {
+        let mut docs = vec![EVERY_FORM.to_string(), primitives().to_string()];
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios");
+        let mut files: Vec<PathBuf> =
+            std::fs::read_dir(&dir).expect("the scenarios").map(|e| e.unwrap().path()).collect();
+        files.sort();
+        for f in files {
+            let scenario: toml::Table = toml::from_str(&std::fs::read_to_string(&f).unwrap()).expect("a scenario");
+            let Some(objects) = scenario.get("collision").and_then(|c| c.get("object")) else { continue };
+            let mut t = toml::Table::new();
+            t.insert("object".into(), objects.clone());
+            docs.push(toml::to_string(&t).expect("an environment"));
+        }
+        assert!(docs.len() >= 3, "the bundled scenarios have objects");
+        for d in &docs {
+            Environment::from_toml_str(d, env_path()).unwrap_or_else(|e| panic!("{e}\n{d}"));
+        }
+        docs
+    })
+}
+
+/// The TOML dictionary: structure, environment keys and shapes, odd values and characters.
+fn dict() -> &'static Dict {
+    static D: OnceLock<Dict> = OnceLock::new();
+    D.get_or_init(|| {
+        let mut t: Vec<String> = [
+            "[",
+            "]",
+            "[[",
+            "]]",
+            "=",
+            "\"",
+            "'",
+            "'''",
+            "{",
+            "}",
+            ",",
+            ".",
+            "#",
+            "\n",
+            "\r",
+            "\r\n",
+            "\\",
+            "\\u0000",
+            "\u{0}",
+            "\u{feff}",
+            "é",
+            "\u{202e}",
+            "𝄞",
+            "nan",
+            "inf",
+            "-1e309",
+            "1e308",
+            "0x10",
+            "true",
+            "[]",
+            "{}",
+            "\n[[object]]\n",
+            "\n[[object]]\nname = \"table\"\nshape = \"sphere\"\nradius = 0.1\n",
+            "\n[object]\n",
+            "shape = \"box\"\n",
+            "shape = \"sphere\"\n",
+            "shape = \"cylinder\"\n",
+            "shape = \"capsule\"\n",
+            "shape = \"mesh\"\n",
+            "shape = \"cone\"\n",
+            "size = [1e308, 1e308, 1e308]\n",
+            "size = [0.0, 0.0, 0.0]\n",
+            "radius = 0.0\n",
+            "radius = 1e308\n",
+            "length = -1.0\n",
+            "scale = [0.0, 1.0, 1.0]\n",
+            "file = \"package://nowhere/x.stl\"\n",
+            "file = \"\"\n",
+            "rpy = [1e308, -1e308, 1e300]\n",
+            "quat = [0.0, 0.0, 0.0, 0.0]\n",
+            "quat = [1e-10, 0.0, 0.0, 0.0]\n",
+            "quat = [1e300, 1e300, 0.0, 0.0]\n",
+            "xyz = [1e308, -1e308, 1e308]\n",
+            "xyz = [1.0, 2.0]\n",
+            "name = \"\"\n",
+            "unknown = 1\n",
+            "box",
+            "sphere",
+            "cylinder",
+            "capsule",
+            "mesh",
+            "",
+            "table",
+            "ball",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        t.push("x".repeat(300));
+        t.push("ü".repeat(2000));
+        Dict { units: toml_units, boundary: b'\n', tokens: t, numbers: NUMBERS }
+    })
+}
+
+/// Extreme and malformed values a number is replaced with.
+const NUMBERS: &[&str] = &[
+    "nan",
+    "-nan",
+    "inf",
+    "-inf",
+    "1e308",
+    "-1e308",
+    "1.7976931348623157e308",
+    "1e300",
+    "1e200",
+    "1e155",
+    "1e309",
+    "1e-10",
+    "1e-300",
+    "5e-324",
+    "0",
+    "-0.0",
+    "1",
+    "-1",
+    "0x10",
+    "1_000",
+    "1.",
+    ".5",
+    "1e",
+    "9223372036854775808",
+    "1979-05-27",
+    "true",
+    "\"0\"",
+    "[]",
+    "[1.0, 2.0, 3.0, 4.0]",
+    "{}",
+    "",
+];
+
+// ---- The mutation engine (the same in every fuzz test file of the workspace) ----
+
+/// The structural units of a document: byte ranges and their kinds.
+type Units = Vec<(usize, usize, u8)>;
+
+/// What the mutations know of a format: its structural units (XML elements and attributes,
+/// TOML tables and lines; each with its kind, as a structural edit pairs units of one kind),
+/// where units start (`<` of an XML element, the start of a line), the
+/// tokens they insert and the values numbers become.
+struct Dict {
+    units: fn(&[u8]) -> Units,
+    boundary: u8,
+    tokens: Vec<String>,
+    numbers: &'static [&'static str],
+}
+
+/// What a structural edit does with unit `which` and unit `other`.
+#[derive(Clone, Copy, Debug)]
+enum UnitOp {
+    Delete,
+    /// A copy of `which` goes before `other`.
+    Duplicate,
+    /// `which` becomes a copy of `other`.
+    Replace,
+    /// `which` and `other` trade places (when they do not overlap).
+    Swap,
+}
+
+/// One edit of a document. Positions are `Index`es into the document as it is when the edit
+/// applies, so that they stay in range and shrink well; `aligned` edits snap their ends to unit
+/// boundaries (whole elements or lines), which keeps far more mutants parseable.
+#[derive(Clone, Debug)]
+enum Mutation {
+    Unit {
+        op: UnitOp,
+        which: Index,
+        other: Index,
+    },
+    Delete {
+        at: Index,
+        len: usize,
+        aligned: bool,
+    },
+    Duplicate {
+        from: Index,
+        len: usize,
+        to: Index,
+        aligned: bool,
+    },
+    Swap {
+        a: Index,
+        b: Index,
+        len: usize,
+        aligned: bool,
+    },
+    InsertToken {
+        at: Index,
+        token: Index,
+        aligned: bool,
+    },
+    InsertBytes {
+        at: Index,
+        bytes: Vec<u8>,
+    },
+    /// A number becomes an extreme or malformed one.
+    ReplaceNumber {
+        which: Index,
+        value: Index,
+    },
+    /// A quoted value becomes another quoted value of the document (a name, a type, a list).
+    CopyValue {
+        which: Index,
+        from: Index,
+    },
+    /// A quoted value becomes a token.
+    ReplaceValue {
+        which: Index,
+        token: Index,
+    },
+    Truncate {
+        at: Index,
+    },
+}
+
+fn range_len() -> impl Strategy<Value = usize> {
+    prop_oneof![4 => 1usize..8, 3 => 1usize..200, 1 => 1usize..5000]
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    let ix = any::<Index>;
+    // Most byte-range edits keep to unit boundaries.
+    let aligned = || prop::bool::weighted(0.75);
+    let op = prop_oneof![Just(UnitOp::Delete), Just(UnitOp::Duplicate), Just(UnitOp::Replace), Just(UnitOp::Swap)];
+    prop_oneof![
+        8 => (op, ix(), ix()).prop_map(|(op, which, other)| Mutation::Unit { op, which, other }),
+        3 => (ix(), range_len(), aligned()).prop_map(|(at, len, aligned)| Mutation::Delete { at, len, aligned }),
+        3 => (ix(), range_len(), ix(), aligned())
+            .prop_map(|(from, len, to, aligned)| Mutation::Duplicate { from, len, to, aligned }),
+        1 => (ix(), ix(), range_len(), aligned()).prop_map(|(a, b, len, aligned)| Mutation::Swap { a, b, len, aligned }),
+        4 => (ix(), ix(), aligned()).prop_map(|(at, token, aligned)| Mutation::InsertToken { at, token, aligned }),
+        1 => (ix(), prop::collection::vec(any::<u8>(), 1..8)).prop_map(|(at, bytes)| Mutation::InsertBytes { at, bytes }),
+        5 => (ix(), ix()).prop_map(|(which, value)| Mutation::ReplaceNumber { which, value }),
+        4 => (ix(), ix()).prop_map(|(which, from)| Mutation::CopyValue { which, from }),
+        2 => (ix(), ix()).prop_map(|(which, token)| Mutation::ReplaceValue { which, token }),
+        1 => ix().prop_map(|at| Mutation::Truncate { at }),
+    ]
+}
+
+/// A list of mutations: mostly a few (each one breaks a document often enough), sometimes many.
+fn mutations() -> impl Strategy<Value = Vec<Mutation>> {
+    prop_oneof![3 => prop::collection::vec(mutation(), 1..4), 1 => prop::collection::vec(mutation(), 1..12)]
+}
+
+/// The byte ranges of the numbers of a document: runs of digits, signs, points and exponents
+/// that start with a digit (or a sign or point before one) and not inside a word.
+fn number_spans(doc: &[u8]) -> Vec<(usize, usize)> {
+    let numeric = |b: u8| b.is_ascii_digit() || matches!(b, b'.' | b'-' | b'+' | b'e' | b'E' | b'_');
+    let mut spans = Vec::new();
+    let mut i = 0;
+    while i < doc.len() {
+        let starts = doc[i].is_ascii_digit()
+            || (matches!(doc[i], b'-' | b'+' | b'.') && doc.get(i + 1).is_some_and(u8::is_ascii_digit));
+        let in_word = i > 0 && (doc[i - 1].is_ascii_alphanumeric() || doc[i - 1] == b'_');
+        if starts && !in_word {
+            let mut j = i + 1;
+            while j < doc.len() && numeric(doc[j]) {
+                j += 1;
+            }
+            spans.push((i, j));
+            i = j;
+        } else {
+            i += 1;
+        }
+    }
+    spans
+}
+
+/// The byte ranges inside double quotes (on one line).
+fn value_spans(doc: &[u8]) -> Vec<(usize, usize)> {
+    let mut spans = Vec::new();
+    let mut i = 0;
+    while i < doc.len() {
+        if doc[i] == b'"' {
+            match doc[i + 1..].iter().position(|&b| b == b'"' || b == b'\n') {
+                Some(k) if doc[i + 1 + k] == b'"' => {
+                    spans.push((i + 1, i + 1 + k));
+                    i += k + 2;
+                }
+                _ => i += 1,
+            }
+        } else {
+            i += 1;
+        }
+    }
+    spans
+}
+
+/// `pos`, moved forward to the next unit boundary (or the end).
+fn snap(doc: &[u8], pos: usize, boundary: u8) -> usize {
+    let pos = pos.min(doc.len());
+    match doc[pos..].iter().position(|&b| b == boundary) {
+        // A line starts after its newline; an element at its `<`.
+        Some(k) if boundary == b'\n' => pos + k + 1,
+        Some(k) => pos + k,
+        None => doc.len(),
+    }
+}
+
+fn apply(doc: &mut Vec<u8>, m: &Mutation, dict: &Dict) {
+    let n = doc.len();
+    let pos = |i: &Index| i.index(n + 1);
+    let range = |at: &Index, len: usize, aligned: bool, doc: &[u8]| {
+        let a = pos(at);
+        if aligned {
+            let a = snap(doc, a, dict.boundary);
+            (a, snap(doc, (a + len).min(n), dict.boundary).max(a))
+        } else {
+            (a, (a + len).min(n))
+        }
+    };
+    let point = |at: &Index, aligned: bool, doc: &[u8]| {
+        if aligned { snap(doc, pos(at), dict.boundary) } else { pos(at) }
+    };
+    match m {
+        Mutation::Unit { op, which, other } => {
+            let units = (dict.units)(doc);
+            if units.is_empty() {
+                return;
+            }
+            let (a, b, kind) = *which.get(&units);
+            let same: Vec<(usize, usize)> = units.iter().filter(|u| u.2 == kind).map(|u| (u.0, u.1)).collect();
+            let (c, d) = *other.get(&same);
+            match op {
+                UnitOp::Delete => {
+                    doc.drain(a..b);
+                }
+                UnitOp::Duplicate => {
+                    let piece = doc[a..b].to_vec();
+                    doc.splice(c..c, piece);
+                }
+                UnitOp::Replace => {
+                    let piece = doc[c..d].to_vec();
+                    doc.splice(a..b, piece);
+                }
+                UnitOp::Swap => {
+                    let ((p, q), (r, t)) = if a <= c { ((a, b), (c, d)) } else { ((c, d), (a, b)) };
+                    if q <= r {
+                        let first = doc[p..q].to_vec();
+                        let second = doc[r..t].to_vec();
+                        doc.splice(r..t, first);
+                        doc.splice(p..q, second);
+                    }
+                }
+            }
+        }
+        Mutation::Delete { at, len, aligned } => {
+            let (a, b) = range(at, *len, *aligned, doc);
+            doc.drain(a..b);
+        }
+        Mutation::Duplicate { from, len, to, aligned } => {
+            let (a, b) = range(from, *len, *aligned, doc);
+            let piece = doc[a..b].to_vec();
+            let t = point(to, *aligned, doc);
+            doc.splice(t..t, piece);
+        }
+        Mutation::Swap { a, b, len, aligned } => {
+            let (mut p, mut q) = (point(a, *aligned, doc), point(b, *aligned, doc));
+            if p > q {
+                std::mem::swap(&mut p, &mut q);
+            }
+            let l = (*len).min(q - p).min(n - q);
+            if l > 0 {
+                let (left, right) = doc.split_at_mut(q);
+                left[p..p + l].swap_with_slice(&mut right[..l]);
+            }
+        }
+        Mutation::InsertToken { at, token, aligned } => {
+            let a = point(at, *aligned, doc);
+            doc.splice(a..a, token.get(&dict.tokens).bytes());
+        }
+        Mutation::InsertBytes { at, bytes } => {
+            let a = pos(at);
+            doc.splice(a..a, bytes.iter().copied());
+        }
+        Mutation::ReplaceNumber { which, value } => {
+            let spans = number_spans(doc);
+            if !spans.is_empty() {
+                let (a, b) = *which.get(&spans);
+                doc.splice(a..b, value.get(dict.numbers).bytes());
+            }
+        }
+        Mutation::CopyValue { which, from } => {
+            let spans = value_spans(doc);
+            if !spans.is_empty() {
+                let (a, b) = *which.get(&spans);
+                let (c, d) = *from.get(&spans);
+                let v = doc[c..d].to_vec();
+                doc.splice(a..b, v);
+            }
+        }
+        Mutation::ReplaceValue { which, token } => {
+            let spans = value_spans(doc);
+            if !spans.is_empty() {
+                let (a, b) = *which.get(&spans);
+                doc.splice(a..b, token.get(&dict.tokens).bytes());
+            }
+        }
+        Mutation::Truncate { at } => {
+            let a = pos(at);
+            doc.truncate(a);
+        }
+    }
+}
+
+fn mutate(doc: &str, edits: &[Mutation], dict: &Dict) -> Vec<u8> {
+    let mut bytes = doc.as_bytes().to_vec();
+    for m in edits {
+        apply(&mut bytes, m, dict);
+    }
+    bytes
+}
+
+// ---- End of the mutation engine ----
+
+/// The tables (kind 0: a header line and the lines up to the next header) and lines (kind 1)
+/// of a TOML document.
+fn toml_units(doc: &[u8]) -> Vec<(usize, usize, u8)> {
+    let mut lines = Vec::new();
+    let mut start = 0;
+    for (i, &b) in doc.iter().enumerate() {
+        if b == b'\n' {
+            lines.push((start, i + 1));
+            start = i + 1;
+        }
+    }
+    if start < doc.len() {
+        lines.push((start, doc.len()));
+    }
+    let header = |&(a, b): &(usize, usize)| doc[a..b].iter().find(|c| !c.is_ascii_whitespace()) == Some(&b'[');
+    let mut units: Vec<(usize, usize, u8)> = lines.iter().map(|&(a, b)| (a, b, 1)).collect();
+    let heads: Vec<usize> = lines.iter().filter(|l| header(l)).map(|l| l.0).collect();
+    for (k, &a) in heads.iter().enumerate() {
+        units.push((a, heads.get(k + 1).copied().unwrap_or(doc.len()), 0));
+    }
+    units
+}
+
+/// A one-link robot with a box, to check objects against.
+fn robot() -> Arc<Model> {
+    static M: OnceLock<Arc<Model>> = OnceLock::new();
+    M.get_or_init(|| {
+        let urdf = r#"<robot name="probe"><link name="base"/><link name="arm">
+          <collision><origin xyz="0.3 0 0.5"/><geometry><box size="0.2 0.2 0.2"/></geometry></collision></link>
+          <joint name="j" type="continuous"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/></joint></robot>"#;
+        Arc::new(Model::from_urdf_str(urdf, &LoadOptions::default()).expect("the probe robot"))
+    })
+    .clone()
+}
+
+/// The properties of an accepted environment.
+fn check_environment(env: &Environment) -> Result<(), TestCaseError> {
+    let mut loader = MeshLoader::without_ros_package_path();
+    let mut has_mesh = false;
+    for (i, o) in env.objects().iter().enumerate() {
+        prop_assert!(!o.name.is_empty(), "an object without a name");
+        prop_assert!(!env.objects()[..i].iter().any(|p| p.name == o.name), "two objects named {:?}", o.name);
+        let pose = o.pose;
+        prop_assert!(pose.is_finite(), "object {:?}: pose {:?}", o.name, pose);
+        let r = pose.matrix3;
+        let rtr = r.transpose() * r;
+        let err = (rtr - DMat3::IDENTITY).to_cols_array().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        prop_assert!(
+            err < 1e-9 && r.determinant() > 0.0,
+            "object {:?}: the rotation {:?} is not a rotation",
+            o.name,
+            r
+        );
+        let ok = |x: f64| x.is_finite() && x >= 0.0;
+        match &o.geometry {
+            Geometry::Box { size } => prop_assert!(ok(size.x) && ok(size.y) && ok(size.z), "box size {:?}", size),
+            Geometry::Sphere { radius } => prop_assert!(ok(*radius), "sphere radius {:?}", radius),
+            Geometry::Cylinder { radius, length } | Geometry::Capsule { radius, length } => {
+                prop_assert!(ok(*radius) && ok(*length), "radius {:?} length {:?}", radius, length)
+            }
+            Geometry::Mesh { scale, .. } => {
+                has_mesh = true;
+                prop_assert!(scale.is_finite(), "mesh scale {:?}", scale);
+                continue;
+            }
+        }
+        // A primitive the reader accepts compiles to a collision shape.
+        match CollisionShape::compile(&o.name, i, &o.geometry, pose, &mut loader, None) {
+            Ok(shape) => {
+                let (c, radius) = shape.bounding_sphere();
+                prop_assert!(
+                    !c.is_nan() && !radius.is_nan(),
+                    "object {:?}: bounding sphere {:?} {}",
+                    o.name,
+                    c,
+                    radius
+                );
+            }
+            Err(e) => prop_assert!(false, "object {:?} was accepted but does not compile: {}", o.name, e),
+        }
+    }
+    // A checker with these objects answers (meshes are not there: a clean error then).
+    let checker = CollisionChecker::builder(robot())
+        .mesh_loader(MeshLoader::without_ros_package_path())
+        .environment(env.clone())
+        .build();
+    match checker {
+        Ok(checker) => {
+            let mut ws = checker.workspace();
+            for q in [0.0, 1.0] {
+                let hit = checker.in_collision(&[q], &mut ws);
+                prop_assert!(hit.is_ok(), "{:?}", hit);
+                if let Ok(Some(p)) = checker.min_distance(&[q], &mut ws) {
+                    prop_assert!(!p.distance.is_nan() && p.distance >= 0.0, "distance {:?}", p.distance);
+                }
+            }
+        }
+        Err(e) => prop_assert!(has_mesh, "an environment of primitives gives no checker: {}", e),
+    }
+    Ok(())
+}
+
+fn check_error(e: &CollisionError, path: &Path) -> Result<(), TestCaseError> {
+    let msg = e.to_string();
+    let shown = path.display().to_string();
+    prop_assert!(msg.contains(&shown), "the error does not name the file: {}", msg);
+    prop_assert!(!msg.replacen(&shown, "", 1).trim_matches([':', ' ']).is_empty(), "an empty message: {}", msg);
+    Ok(())
+}
+
+fn check_text(text: &str) -> Result<(), TestCaseError> {
+    let path = env_path();
+    match Environment::from_toml_str(text, &path) {
+        Ok(env) => check_environment(&env),
+        Err(e) => check_error(&e, &path),
+    }
+}
+
+fn case() -> impl Strategy<Value = (Index, Vec<Mutation>)> {
+    (any::<Index>(), mutations())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(20000))]
+
+    /// Mutated environment TOML: never a panic; accepted objects are sound; errors name the file.
+    #[test]
+    fn mutated_environments_read_or_fail_cleanly((doc, edits) in case()) {
+        let bytes = mutate(doc.get(documents()).as_str(), &edits, dict());
+        check_text(&String::from_utf8_lossy(&bytes))?;
+    }
+}
+
+fn scratch() -> &'static Path {
+    static D: OnceLock<tempfile::TempDir> = OnceLock::new();
+    D.get_or_init(|| tempfile::tempdir().expect("a temporary directory")).path()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    /// Mutated environment files (raw bytes): the file reader agrees with the string reader,
+    /// keeps the file's folder for meshes, and its errors name the file.
+    #[test]
+    fn mutated_environment_files_read_or_fail_cleanly((doc, edits) in case()) {
+        let bytes = mutate(doc.get(documents()).as_str(), &edits, dict());
+        let path = scratch().join("environment.toml");
+        std::fs::write(&path, &bytes).expect("the scratch file is written");
+        let read = Environment::from_toml_file(&path);
+        let parsed = std::str::from_utf8(&bytes).ok().map(|t| Environment::from_toml_str(t, &path));
+        match (&read, &parsed) {
+            (Ok(env), Some(Ok(same))) => {
+                prop_assert_eq!(env.base_dir(), Some(scratch()));
+                prop_assert_eq!(env.len(), same.len());
+                check_environment(env)?;
+            }
+            (Err(e), Some(Err(same))) => {
+                prop_assert_eq!(e.to_string(), same.to_string());
+                check_error(e, &path)?;
+            }
+            (Err(e), None) => check_error(e, &path)?,
+            _ => prop_assert!(false, "the file and string readers disagree: {:?} vs {:?}", read, parsed),
+        }
+    }
+}
+
+#[test]
+fn empty_bom_and_garbage_inputs_are_read_or_refused_cleanly() {
+    // An empty file (or one of only a byte-order mark, which TOML allows) is an empty
+    // environment.
+    for text in ["", "\n", "# nothing\n", "\u{feff}", "\u{feff}\n"] {
+        assert!(Environment::from_toml_str(text, env_path()).unwrap().is_empty());
+    }
+    for text in [
+        "\u{0}",
+        "[",
+        "[[object]]",
+        "[[object]]\nname = \"x\"",
+        "object = 1",
+        "[object]\nname = \"x\"\nshape = \"sphere\"\nradius = 1.0\n",
+    ] {
+        let e = Environment::from_toml_str(text, env_path()).expect_err(text);
+        check_error(&e, &env_path()).unwrap();
+    }
+    check_text(&format!("\u{feff}{EVERY_FORM}")).unwrap();
+    let missing = scratch().join("missing.toml");
+    check_error(&Environment::from_toml_file(&missing).unwrap_err(), &missing).unwrap();
+    let latin1 = scratch().join("latin1.toml");
+    std::fs::write(&latin1, b"[[object]]\nname = \"caf\xe9\"\n").unwrap();
+    check_error(&Environment::from_toml_file(&latin1).unwrap_err(), &latin1).unwrap();
+}
+
+#[test]
+fn huge_numbers_are_refused_or_kept_sound() {
+    // Every number of every document (but the one with a mesh) in turn replaced with every
+    // extreme value.
+    let mut failures = Vec::new();
+    for (k, text) in documents().iter().enumerate().skip(1) {
+        let mut spans = number_spans(text.as_bytes());
+        spans.reverse();
+        for &(a, b) in &spans {
+            for v in NUMBERS {
+                let t = format!("{}{v}{}", &text[..a], &text[b..]);
+                match std::panic::catch_unwind(|| check_text(&t)) {
+                    Ok(Ok(())) => {}
+                    Ok(Err(e)) => failures.push(format!("document {k}: '{}' -> '{v}' at byte {a}: {e}", &text[a..b])),
+                    Err(_) => {
+                        failures.push(format!("document {k}: '{}' -> '{v}' at byte {a}: a panic (above)", &text[a..b]))
+                    }
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
+}
+
+#[test]
+fn duplicated_names_are_clean_errors() {
+    let twice = EVERY_FORM.replace("name = \"ball\"", "name = \"table\"");
+    let e = Environment::from_toml_str(&twice, env_path()).unwrap_err();
+    check_error(&e, &env_path()).unwrap();
+    assert!(e.to_string().contains("'table'") && e.to_string().contains("twice"), "{e}");
+    let key_twice = EVERY_FORM.replacen("radius = 0.05", "radius = 0.05\nradius = 0.06", 1);
+    check_error(&Environment::from_toml_str(&key_twice, env_path()).unwrap_err(), &env_path()).unwrap();
+    // An object named like a link of the robot is refused by the checker, cleanly.
+    let link = EVERY_FORM.replace("name = \"ball\"", "name = \"arm\"");
+    let env = Environment::from_toml_str(&link, env_path()).unwrap();
+    let e = CollisionChecker::builder(robot()).environment(env).build().unwrap_err();
+    assert!(e.to_string().contains("arm"), "{e}");
+}
