@@ -13,6 +13,44 @@ pub fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join("data")
 }
 
+/// The robots folder of example-robot-data 6.0.0 (PyPI), for the benchmarks on robots ikseed did
+/// not write: `$IKSEED_EXAMPLE_ROBOT_DATA`, else `data/your-robot/erd` (the link
+/// `docs/your-robot.md` makes), else the venv `/tmp/erd` that `.ci/run` and the peers' setup use.
+pub fn example_robot_data() -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os("IKSEED_EXAMPLE_ROBOT_DATA").map(PathBuf::from).filter(|p| p.is_dir()) {
+        return Some(p);
+    }
+    let linked = data_dir().join("your-robot/erd");
+    if linked.is_dir() {
+        return Some(linked);
+    }
+    let lib = PathBuf::from("/tmp/erd/lib");
+    std::fs::read_dir(&lib)
+        .ok()?
+        .flatten()
+        .map(|e| e.path().join("site-packages/cmeel.prefix/share/example-robot-data/robots"))
+        .find(|p| p.is_dir())
+}
+
+/// `data/your-robot` with its `erd` link to [`example_robot_data`]: the folder itself when the
+/// link is there, else a copy in `dir` with the link made. `None` when the package is absent.
+pub fn your_robot_dir(dir: &std::path::Path) -> Option<PathBuf> {
+    let erd = example_robot_data()?;
+    let ours = data_dir().join("your-robot");
+    if ours.join("erd").is_dir() {
+        return Some(ours);
+    }
+    for robot in ["pr2", "talos", "tiago"] {
+        std::fs::create_dir_all(dir.join(robot)).ok()?;
+        for f in std::fs::read_dir(ours.join(robot)).ok()?.flatten() {
+            std::fs::copy(f.path(), dir.join(robot).join(f.file_name())).ok()?;
+        }
+    }
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(&erd, dir.join("erd")).ok()?;
+    Some(dir.to_path_buf())
+}
+
 /// The bundled Seednoid.
 pub fn seednoid() -> Model {
     Model::from_urdf_file(data_dir().join("robots/seednoid/seednoid.urdf"), &LoadOptions::default()).expect("Seednoid")

@@ -57,5 +57,44 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(seed, benches);
+/// The front grasp on three robots ikseed did not write (example-robot-data 6.0.0, unmodified
+/// URDFs, `data/your-robot`): warm (maps and collision matrix cached, as the Seednoid's runs
+/// above) and cold (a fresh cache every run: the map built and the collision matrix generated,
+/// the first run a new user makes). Skipped, saying so, without the package.
+fn your_robots(c: &mut Criterion) {
+    let tmp = std::env::temp_dir().join(format!("ikseed-bench-your-robot-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let Some(dir) = ikseed_benches::your_robot_dir(&tmp) else {
+        eprintln!("skipped: example-robot-data not installed (docs/your-robot.md)");
+        return;
+    };
+    let mut g = c.benchmark_group("seed");
+    g.sample_size(10).warm_up_time(Duration::from_millis(100)).measurement_time(Duration::from_secs(20));
+    for robot in ["pr2", "talos", "tiago"] {
+        let file = dir.join(robot).join("front-grasp.toml");
+        let load = || Scenario::load(&file).expect("scenario");
+        let warm = SeedGenerator::new(load(), &options(), &|_| {}).expect("generator");
+        let run = warm.run(&mut |_, _| {}).expect("run");
+        eprintln!("{robot}_front_grasp: best fitness {:.4e} in generation {}", run.best.fitness, run.best_generation);
+        g.bench_function(format!("{robot}_front_grasp_50x300_warm"), |b| {
+            b.iter(|| {
+                let generator = SeedGenerator::new(load(), &options(), &|_| {}).expect("generator");
+                generator.run(&mut |_, _| {}).expect("run")
+            })
+        });
+        let cold = tmp.join("cold-cache");
+        g.bench_function(format!("{robot}_front_grasp_50x300_cold"), |b| {
+            b.iter(|| {
+                let _ = std::fs::remove_dir_all(&cold);
+                let options = GeneratorOptions { cache_dir: Some(cold.clone()), ..GeneratorOptions::default() };
+                let generator = SeedGenerator::new(load(), &options, &|_| {}).expect("generator");
+                generator.run(&mut |_, _| {}).expect("run")
+            })
+        });
+    }
+    g.finish();
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+criterion_group!(seed, benches, your_robots);
 criterion_main!(seed);

@@ -307,6 +307,12 @@ fn late_failures_come_early_and_infeasible_runs_do_not_succeed() {
         piped(&["seed", "--scenario", s(&far), "--map-cache", s(&cache), "--out", s(&out), "--generations", "1"], 300);
     assert_eq!(code, Some(2), "{stdout}{stderr}");
     assert!(stderr.contains("no feasible seed") && out.join("seeds.json").is_file(), "{stderr}");
+    // The diagnosis says why, by rejected candidate, with the colliding pairs by name.
+    assert!(stdout.contains("candidates examined") && stdout.contains("colliding"), "{stdout}");
+    assert!(
+        stdout.lines().any(|l| l.contains(" - ") && l.contains("in ") && l.contains("colliding candidates")),
+        "{stdout}"
+    );
     // Generations are bounded, in the file and on the command line.
     let many = scenario_copy(dir.path(), "many.toml", |t| t.replace("generations = 300", "generations = 2000000"));
     let (code, _, stderr) = piped(&["seed", "--scenario", s(&many)], 60);

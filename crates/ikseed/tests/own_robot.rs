@@ -209,6 +209,19 @@ fn an_unmodified_urdf_gets_a_base_a_height_meshes_rest_poses_and_seeds() {
     let grasp = Chain::from_root(model, model.link_id("r_grasp").unwrap()).unwrap().fk(&q);
     let target = ikseed::kinematics::glam::DVec3::new(0.55, -0.2, 1.25);
     assert!((grasp.translation - target).length() < 0.02, "{:?}", grasp.translation);
+    // Every baseline of `ikseed eval` is made (the wrist's last joint is continuous: `random`
+    // draws it from [-pi, pi], `mid` puts it at 0) and evaluated, finite.
+    let mut seeds = vec![ikseed::eval::seed_set(&g, "best", &run.best)];
+    for kind in ["random", "mid", "zero"] {
+        seeds.push(ikseed::eval::baseline(&g, kind, 1).unwrap_or_else(|e| panic!("{kind}: {e}")));
+    }
+    let wrist = model.variable_id("r_wrist_r2").unwrap().index();
+    assert_eq!(seeds[2].states[0].as_ref().unwrap()[wrist], 0.0);
+    assert!(seeds[1].states[0].as_ref().unwrap()[wrist].abs() <= std::f64::consts::PI);
+    let mode = ikseed::eval::IkMode::Local { max_iterations: 100 };
+    let report = ikseed::eval::Evaluator::new(&g, mode, 1).unwrap().run(&seeds, 10, 1, mode).unwrap();
+    assert_eq!(report.seeds.len(), 4);
+    assert_eq!(report.seeds[0].trajectories.successes, 10, "{:?}", report.seeds[0]);
     // The URDF itself was not changed: loaded plainly, it has no base joints.
     let plain = Model::from_urdf_file(dir.path().join("toy.urdf"), &LoadOptions::default()).unwrap();
     assert!(plain.variable_id("base_x_joint").is_err());

@@ -1,0 +1,130 @@
+//! Cross-check on robots ikseed did not write (issue 24): PR2, TALOS and TIAGo++ from
+//! example-robot-data 6.0.0, unmodified, through the files of `data/your-robot` that
+//! `docs/your-robot.md` walks through: `robot inspect` drafts the arms the guide ships, `seed`
+//! finds feasible seeds for the front grasp and the two-handed scenario, and `eval` with its
+//! default baselines runs from them. The package is found as the benchmarks find it
+//! (`$IKSEED_EXAMPLE_ROBOT_DATA`, `data/your-robot/erd`, the venv `/tmp/erd`); without it the test
+//! says that it skips. The grid is coarsened to 6 degrees here (the maps build in the test
+//! profile); the guide's figures come from the files as they are.
+
+use std::path::{Path, PathBuf};
+mod common;
+
+use common::ikseed;
+
+fn data() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data")
+}
+
+fn example_robot_data() -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os("IKSEED_EXAMPLE_ROBOT_DATA").map(PathBuf::from).filter(|p| p.is_dir()) {
+        return Some(p);
+    }
+    let linked = data().join("your-robot/erd");
+    if linked.is_dir() {
+        return Some(linked);
+    }
+    std::fs::read_dir("/tmp/erd/lib")
+        .ok()?
+        .flatten()
+        .map(|e| e.path().join("site-packages/cmeel.prefix/share/example-robot-data/robots"))
+        .find(|p| p.is_dir())
+}
+
+/// A copy of `data/your-robot` in `dir`, its `erd` link made, the grids coarsened.
+fn your_robot(dir: &Path, erd: &Path) -> PathBuf {
+    let ours = data().join("your-robot");
+    for robot in ["pr2", "talos", "tiago"] {
+        std::fs::create_dir_all(dir.join(robot)).unwrap();
+        for f in std::fs::read_dir(ours.join(robot)).unwrap().flatten() {
+            let text = std::fs::read_to_string(f.path()).unwrap();
+            let text =
+                if text.contains("[robot]") { text.replace("[ga]", "[map]\nstep_deg = 6.0\n\n[ga]") } else { text };
+            std::fs::write(dir.join(robot).join(f.file_name()), text).unwrap();
+        }
+    }
+    std::os::unix::fs::symlink(erd, dir.join("erd")).unwrap();
+    dir.to_path_buf()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn pr2_talos_and_tiago_from_unmodified_urdfs() {
+    let Some(erd) = example_robot_data() else {
+        eprintln!("skipped: example-robot-data not installed (pip install example-robot-data==6.0.0)");
+        return;
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = your_robot(&tmp.path().join("your-robot"), &erd);
+    let cache = tmp.path().join("cache");
+    for (robot, urdf) in [
+        ("pr2", "pr2_description/urdf/pr2.urdf"),
+        ("talos", "talos_data/robots/talos_reduced.urdf"),
+        ("tiago", "tiago_description/robots/tiago_dual.urdf"),
+    ] {
+        // The shipped arms are what `robot inspect` drafts (the guide's files add rest poses).
+        let draft = tmp.path().join(format!("{robot}-draft.toml"));
+        let (ok, _, stderr) = ikseed(&["robot", "inspect", s(&erd.join(urdf)), "--write-arms", s(&draft)]);
+        assert!(ok, "{robot}: {stderr}");
+        let fields = |p: &Path| -> Vec<String> {
+            std::fs::read_to_string(p)
+                .unwrap()
+                .lines()
+                .filter(|l| {
+                    !l.starts_with('#') && !l.starts_with("robot =") && !l.starts_with("rest") && !l.trim().is_empty()
+                })
+                .map(str::to_string)
+                .collect()
+        };
+        assert_eq!(
+            fields(&draft),
+            fields(&dir.join(robot).join("arms.toml")),
+            "{robot}: the shipped arms are not the draft"
+        );
+        for scenario in ["front-grasp", "two-hands"] {
+            let sc = dir.join(robot).join(format!("{scenario}.toml"));
+            let out = tmp.path().join(format!("{robot}-{scenario}"));
+            let (ok, stdout, stderr) = ikseed(&[
+                "seed",
+                "--scenario",
+                s(&sc),
+                "--map-cache",
+                s(&cache),
+                "--out",
+                s(&out),
+                "--generations",
+                "10",
+                "--quiet",
+            ]);
+            assert!(ok, "{robot} {scenario}: {stdout}{stderr}");
+            let doc: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(out.join("seeds.json")).unwrap()).unwrap();
+            assert!(doc["best"]["fitness"].as_f64().unwrap() > 0.0, "{robot} {scenario}: {stdout}");
+            assert!(doc["best"]["steps"].as_array().unwrap().iter().all(|st| st["state"].is_object()));
+        }
+        // eval with its default baselines (random, mid, zero; the ones that cannot be made say
+        // why), from the seeds just made, a few trials.
+        let sc = dir.join(robot).join("front-grasp.toml");
+        let out = tmp.path().join(format!("{robot}-front-grasp"));
+        let (ok, stdout, stderr) = ikseed(&[
+            "eval",
+            "--scenario",
+            s(&sc),
+            "--seeds",
+            s(&out.join("seeds.json")),
+            "--map-cache",
+            s(&cache),
+            "--out",
+            s(&out.join("eval")),
+            "--trials",
+            "10",
+            "--quiet",
+        ]);
+        assert!(ok, "{robot} eval: {stdout}{stderr}");
+        assert!(stdout.contains("| random") && stdout.contains("| mid"), "{robot}: {stdout}");
+        assert!(!stderr.contains("panicked") && !stdout.contains("NaN"), "{robot}: {stderr}");
+    }
+}
