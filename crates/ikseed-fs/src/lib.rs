@@ -1,6 +1,8 @@
 #![doc = include_str!("../README.md")]
 
 pub mod input;
+#[cfg(feature = "proptest")]
+pub mod mutate;
 pub mod output;
 pub mod xml;
 
