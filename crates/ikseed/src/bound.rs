@@ -6,9 +6,11 @@
 //! at. At the sample's wrist centre the columns of the wrist joints (whose axes all pass through
 //! it) have no linear part, so `J~ J~^T` is the sum of the outer products of the other columns,
 //! which the sample fixes (its sampled joints, and the step's trunk), plus `d_j^2 / w^2 w_j w_j^T`
-//! on the angular block for each wrist joint `j`. An Euler-type wrist's axes are known without
-//! solving it: the first turns with the lower arm, the last with the hand, and the middle one
-//! is orthogonal to both. Only the wrist angles' limit distances `d_j` need the solve: the first
+//! on the angular block for each wrist joint `j`. An Euler-type (Z-X-Z) or Tait-Bryan (Z-X-Y)
+//! wrist's axes are known without solving it: the first turns with the lower arm, the last with
+//! the hand, and the middle one is orthogonal to both. (On an Euler wrist, also the middle
+//! angle's limit distance is known up to its sign; on a Tait-Bryan one it is bounded by
+//! `min(d_max, half the range)`.) Only the wrist angles' limit distances `d_j` need the solve: the first
 //! and last are at most `min(d_max, half the range)`, the middle angle is known up to its sign
 //! (its cosine is the first and last axes' dot product) so its distance is at most the larger of
 //! the two branches', and a larger positive semi-definite term never lowers the determinant. So
@@ -54,7 +56,9 @@ pub(crate) struct BoundPlan {
     /// The first wrist axis in the lower-arm frame, the last in the hand frame.
     first_axis: DVec3,
     last_axis: DVec3,
-    euler: bool,
+    /// Whether the middle wrist axis is orthogonal to the first and the last (an Euler or a
+    /// Tait-Bryan wrist): its direction is then known from theirs.
+    middle_axis_known: bool,
     /// For an Euler-type wrist whose middle joint is online.
     middle: Option<MiddleJoint>,
     d_max: f64,
@@ -196,6 +200,18 @@ impl BoundPlan {
             }
         }
         let trunk_limits = trunk.iter().map(|&v| (model.variable(v).lower, model.variable(v).upper)).collect();
+        // The middle axis is the first and last axes' normalised cross product (up to its sign)
+        // in every configuration when it is orthogonal to both: an Euler wrist (Z-X-Z) and a
+        // Tait-Bryan one (TALOS's Z-X-Y) alike. Rotations about the first axis keep its angle
+        // with the middle one, rotations about the middle axis keep its angle with the last.
+        let middle_axis_known = arm.wrist().is_euler() || {
+            let cols = VarSubset::new(model, &[free[0], free[1], free[2]]).ok()?;
+            let mut col = [[0.0; 6]; 3];
+            wrist_chain.jacobian(rest, &cols, JacobianFrame::Base, &mut col);
+            let [a0, a1, a2] = col.map(|c| DVec3::new(c[3], c[4], c[5]));
+            let unit = |a: DVec3| (a.length() - 1.0).abs() < 1e-9;
+            unit(a0) && unit(a1) && unit(a2) && a0.dot(a1).abs() < 1e-9 && a1.dot(a2).abs() < 1e-9
+        };
         let (first_axis, last_axis) = arm.wrist().outer_axes();
         // At zero wrist angles the middle angle's cosine is 1.
         let s3 = first_axis.dot(arm.wrist().zero_offset().matrix3 * last_axis).signum();
@@ -213,7 +229,7 @@ impl BoundPlan {
             held_other,
             first_axis,
             last_axis,
-            euler: arm.wrist().is_euler(),
+            middle_axis_known,
             middle,
             d_max,
             inv_w: 1.0 / w,
@@ -272,7 +288,7 @@ impl BoundPlan {
         // The middle axis (either sign), when the wrist's type and configuration tell it.
         let c = w1.cross(w3);
         let l2 = c.length_squared();
-        let w2 = (self.euler && l2 > 1e-12).then(|| c / l2.sqrt());
+        let w2 = (self.middle_axis_known && l2 > 1e-12).then(|| c / l2.sqrt());
         // Any unit axis `w` has `w w^T <= I`.
         let mut identity = self.held_other;
         for &(axis, e) in &self.held {
@@ -405,6 +421,71 @@ mod tests {
         let model = Model::from_urdf_file(data().join("seednoid.urdf"), &LoadOptions::default()).unwrap();
         let arms = ArmsFile::read(data().join("arms.toml")).unwrap();
         let arm = Arm::new(&model, arms.arm("right").unwrap()).unwrap();
+        let plan =
+            check_bound(&model, &arm, &["waist_y_joint", "waist_p_joint"], &["base_y_joint", "ankle_joint"], 100);
+        assert!(!plan.held.is_empty() && plan.held_other == 0.0, "the held wrist joint's axis is known");
+    }
+
+    /// A TALOS-like arm (written here): a waist, four arm joints and a Z-X-Y (Tait-Bryan) wrist,
+    /// whose middle axis is orthogonal to the others but whose first and last are not parallel.
+    /// The bound holds, and is exact away from the wrist limits, with the middle axis's
+    /// direction known.
+    #[test]
+    fn the_bound_holds_on_a_tait_bryan_wrist() {
+        let lim = r#"<limit lower="-1.1" upper="1.1" effort="1" velocity="1"/>"#;
+        let j = |name: &str, parent: &str, child: &str, xyz: &str, axis: &str| {
+            format!(
+                r#"<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/><origin xyz="{xyz}"/><axis xyz="{axis}"/>{lim}</joint>"#
+            )
+        };
+        let links = ["pelvis", "torso1", "torso", "s1", "s2", "upper", "fore", "w1", "w2", "hand", "grasp"];
+        let mut urdf = String::from("<robot name=\"tb\">");
+        for l in links {
+            urdf += &format!("<link name=\"{l}\"/>");
+        }
+        urdf += &j("t1", "pelvis", "torso1", "0 0 0.1", "0 0 1");
+        urdf += &j("t2", "torso1", "torso", "0 0 0", "0 1 0");
+        urdf += &j("a1", "torso", "s1", "0 -0.2 0.3", "0 1 0");
+        urdf += &j("a2", "s1", "s2", "0 -0.05 0", "1 0 0");
+        urdf += &j("a3", "s2", "upper", "0 0 0", "0 0 1");
+        urdf += &j("a4", "upper", "fore", "0.02 0 -0.27", "0 1 0");
+        urdf += &j("w5", "fore", "w1", "-0.02 0 -0.26", "0 0 1");
+        urdf += &j("w6", "w1", "w2", "0 0 0", "1 0 0");
+        urdf += &j("w7", "w2", "hand", "0 0 0", "0 1 0");
+        urdf += r#"<joint name="g" type="fixed"><parent link="hand"/><child link="grasp"/><origin xyz="0 0 -0.1"/></joint></robot>"#;
+        let model = Model::from_urdf_str(&urdf, &LoadOptions::default()).unwrap();
+        let arms = ArmsFile::parse(
+            r#"[[arm]]
+name = "right"
+base_link = "torso"
+lower_arm_link = "fore"
+wrist_center_link = "w1"
+hand_link = "hand"
+grasp_link = "grasp"
+arm_joints = ["a1", "a2", "a3", "a4"]
+wrist_joints = ["w5", "w6", "w7"]
+"#,
+        )
+        .unwrap();
+        let arm = Arm::new(&model, arms.arm("right").unwrap()).unwrap();
+        assert!(!arm.wrist().is_euler());
+        let plan = check_bound(&model, &arm, &["t1", "t2"], &[], 100);
+        assert!(plan.middle_axis_known, "the middle axis is orthogonal to the others");
+    }
+
+    /// The bound is at least the goodness of every candidate of the samples near random reachable
+    /// hand poses of `arm`, with `online_trunk` and the arm online (`random_trunk` drawn too),
+    /// and equal to it, to rounding, for more than `min_exact` candidates away from the wrist
+    /// limits. Returns the plan.
+    fn check_bound(
+        model: &Model,
+        arm: &Arm,
+        online_trunk: &[&str],
+        random_trunk: &[&str],
+        min_exact: usize,
+    ) -> BoundPlan {
+        let model = model.clone();
+        let arm = arm.clone();
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("right.ikmap");
         let options = BuildOptions { step_rad: 6f64.to_radians(), ..BuildOptions::default() };
@@ -412,13 +493,12 @@ mod tests {
         let provider = ArmInitialGuessProvider::new(arm.clone(), ReachabilityMap::open(&path).unwrap()).unwrap();
         let tip = arm.grasp_link().unwrap();
         let base_chain = Chain::new(&model, model.root(), arm.base_link()).unwrap();
-        let mut online = vec![model.variable_id("waist_y_joint").unwrap(), model.variable_id("waist_p_joint").unwrap()];
+        let mut online: Vec<VarId> = online_trunk.iter().map(|n| model.variable_id(n).unwrap()).collect();
         online.extend(arm.state_variables());
         online.sort();
         let rest: Vec<f64> = model.zero_configuration();
         let p = GoodnessParams::PAPER;
         let plan = BoundPlan::new(&model, &arm, &base_chain, tip, &online, &rest, p.d_max, p.w).expect("a bound plan");
-        assert!(!plan.held.is_empty() && plan.held_other == 0.0, "the held wrist joint's axis is known");
         let chain = Chain::from_root(&model, tip).unwrap();
         let evaluator = GoodnessEvaluator::new(
             &model,
@@ -435,7 +515,7 @@ mod tests {
         let (mut candidates, mut exact) = (0, 0);
         for _ in 0..40 {
             let mut q = rest.clone();
-            for name in ["waist_y_joint", "waist_p_joint", "base_y_joint", "ankle_joint"] {
+            for name in online_trunk.iter().chain(random_trunk) {
                 let v = model.variable(model.variable_id(name).unwrap());
                 let (lo, hi) = model.sampling_range(v);
                 q[model.variable_id(name).unwrap().index()] = rng.random_range(lo..=hi);
@@ -480,6 +560,7 @@ mod tests {
                 },
             );
         }
-        assert!(candidates > 1000 && exact > 100, "{candidates} candidates, {exact} away from the wrist limits");
+        assert!(candidates > 1000 && exact > min_exact, "{candidates} candidates, {exact} away from the wrist limits");
+        plan
     }
 }
