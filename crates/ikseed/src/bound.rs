@@ -432,8 +432,14 @@ mod tests {
     /// direction known.
     #[test]
     fn the_bound_holds_on_a_tait_bryan_wrist() {
-        let lim = r#"<limit lower="-1.1" upper="1.1" effort="1" velocity="1"/>"#;
         let j = |name: &str, parent: &str, child: &str, xyz: &str, axis: &str| {
+            // Asymmetric limits on the middle wrist joint, so that the bound is tested where a
+            // branch's limit distance depends on its sign.
+            let lim = if name == "w6" {
+                r#"<limit lower="-0.5" upper="1.3" effort="1" velocity="1"/>"#
+            } else {
+                r#"<limit lower="-1.1" upper="1.1" effort="1" velocity="1"/>"#
+            };
             format!(
                 r#"<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/><origin xyz="{xyz}"/><axis xyz="{axis}"/>{lim}</joint>"#
             )
