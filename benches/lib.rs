@@ -13,24 +13,7 @@ pub fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join("data")
 }
 
-/// The robots folder of example-robot-data 6.0.0 (PyPI), for the benchmarks on robots ikseed did
-/// not write: `$IKSEED_EXAMPLE_ROBOT_DATA`, else `data/your-robot/erd` (the link
-/// `docs/your-robot.md` makes), else the venv `/tmp/erd` that `.ci/run` and the peers' setup use.
-pub fn example_robot_data() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("IKSEED_EXAMPLE_ROBOT_DATA").map(PathBuf::from).filter(|p| p.is_dir()) {
-        return Some(p);
-    }
-    let linked = data_dir().join("your-robot/erd");
-    if linked.is_dir() {
-        return Some(linked);
-    }
-    let lib = PathBuf::from("/tmp/erd/lib");
-    std::fs::read_dir(&lib)
-        .ok()?
-        .flatten()
-        .map(|e| e.path().join("site-packages/cmeel.prefix/share/example-robot-data/robots"))
-        .find(|p| p.is_dir())
-}
+pub use ikseed_kinematics::testing::example_robot_data;
 
 /// `data/your-robot` with its `erd` link to [`example_robot_data`]: the folder itself when the
 /// link is there, else a copy in `dir` with the link made. `None` when the package is absent.

@@ -162,12 +162,14 @@ pub enum VirtualBaseArg {
 }
 
 /// The virtual base a `--virtual-base` value stands for.
+/// (The scenario's `[robot] virtual_base` names the same ones: one mapping for both.)
 pub fn virtual_base(vb: VirtualBaseArg) -> Option<VirtualBase> {
-    match vb {
-        VirtualBaseArg::None => None,
-        VirtualBaseArg::Planar => Some(VirtualBase::planar()),
-        VirtualBaseArg::XyzTheta => Some(VirtualBase::xyz_theta()),
-    }
+    let name = match vb {
+        VirtualBaseArg::None => "none",
+        VirtualBaseArg::Planar => "planar",
+        VirtualBaseArg::XyzTheta => "xyz-theta",
+    };
+    ikseed::scenario::virtual_base_named(name).expect("every --virtual-base value is a scenario's")
 }
 
 /// Loads a URDF with the given virtual-base option. What the ecosystem's loaders tolerate is an

@@ -107,8 +107,6 @@ const NUMBERS: &[&str] = &[
 // The mutation engine: `ikseed_fs::mutate`, shared by the fuzz tests of every layer.
 use ikseed_fs::mutate::*;
 
-// ---- End of the mutation engine ----
-
 /// The lines (kind 1) and cells (kind 2) of a CSV document.
 fn csv_units(doc: &[u8]) -> Vec<(usize, usize, u8)> {
     let mut units = Vec::new();

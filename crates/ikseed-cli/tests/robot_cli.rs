@@ -221,13 +221,7 @@ fn bad_bases_and_armless_robots_are_errors() {
     assert!(!ok && stderr.contains("missing.urdf"), "{stderr}");
 }
 
-/// The installed example-robot-data, when there is one.
-fn example_robot_data() -> Option<PathBuf> {
-    let dir = std::env::var_os("IKSEED_EXAMPLE_ROBOT_DATA").map(PathBuf::from).unwrap_or_else(|| {
-        PathBuf::from("/tmp/erd/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots")
-    });
-    dir.is_dir().then_some(dir)
-}
+use ikseed_kinematics::testing::example_robot_data;
 
 /// PR2, TALOS and TIAGo++ from example-robot-data: two arms each, with spherical wrists, whose
 /// drafts build maps. (Their files are read where they are installed, never copied.)

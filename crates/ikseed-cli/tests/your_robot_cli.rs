@@ -16,20 +16,7 @@ fn data() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data")
 }
 
-fn example_robot_data() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("IKSEED_EXAMPLE_ROBOT_DATA").map(PathBuf::from).filter(|p| p.is_dir()) {
-        return Some(p);
-    }
-    let linked = data().join("your-robot/erd");
-    if linked.is_dir() {
-        return Some(linked);
-    }
-    std::fs::read_dir("/tmp/erd/lib")
-        .ok()?
-        .flatten()
-        .map(|e| e.path().join("site-packages/cmeel.prefix/share/example-robot-data/robots"))
-        .find(|p| p.is_dir())
-}
+use ikseed_kinematics::testing::example_robot_data;
 
 /// A copy of `data/your-robot` in `dir`, its `erd` link made, the grids coarsened.
 fn your_robot(dir: &Path, erd: &Path) -> PathBuf {

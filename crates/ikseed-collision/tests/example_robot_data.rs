@@ -14,16 +14,7 @@ use ikseed_collision::{AllowedCollisionMatrix, CollisionChecker, CollisionError,
 use ikseed_kinematics::{LoadOptions, Model, ModelError};
 
 fn robots() -> Option<PathBuf> {
-    if let Some(dir) = std::env::var_os("IKSEED_EXAMPLE_ROBOT_DATA") {
-        return Some(PathBuf::from(dir)).filter(|d| d.is_dir());
-    }
-    let mut pythons: Vec<PathBuf> =
-        std::fs::read_dir("/tmp/erd/lib").ok()?.filter_map(|e| Some(e.ok()?.path())).collect();
-    pythons.sort();
-    pythons
-        .into_iter()
-        .map(|p| p.join("site-packages/cmeel.prefix/share/example-robot-data/robots"))
-        .find(|d| d.is_dir())
+    ikseed_kinematics::testing::example_robot_data()
 }
 
 fn strict() -> LoadOptions {

@@ -290,3 +290,26 @@ pub fn mutate(doc: &str, edits: &[Mutation], dict: &Dict) -> Vec<u8> {
     }
     bytes
 }
+
+/// The tables (kind 0: a header line and the lines up to the next header) and lines (kind 1)
+/// of a TOML document.
+pub fn toml_units(doc: &[u8]) -> Vec<(usize, usize, u8)> {
+    let mut lines = Vec::new();
+    let mut start = 0;
+    for (i, &b) in doc.iter().enumerate() {
+        if b == b'\n' {
+            lines.push((start, i + 1));
+            start = i + 1;
+        }
+    }
+    if start < doc.len() {
+        lines.push((start, doc.len()));
+    }
+    let header = |&(a, b): &(usize, usize)| doc[a..b].iter().find(|c| !c.is_ascii_whitespace()) == Some(&b'[');
+    let mut units: Vec<(usize, usize, u8)> = lines.iter().map(|&(a, b)| (a, b, 1)).collect();
+    let heads: Vec<usize> = lines.iter().filter(|l| header(l)).map(|l| l.0).collect();
+    for (k, &a) in heads.iter().enumerate() {
+        units.push((a, heads.get(k + 1).copied().unwrap_or(doc.len()), 0));
+    }
+    units
+}

@@ -37,6 +37,27 @@ pub fn robots_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/robots")
 }
 
+/// The robots folder of example-robot-data 6.0.0 (PyPI), for the cross-checks and benchmarks on
+/// robots ikseed did not write: `$IKSEED_EXAMPLE_ROBOT_DATA`, else `data/your-robot/erd` (the
+/// link `docs/your-robot.md` makes), else the venvs that `.ci/run`'s guide (`/tmp/erd`) and the
+/// peers' setup (`/tmp/peers/venv`) make. `None` when none is there (the callers say they skip).
+pub fn example_robot_data() -> Option<PathBuf> {
+    if let Some(dir) = std::env::var_os("IKSEED_EXAMPLE_ROBOT_DATA") {
+        return Some(PathBuf::from(dir)).filter(|d| d.is_dir());
+    }
+    let linked = robots_dir().join("../your-robot/erd");
+    if linked.is_dir() {
+        return Some(linked);
+    }
+    let mut libs: Vec<PathBuf> = ["/tmp/erd/lib", "/tmp/peers/venv/lib"]
+        .iter()
+        .filter_map(|l| std::fs::read_dir(l).ok())
+        .flat_map(|d| d.filter_map(|e| Some(e.ok()?.path())))
+        .collect();
+    libs.sort();
+    libs.into_iter().map(|p| p.join("site-packages/cmeel.prefix/share/example-robot-data/robots")).find(|d| d.is_dir())
+}
+
 /// The bundled Seednoid URDF's path.
 pub fn seednoid_path() -> PathBuf {
     robots_dir().join("seednoid/seednoid.urdf")

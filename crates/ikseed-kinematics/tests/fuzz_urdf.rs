@@ -206,8 +206,6 @@ const NUMBERS: &[&str] = &[
 // The mutation engine: `ikseed_fs::mutate`, shared by the fuzz tests of every layer.
 use ikseed_fs::mutate::*;
 
-// ---- End of the mutation engine ----
-
 /// The elements (kind 0) and attributes (kind 1) of an XML document (none when it does not
 /// parse).
 fn xml_units(doc: &[u8]) -> Vec<(usize, usize, u8)> {

@@ -180,31 +180,6 @@ const NUMBERS: &[&str] = &[
 // The mutation engine: `ikseed_fs::mutate`, shared by the fuzz tests of every layer.
 use ikseed_fs::mutate::*;
 
-// ---- End of the mutation engine ----
-
-/// The tables (kind 0: a header line and the lines up to the next header) and lines (kind 1)
-/// of a TOML document.
-fn toml_units(doc: &[u8]) -> Vec<(usize, usize, u8)> {
-    let mut lines = Vec::new();
-    let mut start = 0;
-    for (i, &b) in doc.iter().enumerate() {
-        if b == b'\n' {
-            lines.push((start, i + 1));
-            start = i + 1;
-        }
-    }
-    if start < doc.len() {
-        lines.push((start, doc.len()));
-    }
-    let header = |&(a, b): &(usize, usize)| doc[a..b].iter().find(|c| !c.is_ascii_whitespace()) == Some(&b'[');
-    let mut units: Vec<(usize, usize, u8)> = lines.iter().map(|&(a, b)| (a, b, 1)).collect();
-    let heads: Vec<usize> = lines.iter().filter(|l| header(l)).map(|l| l.0).collect();
-    for (k, &a) in heads.iter().enumerate() {
-        units.push((a, heads.get(k + 1).copied().unwrap_or(doc.len()), 0));
-    }
-    units
-}
-
 /// Every invariant the reader promises of a scenario it accepts.
 fn check_scenario(s: &Scenario, path: &Path) -> Result<(), TestCaseError> {
     prop_assert_eq!(&s.path, path);
