@@ -63,6 +63,21 @@ pub enum JointKind {
     Spherical,
 }
 
+impl JointKind {
+    /// The URDF `type` of the joint (`"revolute"`, `"fixed"`, ...).
+    pub fn urdf_name(self) -> &'static str {
+        match self {
+            JointKind::Fixed => "fixed",
+            JointKind::Revolute => "revolute",
+            JointKind::Continuous => "continuous",
+            JointKind::Prismatic => "prismatic",
+            JointKind::Planar => "planar",
+            JointKind::Floating => "floating",
+            JointKind::Spherical => "spherical",
+        }
+    }
+}
+
 /// Whether a variable rotates or translates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum VarKind {
@@ -835,18 +850,6 @@ fn single_dof(kind: JointKind) -> bool {
     matches!(kind, JointKind::Revolute | JointKind::Continuous | JointKind::Prismatic)
 }
 
-fn kind_name(kind: JointKind) -> &'static str {
-    match kind {
-        JointKind::Fixed => "fixed",
-        JointKind::Revolute => "revolute",
-        JointKind::Continuous => "continuous",
-        JointKind::Prismatic => "prismatic",
-        JointKind::Planar => "planar",
-        JointKind::Floating => "floating",
-        JointKind::Spherical => "spherical",
-    }
-}
-
 fn build(
     robot: &urdf_rs::Robot,
     options: &LoadOptions,
@@ -1119,7 +1122,7 @@ fn build(
             ),
             Some(&sid) if !single_dof(joints[sid.index()].kind) => (
                 ModelError::MimicSourceNotSingleDof { joint: name.clone(), source_joint: src.clone() },
-                format!("is a {} joint", kind_name(joints[sid.index()].kind)),
+                format!("is a {} joint", joints[sid.index()].kind.urdf_name()),
             ),
             Some(_) => continue,
         };

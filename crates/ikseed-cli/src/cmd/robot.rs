@@ -161,14 +161,8 @@ fn count(n: usize, what: &str) -> String {
 
 fn kind_name(j: &JointInfo) -> &'static str {
     match j.kind {
-        JointKind::Fixed => "fixed",
         JointKind::Revolute if j.continuous => "revolute, no limits",
-        JointKind::Revolute => "revolute",
-        JointKind::Continuous => "continuous",
-        JointKind::Prismatic => "prismatic",
-        JointKind::Planar => "planar",
-        JointKind::Floating => "floating",
-        JointKind::Spherical => "spherical",
+        kind => kind.urdf_name(),
     }
 }
 
