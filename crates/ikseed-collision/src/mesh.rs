@@ -220,10 +220,10 @@ impl MeshLoader {
                 let named = |a: &Path| {
                     a.file_name() == Some(OsStr::new(pkg)) || index().package_name(a).as_deref() == Some(pkg)
                 };
-                if let Some(anc) = dir.ancestors().find(|a| !a.as_os_str().is_empty() && named(a)) {
-                    if stop(anc.join(rel)) {
-                        return;
-                    }
+                if let Some(anc) = dir.ancestors().find(|a| !a.as_os_str().is_empty() && named(a))
+                    && stop(anc.join(rel))
+                {
+                    return;
                 }
                 // The same through the real path, when the URDF was reached through a symbolic
                 // link (a package linked into a workspace).
