@@ -52,6 +52,7 @@ fn positive(name: &'static str, value: f64) -> Result<(), GoodnessError> {
 /// every configuration). The measures are invariant to the order of the variables and to the
 /// frame the Jacobian is expressed in (a rotation of linear and angular rows alike).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum Measure {
     /// The paper's goodness value `f = sqrt(det(J~ J~^T))` with `J~ = W_x^-1 J W_q`,
     /// `W_q = diag(d_i)`, `d_i = min(q_max - q_i, q_i - q_min, d_max)` and
@@ -87,6 +88,26 @@ pub enum Measure {
         /// The penalty's gain (TRAC-IK: 1).
         k: f64,
     },
+}
+
+impl Measure {
+    /// The measure's name in scenarios (`[goodness] measure`): `paper`, `yoshikawa`,
+    /// `inverse-condition`, `manip1` or `manip2`.
+    ///
+    /// ```
+    /// use ikseed_goodness::Measure;
+    /// assert_eq!(Measure::default().name(), "paper");
+    /// assert_eq!(Measure::TracIkManip1 { k: 1.0 }.name(), "manip1");
+    /// ```
+    pub fn name(&self) -> &'static str {
+        match self {
+            Measure::Goodness(_) => "paper",
+            Measure::Yoshikawa => "yoshikawa",
+            Measure::InverseCondition => "inverse-condition",
+            Measure::TracIkManip1 { .. } => "manip1",
+            Measure::TracIkManip2 { .. } => "manip2",
+        }
+    }
 }
 
 impl Default for Measure {

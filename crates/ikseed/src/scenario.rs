@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use ikseed_collision::env::{exact, exact_opt};
+use ikseed_goodness::{GoodnessParams, Measure};
 use serde::Deserialize;
 
 /// Errors of reading a scenario file (the semantic checks against the robot are
@@ -134,6 +135,53 @@ pub struct StepSpec {
 pub const MAX_RADIUS: f64 = 0.5;
 
 /// Why `radius` cannot be a map radius (`Err`: the message).
+/// The names `[goodness] measure` accepts.
+pub const MEASURE_NAMES: [&str; 5] = ["paper", "yoshikawa", "inverse-condition", "manip1", "manip2"];
+
+/// The `[goodness]` table as a measure, and the paper measure's `d_max` and `w` (their defaults
+/// when another measure is chosen). A parameter the chosen measure does not have is an error,
+/// not ignored.
+fn measure(
+    raw: &RawGoodness,
+    positive: &dyn Fn(&str, f64) -> Result<f64, ScenarioError>,
+    invalid: &dyn Fn(String, String) -> ScenarioError,
+) -> Result<(Measure, f64, f64), ScenarioError> {
+    let name = raw.measure.as_str();
+    let unused = |field: &str, value: Option<f64>| match value {
+        Some(_) => {
+            Err(invalid(format!("goodness.{field}"), format!("the measure \"{name}\" has no parameter {field}")))
+        }
+        None => Ok(()),
+    };
+    let d_max = positive("goodness.d_max", raw.d_max.unwrap_or_else(default_d_max))?;
+    let w = positive("goodness.w", raw.w.unwrap_or_else(default_w))?;
+    let k = || positive("goodness.k", raw.k.unwrap_or(1.0));
+    let measure = match name {
+        "paper" => {
+            unused("k", raw.k)?;
+            Measure::Goodness(GoodnessParams { d_max, w })
+        }
+        "manip1" | "manip2" => {
+            unused("d_max", raw.d_max)?;
+            unused("w", raw.w)?;
+            if name == "manip1" { Measure::TracIkManip1 { k: k()? } } else { Measure::TracIkManip2 { k: k()? } }
+        }
+        "yoshikawa" | "inverse-condition" => {
+            unused("d_max", raw.d_max)?;
+            unused("w", raw.w)?;
+            unused("k", raw.k)?;
+            if name == "yoshikawa" { Measure::Yoshikawa } else { Measure::InverseCondition }
+        }
+        _ => {
+            return Err(invalid(
+                "goodness.measure".into(),
+                format!("unknown measure \"{name}\" (measures: {})", MEASURE_NAMES.join(", ")),
+            ));
+        }
+    };
+    Ok((measure, d_max, w))
+}
+
 fn check_radius(radius: f64) -> Result<(), String> {
     if !(radius.is_finite() && radius > 0.0) {
         Err(format!("{radius} must be positive"))
@@ -203,11 +251,17 @@ pub struct Scenario {
     /// Whether a candidate must reach its exact target by a short local IK over its arm's joints
     /// (the map radius also admits samples whose target lies just beyond the joint limits).
     pub verify_reach: bool,
+    /// The local IK's iteration budget for that check (`[map] verify_iterations`).
+    pub verify_iterations: u32,
     /// Where maps are cached (`None`: the default cache folder).
     pub map_cache: Option<PathBuf>,
-    /// Goodness clipping distance (rad or m).
+    /// The measure that scores candidates (`[goodness] measure`; the paper's by default).
+    pub measure: Measure,
+    /// The paper measure's clipping distance (rad or m; its default when another measure is
+    /// chosen).
     pub d_max: f64,
-    /// Goodness position/orientation ratio.
+    /// The paper measure's position/orientation ratio (its default when another measure is
+    /// chosen).
     pub w: f64,
     /// GA population.
     pub population: usize,
@@ -292,6 +346,8 @@ struct RawMap {
     radius: f64,
     #[serde(default = "default_true")]
     verify_reach: bool,
+    #[serde(default = "default_verify_iterations")]
+    verify_iterations: u32,
     cache: Option<PathBuf>,
     #[serde(default)]
     files: BTreeMap<String, PathBuf>,
@@ -306,6 +362,13 @@ fn default_cell() -> f64 {
 fn default_radius() -> f64 {
     0.01
 }
+/// The reach check's default budget: from a candidate within the map radius a reachable target
+/// converges in a handful of iterations.
+fn default_verify_iterations() -> u32 {
+    25
+}
+/// The most iterations the reach check may be given.
+pub const MAX_VERIFY_ITERATIONS: u32 = 10_000;
 
 impl Default for RawMap {
     fn default() -> Self {
@@ -314,6 +377,7 @@ impl Default for RawMap {
             cell: default_cell(),
             radius: default_radius(),
             verify_reach: true,
+            verify_iterations: default_verify_iterations(),
             cache: None,
             files: BTreeMap::new(),
         }
@@ -323,10 +387,15 @@ impl Default for RawMap {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawGoodness {
-    #[serde(default = "default_d_max")]
-    d_max: f64,
-    #[serde(default = "default_w")]
-    w: f64,
+    #[serde(default = "default_measure")]
+    measure: String,
+    d_max: Option<f64>,
+    w: Option<f64>,
+    k: Option<f64>,
+}
+
+fn default_measure() -> String {
+    "paper".into()
 }
 
 fn default_d_max() -> f64 {
@@ -338,7 +407,7 @@ fn default_w() -> f64 {
 
 impl Default for RawGoodness {
     fn default() -> Self {
-        RawGoodness { d_max: default_d_max(), w: default_w() }
+        RawGoodness { measure: default_measure(), d_max: None, w: None, k: None }
     }
 }
 
@@ -555,8 +624,13 @@ impl Scenario {
             ));
         }
         check_radius(raw.map.radius).map_err(|message| invalid("map.radius".into(), message))?;
-        positive("goodness.d_max", raw.goodness.d_max)?;
-        positive("goodness.w", raw.goodness.w)?;
+        if !(1..=MAX_VERIFY_ITERATIONS).contains(&raw.map.verify_iterations) {
+            return Err(invalid(
+                "map.verify_iterations".into(),
+                format!("{} is not an iteration budget from 1 to {MAX_VERIFY_ITERATIONS}", raw.map.verify_iterations),
+            ));
+        }
+        let (measure, d_max, w) = measure(&raw.goodness, &positive, &invalid)?;
 
         let mut fixed = BTreeMap::new();
         for (k, v) in &raw.trunk.fixed {
@@ -790,9 +864,11 @@ impl Scenario {
             map_cell: raw.map.cell,
             radius: raw.map.radius,
             verify_reach: raw.map.verify_reach,
+            verify_iterations: raw.map.verify_iterations,
             map_cache: raw.map.cache.map(|c| dir.join(c)),
-            d_max: raw.goodness.d_max,
-            w: raw.goodness.w,
+            measure,
+            d_max,
+            w,
             population: raw.ga.population,
             parents: raw.ga.parents,
             generations: raw.ga.generations,
@@ -863,6 +939,24 @@ rpy_deg = [0.0, 90.0, 0.0]
     }
 
     #[test]
+    fn the_goodness_table_chooses_the_measure() {
+        let with = |table: &str| parse(&MINIMAL.replace("[[step]]", &format!("[goodness]\n{table}\n[[step]]"))).unwrap();
+        assert_eq!(parse(MINIMAL).unwrap().measure, Measure::Goodness(GoodnessParams { d_max: 0.25, w: 1.0 }));
+        assert_eq!(with("d_max = 0.5\nw = 2.0").measure, Measure::Goodness(GoodnessParams { d_max: 0.5, w: 2.0 }));
+        assert_eq!(with("measure = \"yoshikawa\"").measure, Measure::Yoshikawa);
+        assert_eq!(with("measure = \"inverse-condition\"").measure, Measure::InverseCondition);
+        assert_eq!(with("measure = \"manip1\"").measure, Measure::TracIkManip1 { k: 1.0 });
+        assert_eq!(with("measure = \"manip2\"\nk = 3.0").measure, Measure::TracIkManip2 { k: 3.0 });
+        // Every name the scenario accepts is the measure's own name.
+        for name in MEASURE_NAMES {
+            assert_eq!(with(&format!("measure = \"{name}\"")).measure.name(), name);
+        }
+        assert_eq!(parse(MINIMAL).unwrap().verify_iterations, 25);
+        let s = parse(&MINIMAL.replace("[[step]]", "[map]\nverify_iterations = 40\n[[step]]")).unwrap();
+        assert_eq!(s.verify_iterations, 40);
+    }
+
+    #[test]
     fn a_radius_override_is_checked_as_the_file_is() {
         let mut s = parse(MINIMAL).unwrap();
         s.set_radius(0.007).unwrap();
@@ -909,6 +1003,13 @@ rpy_deg = [0.0, 90.0, 0.0]
             (before_step("[map]\nradius = 1000.0\n"), "map.radius"),
             (before_step("[ga]\npopulation = 1000000000000\n"), "ga.population"),
             (before_step("[ga]\nstall_generations = 0\n"), "ga.stall_generations"),
+            (before_step("[map]\nverify_iterations = 0\n"), "map.verify_iterations: 0 is not an iteration budget"),
+            (before_step("[goodness]\nmeasure = \"volume\"\n"), "goodness.measure: unknown measure \"volume\""),
+            (before_step("[goodness]\nmeasure = \"yoshikawa\"\nd_max = 0.3\n"), "goodness.d_max: the measure"),
+            (before_step("[goodness]\nmeasure = \"manip2\"\nw = 2.0\n"), "goodness.w: the measure"),
+            (before_step("[goodness]\nk = 2.0\n"), "goodness.k: the measure \"paper\" has no parameter k"),
+            (before_step("[goodness]\nmeasure = \"manip1\"\nk = -1.0\n"), "goodness.k"),
+            (before_step("[goodness]\nd_max = 0.0\n"), "goodness.d_max"),
             (before_step("[ga]\ngenerations = 5\nsnapshots = [3, 9]\n"), "ga.snapshots"),
             (
                 MINIMAL.replace("[[step]]\n", "[[step]]\nseed = false\n")

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use ikseed::collision::CollisionChecker;
 use ikseed::generator::SetupEvent;
-use ikseed::goodness::{GoodnessEvaluator, GoodnessParams, Measure};
+use ikseed::goodness::{GoodnessEvaluator, Measure};
 use ikseed::kinematics::{Chain, VarSubset};
 use ikseed::{GeneratorOptions, Scenario, SeedGenerator};
 use rand::{Rng, SeedableRng};
@@ -145,12 +145,9 @@ fn check_seed(g: &SeedGenerator, checker: Option<&CollisionChecker>, step: usize
         let tip = arm.grasp_link().unwrap();
         let chain = Chain::from_root(model, tip).unwrap();
         online.retain(|v| chain.variables().contains(v));
-        let eval = GoodnessEvaluator::new(
-            model,
-            Measure::Goodness(GoodnessParams { d_max: sc.d_max, w: sc.w }),
-            vec![(chain.clone(), VarSubset::new(model, &online).unwrap())],
-        )
-        .unwrap();
+        let eval =
+            GoodnessEvaluator::new(model, sc.measure, vec![(chain.clone(), VarSubset::new(model, &online).unwrap())])
+                .unwrap();
         let f = eval.evaluate(state, &mut eval.workspace()).unwrap();
         assert!(
             (f - goodness[t]).abs() <= 1e-12 * f.abs().max(1e-30),
@@ -217,6 +214,38 @@ fn short_runs_are_valid_and_deterministic() {
             .abs()
                 == 0.0
         );
+    }
+}
+
+/// Another measure (`[goodness] measure`) scores the candidates: the seeds' goodness is that
+/// measure's, recomputed from the model; it has no goodness bound, so its search is unpruned,
+/// and the GA's cutoff still changes nothing (the run is the exact-fitness run, on 1 or 2
+/// threads).
+#[test]
+fn another_measure_scores_the_seeds() {
+    for measure in [Measure::Yoshikawa, Measure::TracIkManip1 { k: 1.0 }] {
+        let mut scenario = Scenario::load(data().join("scenarios").join("front-grasp.toml")).unwrap();
+        scenario.measure = measure;
+        let opts = GeneratorOptions { generations: Some(15), ..options() };
+        let g = SeedGenerator::new(scenario, &opts, &|_| {}).unwrap();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| g.run(&mut |_, _| {}).unwrap())
+        };
+        let (a, b) = (run(1), run(2));
+        assert_eq!(a.ga, b.ga, "{measure:?}: the thread count changed the run");
+        let exact =
+            ikseed::ga::Ga::new(g.ga_config()).unwrap().run_with_scratch(|| g.scratch(), |s, x| g.fitness(x, s));
+        assert_eq!(a.ga, exact, "{measure:?}: the cutoff changed the run");
+        assert!(a.best.fitness > 0.0, "{measure:?}: no feasible seed in 15 generations");
+        for step in &a.best.steps {
+            check_seed(&g, g.checker(), step.step, step.state.as_ref().unwrap(), &step.goodness);
+        }
+        // The paper's measure gives other values for the same state: the measure is used.
+        let paper = load("front-grasp.toml");
+        let mut s = paper.scratch();
+        let f = paper.seeds(&a.best.genes, &mut s).fitness;
+        assert!(f > 0.0 && (f - a.best.fitness).abs() > 1e-3 * f, "{measure:?}: {f} vs {}", a.best.fitness);
     }
 }
 

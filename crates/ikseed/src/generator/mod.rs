@@ -1,0 +1,557 @@
+//! The IK seed generator: a genetic algorithm over the trunk and mobile-base variables that
+//! maximises the minimum goodness over all targets of a scenario, avoiding collisions.
+//!
+//! For one gene: decode it into the trunk variables of every seeded step; bring each hand target
+//! into its arm-base frame; ask the arm-initial-guess provider for candidates; score each by
+//! goodness over the step's online variables; drop colliding ones; take the best per target, and
+//! the minimum over all targets as the fitness.
+//!
+//! The modules, one job each:
+//! - this one: the public API ([`SeedGenerator`], its options, events, outputs and errors), the
+//!   fitness and the GA run;
+//! - `setup`: compiling a scenario against its robot ([`SeedGenerator::new`]);
+//! - `plan`: the compiled arms, steps and targets, and the decoding of a gene;
+//! - `listing`: a gene's map queries, shared or taken from the cache;
+//! - `search`: one target's search (streamed, replayed, best first) and a step's score;
+//! - `joint`: the joint choice of a two-handed step whose best candidates collide;
+//! - `list_cache`: the cache of complete candidate lists;
+//! - `verifier`: whether a candidate counts (collisions, reach), with its [`VerifierConfig`];
+//! - `diagnose`: feasibility over sampled genes;
+//! - `cache_files`: the map and collision-matrix cache files and the collision checker.
+
+mod cache_files;
+mod diagnose;
+mod joint;
+mod list_cache;
+mod listing;
+mod plan;
+mod search;
+mod setup;
+mod verifier;
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use ikseed_collision::CollisionChecker;
+use ikseed_ga::{Ga, GaConfig, GaResult};
+use ikseed_kinematics::{Lifter, Model, VarId};
+use ikseed_reach::MapError;
+
+pub use cache_files::scenario_mesh_loader;
+pub use diagnose::DIAGNOSIS_CANDIDATES;
+use list_cache::ListCache;
+use listing::ListingScratch;
+use plan::{ArmSlot, StepPlan, infeasible};
+use search::SearchScratch;
+pub use verifier::VerifierConfig;
+use verifier::{CandidateVerifier, VerifierScratch};
+
+use crate::scenario::Scenario;
+
+/// Errors of setting up or running the seed generator; each names the scenario field, joint,
+/// link or file at fault.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SeedError {
+    /// The scenario file.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// The robot model.
+    #[error(transparent)]
+    Model(#[from] ikseed_kinematics::ModelError),
+    /// The arm descriptions.
+    #[error(transparent)]
+    Arm(#[from] ikseed_reach::ArmError),
+    /// A reachability map (opening or reading).
+    #[error(transparent)]
+    Map(#[from] ikseed_reach::MapError),
+    /// A reachability-map build.
+    #[error(transparent)]
+    Build(#[from] ikseed_reach::BuildError),
+    /// The collision layer.
+    #[error(transparent)]
+    Collision(#[from] ikseed_collision::CollisionError),
+    /// The goodness layer.
+    #[error(transparent)]
+    Goodness(#[from] ikseed_goodness::GoodnessError),
+    /// The GA configuration.
+    #[error(transparent)]
+    Ga(#[from] ikseed_ga::GaError),
+    /// The scenario does not fit the robot: an unknown joint, an arm that does not exist, a
+    /// range outside the joint limits, a target no gene can reach.
+    #[error("{}: {field}: {message}", path.display())]
+    Invalid {
+        /// The scenario file.
+        path: PathBuf,
+        /// The field.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A file or folder of the map cache.
+    #[error("{}: {error}", path.display())]
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// The error.
+        error: std::io::Error,
+    },
+}
+
+/// Options that are not part of the scenario.
+#[derive(Clone, Debug, Default)]
+pub struct GeneratorOptions {
+    /// Where reachability maps and collision matrices are cached. `None`: the scenario's
+    /// `map.cache`, else `$IKSEED_CACHE_DIR`, else `$XDG_CACHE_HOME/ikseed`, else
+    /// `~/.cache/ikseed`.
+    pub cache_dir: Option<PathBuf>,
+    /// Overrides the scenario's GA seed.
+    pub rng_seed: Option<u64>,
+    /// Overrides the scenario's number of generations.
+    pub generations: Option<usize>,
+    /// Overrides the scenario's snapshot generations.
+    pub snapshots: Option<Vec<usize>>,
+    /// The memory of the candidate-list cache, in MiB (`None`: 32 MiB; `Some(0)` turns it off).
+    /// The cache only saves work: results are the same to the bit with any size.
+    pub candidate_cache_mib: Option<usize>,
+}
+
+/// What the generator reports while it sets up (map builds can take a while).
+#[derive(Clone, Debug)]
+pub enum SetupEvent {
+    /// A cached file is used.
+    Cached {
+        /// What it is.
+        what: String,
+        /// The file.
+        path: PathBuf,
+    },
+    /// A map build started.
+    BuildingMap {
+        /// The arm.
+        arm: String,
+        /// The number of samples.
+        samples: u64,
+        /// The file being written.
+        path: PathBuf,
+    },
+    /// A map build's progress: `done` of `total` in the current stage.
+    MapProgress {
+        /// The stage's name.
+        stage: String,
+        /// Samples done.
+        done: u64,
+        /// Samples in the stage.
+        total: u64,
+    },
+    /// A cached file is damaged or unreadable and is made again (the new one replaces it
+    /// atomically).
+    Rebuilding {
+        /// What it is.
+        what: String,
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The collision matrix is being generated from random states.
+    GeneratingAcm {
+        /// The number of random states.
+        samples: usize,
+    },
+    /// Something the ecosystem's loaders tolerate was loaded with a warning (a `<mimic>` on a
+    /// fixed joint, an SRDF for another robot name); `[robot] strict = true` makes it an error.
+    Warning {
+        /// The file.
+        path: PathBuf,
+        /// What was tolerated.
+        message: String,
+    },
+}
+
+/// One gene: a variable, its range, and the seeded step it belongs to (`None`: every step).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GeneSlot {
+    /// The variable.
+    pub var: VarId,
+    /// Its name.
+    pub name: String,
+    /// The range.
+    pub range: (f64, f64),
+    /// The index (into the scenario's steps) of the step it belongs to, or `None` when shared.
+    pub step: Option<usize>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepOutcome {
+    /// The index of the step in the scenario.
+    pub step: usize,
+    /// Its name.
+    pub name: String,
+    /// The full robot state (every variable of the model), `None` when a target had no
+    /// collision-free candidate.
+    pub state: Option<Vec<f64>>,
+    /// The goodness of each target (0 without a candidate).
+    pub goodness: Vec<f64>,
+    /// The number of candidates the provider gave each target.
+    pub candidates: Vec<usize>,
+}
+
+/// The seeds of one gene: the state per seeded step and the fitness.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Seeds {
+    /// The genes.
+    pub genes: Vec<f64>,
+    /// The fitness: the minimum goodness over all targets when every target has a
+    /// collision-free candidate; otherwise minus the share of targets that have none (in
+    /// [-1, 0)), so that the GA climbs toward feasible genes.
+    pub fitness: f64,
+    /// One outcome per seeded step, in scenario order.
+    pub steps: Vec<StepOutcome>,
+}
+
+/// How often random genes reach one target ([`SeedGenerator::diagnose`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TargetDiagnosis {
+    /// The step's name.
+    pub step: String,
+    /// The arm.
+    pub arm: String,
+    /// The number of random genes tried.
+    pub samples: usize,
+    /// Genes that give the target at least one candidate.
+    pub reached: usize,
+    /// Genes that give it a collision-free candidate (other arms of the step at rest) from which
+    /// the exact target is reachable (when the scenario checks that).
+    pub collision_free: usize,
+    /// Candidates examined (up to [`DIAGNOSIS_CANDIDATES`] per gene, until a valid one).
+    pub candidates: usize,
+    /// Of those, the ones rejected because they collide.
+    pub colliding: usize,
+    /// Of those, the collision-free ones rejected by the reach check (the exact target is not
+    /// reachable from them within the joint limits).
+    pub unreachable: usize,
+    /// The link (or environment object) pairs the colliding candidates collide in, most frequent
+    /// first (at most 5): (first, second, candidates).
+    pub colliding_pairs: Vec<(String, String, usize)>,
+}
+
+/// The best state of a generation, kept for the evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    /// The generation.
+    pub generation: usize,
+    /// Its seeds.
+    pub seeds: Seeds,
+}
+
+/// The output of a GA run.
+#[derive(Clone, Debug)]
+pub struct SeedRun {
+    /// The best seeds found.
+    pub best: Seeds,
+    /// The generation that found them.
+    pub best_generation: usize,
+    /// The best fitness of every generation (generation 0 first).
+    pub history: Vec<f64>,
+    /// The snapshots at the scenario's requested generations.
+    pub snapshots: Vec<Snapshot>,
+    /// Fitness evaluations made.
+    pub evaluations: usize,
+    /// The GA's own result.
+    pub ga: GaResult,
+}
+
+/// Per-thread scratch space of a fitness evaluation.
+#[derive(Debug)]
+pub struct Scratch {
+    q: Vec<f64>,
+    /// The order in which steps are scored: `(key, step)`, lowest key first.
+    order: Vec<(f64, usize)>,
+    /// The chosen candidates of a step's targets, row after row.
+    chosen: Vec<f64>,
+    listing: ListingScratch,
+    search: SearchScratch,
+    verify: VerifierScratch,
+}
+
+/// The weight of the goodness estimate against the candidate count in the order of the steps
+/// (see [`SeedGenerator::fitness_above`]).
+const ORDER_GAMMA: f64 = 8.0;
+
+/// The compiled scenario: robot, providers, collision checker, gene layout.
+#[derive(Debug)]
+pub struct SeedGenerator {
+    scenario: Scenario,
+    model: Arc<Model>,
+    arms: Vec<ArmSlot>,
+    verifier: CandidateVerifier,
+    rest: Vec<f64>,
+    genes: Vec<GeneSlot>,
+    lifter: Option<(Lifter, f64)>,
+    steps: Vec<StepPlan>,
+    generations: usize,
+    rng_seed: u64,
+    lists: Mutex<ListCache>,
+    /// The first map error a query met (a block damaged behind a valid checksum): the target
+    /// counted as unreached, and [`run`](Self::run) reports it.
+    map_error: Mutex<Option<MapError>>,
+}
+
+/// The default cache folder for maps and collision matrices.
+pub fn default_cache_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("IKSEED_CACHE_DIR") {
+        return PathBuf::from(d);
+    }
+    if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
+        return PathBuf::from(d).join("ikseed");
+    }
+    if let Some(h) = std::env::var_os("HOME") {
+        return PathBuf::from(h).join(".cache").join("ikseed");
+    }
+    PathBuf::from(".ikseed-cache")
+}
+
+impl SeedGenerator {
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The robot model.
+    pub fn model(&self) -> &Arc<Model> {
+        &self.model
+    }
+
+    /// The genes.
+    pub fn genes(&self) -> &[GeneSlot] {
+        &self.genes
+    }
+
+    /// The collision checker, if the scenario checks collisions.
+    pub fn checker(&self) -> Option<&CollisionChecker> {
+        self.verifier.checker()
+    }
+
+    /// The settings of the candidate verifier (from the scenario's `[map]` table).
+    pub fn verifier_config(&self) -> VerifierConfig {
+        self.verifier.config()
+    }
+
+    /// The rest state: every variable that is neither a gene nor chosen by the provider.
+    pub fn rest_state(&self) -> &[f64] {
+        &self.rest
+    }
+
+    /// The GA configuration of this scenario (the paper's PyGAD setting with the scenario's
+    /// population, parents, generations and seed).
+    pub fn ga_config(&self) -> GaConfig {
+        let mut c = GaConfig::pygad_paper(self.genes.iter().map(|g| g.range).collect());
+        c.population = self.scenario.population;
+        c.parents = self.scenario.parents;
+        c.generations = self.generations;
+        c.seed = self.rng_seed;
+        c.stall_generations = self.scenario.stall_generations;
+        c
+    }
+
+    /// Fresh per-thread scratch space.
+    pub fn scratch(&self) -> Scratch {
+        let targets = self.num_targets();
+        Scratch {
+            q: self.rest.clone(),
+            order: Vec::with_capacity(self.steps.len()),
+            chosen: Vec::new(),
+            listing: ListingScratch::new(targets),
+            search: SearchScratch::new(targets, self.steps[0].targets[0].goodness.workspace()),
+            verify: self.verifier.scratch(&self.rest),
+        }
+    }
+
+    /// The fitness of a gene: the minimum over all targets of the best collision-free goodness.
+    ///
+    /// Every target's candidates are listed first; the steps are then scored, the one likely
+    /// to be the minimum first (from the goodness of each target's first batch of candidates,
+    /// weighed against the list lengths), and a target stops searching at the first
+    /// collision-free candidate that reaches the minimum found so far (it cannot lower the
+    /// minimum). The result is the same as an exhaustive search ([`seeds`](Self::seeds)), to the
+    /// bit, except in one corner: the exhaustive search tries at most 48 candidates per target,
+    /// best first, while the early stop checks every candidate above the minimum found so far,
+    /// in map order, then at most 48 below it; when candidates above the minimum fail their
+    /// checks the two may try different candidates (so the step order, a function of the gene,
+    /// can change a value there).
+    pub fn fitness(&self, genes: &[f64], s: &mut Scratch) -> f64 {
+        self.fitness_above(genes, s, f64::NEG_INFINITY)
+    }
+
+    /// [`fitness`](Self::fitness) for a caller that only needs it exactly when it is at least
+    /// `cutoff` (the GA's [`Ga::run_with_cutoff`]): below, it returns some value below `cutoff`.
+    ///
+    /// A positive cutoff lets the search skip every candidate whose goodness is below it (no
+    /// collision or reach check: a target whose chosen candidate is below the cutoff makes the
+    /// fitness so) and stop at the first target or step found below it. Where the online
+    /// variables allow (the trunk before the arm base, the arm's joints, wrist axes through the
+    /// wrist centre), a map sample whose goodness bound is below the cutoff is skipped before its
+    /// wrist is solved (see the `bound` module): its candidates would be skipped anyway. The
+    /// candidates at or above the cutoff come in the same order as in the exhaustive search, so
+    /// whenever the fitness is at least `cutoff` the same candidates are chosen and the value is
+    /// the same, to the bit. A cutoff of 0 or below changes nothing.
+    pub fn fitness_above(&self, genes: &[f64], s: &mut Scratch, cutoff: f64) -> f64 {
+        let cutoff = if cutoff > 0.0 { cutoff } else { f64::NEG_INFINITY };
+        let unreached = self.list_candidates(genes, s, true, cutoff > 0.0);
+        if unreached > 0 && cutoff > 0.0 {
+            // At least `unreached` targets fail: the fitness is at most this, below the cutoff.
+            return infeasible(unreached, self.num_targets());
+        }
+        let mut order = std::mem::take(&mut s.order);
+        order.clear();
+        let mut first = 0;
+        for (k, plan) in self.steps.iter().enumerate() {
+            let hits = &s.listing.hits[first..first + plan.targets.len()];
+            if hits.iter().all(|&n| n > 0) {
+                order.push((hits.iter().sum::<usize>() as f64, k));
+            }
+            first += plan.targets.len();
+        }
+        if order.len() > 1 {
+            // The first step is searched in full, the others only until a candidate reaches the
+            // minimum so far: the cheapest order puts first the step likely to be the minimum,
+            // unless its list is much longer. Each step's goodness is estimated from the first
+            // batch of each target's candidates (kept for the search, so not computed twice);
+            // the key `ln(count) + gamma ln(estimate)` trades the two, as the odds that another
+            // step is lower against the ratio of the list lengths. The order changes no value
+            // except in the corner described at `fitness`.
+            for o in order.iter_mut() {
+                let estimate = self.first_batch_estimate(o.1, genes, s);
+                o.0 = o.0.ln() + ORDER_GAMMA * estimate.max(f64::MIN_POSITIVE).ln();
+            }
+        }
+        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut fitness = f64::INFINITY;
+        let mut failed = unreached;
+        for &(_, k) in &order {
+            // Once a target has failed only feasibility counts: no goodness floor.
+            let floor = if failed > 0 { 0.0 } else { fitness };
+            let f = self.score_step(k, genes, s, floor, cutoff, None);
+            if f <= 0.0 {
+                failed += 1;
+            }
+            fitness = fitness.min(f);
+            if fitness < cutoff {
+                break;
+            }
+        }
+        s.order = order;
+        if failed > 0 { infeasible(failed, self.num_targets()) } else { fitness }
+    }
+
+    /// The number of targets of all seeded steps.
+    pub fn num_targets(&self) -> usize {
+        self.steps.iter().map(|p| p.targets.len()).sum()
+    }
+
+    /// The first error a map query met since the last call, if any. Maps are opened with every
+    /// block's checksum verified, so this only happens for a block damaged behind a valid
+    /// checksum (a faulty writer): its queries count as finding no sample, so
+    /// [`fitness`](Self::fitness) and [`seeds`](Self::seeds) go on, and [`run`](Self::run)
+    /// returns the error instead of a result.
+    pub fn take_map_error(&self) -> Option<MapError> {
+        self.map_error.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take()
+    }
+
+    /// The seeds of a gene: the chosen state, goodness and candidate count of every seeded step
+    /// (an exhaustive search of every target).
+    pub fn seeds(&self, genes: &[f64], s: &mut Scratch) -> Seeds {
+        // Every target queried (the outcome reports the provider's candidate counts).
+        let unreached = self.list_candidates(genes, s, false, false);
+        let mut steps = Vec::new();
+        let mut fitness = f64::INFINITY;
+        let mut failed = 0;
+        let mut first = 0;
+        for (k, plan) in self.steps.iter().enumerate() {
+            let mut out = StepOutcome {
+                step: plan.index,
+                name: plan.name.clone(),
+                state: None,
+                goodness: vec![0.0; plan.targets.len()],
+                candidates: vec![0; plan.targets.len()],
+            };
+            let reached = s.listing.hits[first..first + plan.targets.len()].iter().all(|&n| n > 0);
+            let f = if reached {
+                self.score_step(k, genes, s, f64::INFINITY, f64::NEG_INFINITY, Some(&mut out))
+            } else {
+                0.0
+            };
+            if reached && f <= 0.0 {
+                failed += 1;
+            }
+            fitness = fitness.min(f);
+            steps.push(out);
+            first += plan.targets.len();
+        }
+        let failed = failed + unreached;
+        let fitness = if failed > 0 { infeasible(failed, self.num_targets()) } else { fitness };
+        Seeds { genes: genes.to_vec(), fitness, steps }
+    }
+
+    /// Runs the GA. `progress` is called after every generation with the generation and the best
+    /// fitness so far.
+    pub fn run(&self, progress: &mut dyn FnMut(usize, f64)) -> Result<SeedRun, SeedError> {
+        let ga = Ga::new(self.ga_config())?;
+        let wanted: Vec<usize> = self.scenario.snapshots.clone();
+        let mut snapshot_genes: Vec<(usize, Vec<f64>)> = Vec::new();
+        let result = ga.run_with_cutoff(
+            || self.scratch(),
+            |s: &mut Scratch, genes: &[f64], cutoff| self.fitness_above(genes, s, cutoff),
+            |report| {
+                if wanted.contains(&report.generation) {
+                    snapshot_genes.push((report.generation, report.best_genes.to_vec()));
+                }
+                progress(report.generation, report.best_fitness);
+                if self.map_error.lock().unwrap_or_else(std::sync::PoisonError::into_inner).is_some() {
+                    return std::ops::ControlFlow::Break(());
+                }
+                std::ops::ControlFlow::Continue(())
+            },
+        );
+        let mut s = self.scratch();
+        let best = self.seeds(&result.best_genes, &mut s);
+        let snapshots = snapshot_genes
+            .into_iter()
+            .map(|(generation, genes)| Snapshot { generation, seeds: self.seeds(&genes, &mut s) })
+            .collect();
+        if let Some(e) = self.take_map_error() {
+            return Err(e.into());
+        }
+        Ok(SeedRun {
+            best,
+            best_generation: result.best_generation,
+            history: result.history.clone(),
+            snapshots,
+            evaluations: result.evaluations,
+            ga: result,
+        })
+    }
+
+    /// The trunk state of scenario step `step` (which must be seeded) for `genes`: the rest
+    /// state with the genes and the lifter coupling applied. `None` when the lifter coupling
+    /// has no solution.
+    pub fn trunk_state(&self, genes: &[f64], step: usize) -> Option<Vec<f64>> {
+        let mut q = self.rest.clone();
+        self.decode(genes, step, &mut q).then_some(q)
+    }
+
+    /// The arm variables the provider chooses, over all arms of the scenario.
+    pub fn arm_variables(&self) -> Vec<VarId> {
+        let mut v: Vec<VarId> =
+            self.arms.iter().flat_map(|a| a.provider.arm().state_variables().iter().copied()).collect();
+        v.sort();
+        v.dedup();
+        v
+    }
+
+    /// The names of all variables, in configuration order.
+    pub fn variable_names(&self) -> Vec<String> {
+        self.model.variable_names().map(str::to_string).collect()
+    }
+}
