@@ -940,7 +940,8 @@ rpy_deg = [0.0, 90.0, 0.0]
 
     #[test]
     fn the_goodness_table_chooses_the_measure() {
-        let with = |table: &str| parse(&MINIMAL.replace("[[step]]", &format!("[goodness]\n{table}\n[[step]]"))).unwrap();
+        let with =
+            |table: &str| parse(&MINIMAL.replace("[[step]]", &format!("[goodness]\n{table}\n[[step]]"))).unwrap();
         assert_eq!(parse(MINIMAL).unwrap().measure, Measure::Goodness(GoodnessParams { d_max: 0.25, w: 1.0 }));
         assert_eq!(with("d_max = 0.5\nw = 2.0").measure, Measure::Goodness(GoodnessParams { d_max: 0.5, w: 2.0 }));
         assert_eq!(with("measure = \"yoshikawa\"").measure, Measure::Yoshikawa);
