@@ -88,15 +88,16 @@ fn child(spec: &str) {
     );
 }
 
-/// Builds a map in a child process (so that its peak memory is its own) and prints its figures.
-fn build_in_child(step: f64, path: &Path) {
+/// Builds a map in a child process (so that its peak memory is its own) and prints its figures
+/// on a line that starts `reach/build/LABEL (child process):`.
+fn build_in_child(label: &str, step: f64, path: &Path) {
     let exe = std::env::current_exe().expect("the bench binary");
     let out = std::process::Command::new(exe)
         .env(CHILD, format!("{step} {}", path.display()))
         .output()
         .expect("the child build runs");
     assert!(out.status.success(), "child build failed: {}", String::from_utf8_lossy(&out.stderr));
-    print!("reach/build (child process) {}", String::from_utf8_lossy(&out.stdout));
+    print!("reach/build/{label} (child process): {}", String::from_utf8_lossy(&out.stdout));
 }
 
 /// Random reachable hand poses of the right arm in `body_link`: FK of random in-limit
@@ -155,7 +156,7 @@ fn bench_map(c: &mut Criterion, label: &str, path: &Path, model: &Model, arm: &A
 
     let poses = hand_poses(model, 2000);
     let provider = ArmInitialGuessProvider::new(arm.clone(), map).expect("the provider");
-    let centre_in_hand = arm.wrist().center_in_hand();
+    let centre_in_hand = arm.completion().center_in_hand();
     let centres: Vec<_> = poses.iter().map(|p| p.transform_point3(centre_in_hand)).collect();
     let (mut qws, mut hits) = (QueryWorkspace::new(), Vec::new());
     let mut i = 0;
@@ -205,13 +206,13 @@ fn main() {
         g.bench_function("right arm 2 deg", |b| b.iter(|| builder.build(&two, &|_| {}).expect("build")));
         g.finish();
     }
-    build_in_child(2.0, &two);
+    build_in_child("2deg", 2.0, &two);
     bench_map(&mut c, "2deg", &two, &model, &arm);
 
     if std::env::var("IKSEED_BENCH_LONG").is_ok_and(|v| v == "1") {
         let step = step_for(&arm, 1_000_000_000);
         let big = dir.join("right-1e9.map");
-        build_in_child(step, &big);
+        build_in_child("1e9", step, &big);
         bench_map(&mut c, "1e9", &big, &model, &arm);
         if std::env::var("IKSEED_BENCH_KEEP").is_err() {
             let _ = std::fs::remove_file(&big);

@@ -4,29 +4,32 @@
 //! `seed` layer); each crate declares its layer number in `[package.metadata.ikseed] layer = N`.
 //! Each layer's benchmarks are the `ikseed-benches` bench target of the same name.
 
-use std::collections::BTreeMap;
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
 use anyhow::{Context, Result, bail};
-use serde_json::Value;
+use xtask::bench::{bench, bench_docs};
+use xtask::workspace::{Workspace, cargo, layer_check, status};
 
 const HELP: &str = "\
 cargo xtask: tests, benchmarks and checks of the ikseed workspace
 
 USAGE:
-    cargo xtask test  [--layer NAME]            all tests (unit, property, doc, CLI), or one layer's
-    cargo xtask bench [--layer NAME] [--peers]  criterion benchmarks per layer; writes
-                                                target/xtask/bench-summary.{md,json}
-                                                (--peers: also run the peer libraries' benchmarks
-                                                from ../shared/bench/peers in the same run)
-    cargo xtask ci                              rustfmt check, clippy -D warnings, layer check, all tests
+    cargo xtask test  [--layer NAME]            all tests (unit, property, doc, CLI, the tidy checks),
+                                                or one layer's
+    cargo xtask bench [--layer NAME] [--peers]  criterion benchmarks per layer; merges the figures into
+                                                target/xtask/bench-summary.json (this run alone:
+                                                bench-summary.md) and renders the tables of
+                                                docs/benchmarks.md from it (--peers: also run the peer
+                                                libraries' benchmarks from ../shared/bench/peers in the
+                                                same run)
+    cargo xtask bench-docs                      render the tables of docs/benchmarks.md from the
+                                                summary as it is, without running a benchmark
+    cargo xtask ci                              rustfmt check, layer check, clippy -D warnings, all
+                                                tests, the map reader's fuzz target's build
     cargo xtask layers                          the layer check alone: no crate may depend on a
                                                 crate of its own or a higher layer
     cargo xtask list                            the layers, their crates and bench targets
 
-Extra arguments after `--` go to cargo test / cargo bench (e.g. a benchmark filter).
+Extra arguments after `--` go to cargo test / cargo bench (e.g. a benchmark filter:
+`cargo xtask bench --layer kinematics -- --exact kinematics/panda/fk_tip`).
 ";
 
 fn main() {
@@ -72,6 +75,7 @@ fn run() -> Result<()> {
     match cmd.as_str() {
         "test" => test(&ws, layer.as_deref(), &passthrough),
         "bench" => bench(&ws, layer.as_deref(), peers, &passthrough),
+        "bench-docs" => bench_docs(&ws),
         "ci" => ci(&ws),
         "layers" => layer_check(&ws),
         "list" => {
@@ -94,98 +98,13 @@ fn run() -> Result<()> {
     }
 }
 
-#[derive(Debug)]
-struct Layer {
-    name: String,
-    package: String,
-    level: i64,
-    /// Workspace packages this one depends on (normal and build dependencies).
-    deps: Vec<String>,
-}
-
-#[derive(Debug)]
-struct Workspace {
-    root: PathBuf,
-    layers: Vec<Layer>,
-    bench_targets: Vec<String>,
-}
-
-fn cargo() -> Command {
-    Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
-}
-
-impl Workspace {
-    fn load() -> Result<Workspace> {
-        let out = cargo()
-            .args(["metadata", "--format-version", "1", "--no-deps"])
-            .output()
-            .context("running cargo metadata")?;
-        if !out.status.success() {
-            bail!("cargo metadata failed:\n{}", String::from_utf8_lossy(&out.stderr));
-        }
-        let meta: Value = serde_json::from_slice(&out.stdout)?;
-        let root = PathBuf::from(meta["workspace_root"].as_str().context("workspace_root")?);
-        let packages = meta["packages"].as_array().context("packages")?;
-        let names: Vec<String> = packages.iter().filter_map(|p| p["name"].as_str().map(String::from)).collect();
-        let mut layers = Vec::new();
-        let mut bench_targets = Vec::new();
-        for p in packages {
-            let name = p["name"].as_str().unwrap_or_default().to_string();
-            if name == "ikseed-benches" {
-                for t in p["targets"].as_array().into_iter().flatten() {
-                    if t["kind"].as_array().is_some_and(|k| k.iter().any(|k| k == "bench")) {
-                        bench_targets.push(t["name"].as_str().unwrap_or_default().to_string());
-                    }
-                }
-            }
-            let Some(level) = p["metadata"]["ikseed"]["layer"].as_i64() else {
-                bail!("package '{name}' has no [package.metadata.ikseed] layer = N");
-            };
-            if name == "xtask" || name == "ikseed-benches" {
-                continue;
-            }
-            let deps = p["dependencies"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter(|d| d["kind"].is_null() || d["kind"] == "build")
-                .filter_map(|d| d["name"].as_str())
-                .filter(|d| names.iter().any(|n| n == d))
-                .map(String::from)
-                .collect();
-            let short = match name.strip_prefix("ikseed-") {
-                Some(s) => s.to_string(),
-                None if name == "ikseed" => "seed".to_string(),
-                None => name.clone(),
-            };
-            layers.push(Layer { name: short, package: name, level, deps });
-        }
-        layers.sort_by(|a, b| (a.level, &a.name).cmp(&(b.level, &b.name)));
-        Ok(Workspace { root, layers, bench_targets })
-    }
-
-    fn layer(&self, name: &str) -> Result<&Layer> {
-        self.layers.iter().find(|l| l.name == name || l.package == name).with_context(|| {
-            let known: Vec<&str> = self.layers.iter().map(|l| l.name.as_str()).collect();
-            format!("unknown layer '{name}' (layers: {})", known.join(", "))
-        })
-    }
-}
-
-fn status(cmd: &mut Command) -> Result<()> {
-    eprintln!("xtask: running {cmd:?}");
-    let st = cmd.status().with_context(|| format!("running {cmd:?}"))?;
-    if !st.success() {
-        bail!("{cmd:?} failed ({st})");
-    }
-    Ok(())
-}
-
 /// The proptest seed of `cargo xtask test` when the environment sets none: the same inputs on
 /// every run, so that a red run reproduces and CI does not fail on a rare draw. Set
 /// `PROPTEST_RNG_SEED` to explore other inputs.
 const PROPTEST_SEED: &str = "20261213";
 
+/// `cargo test` of one layer's crate, or of every workspace package (the crates, `xtask` with
+/// its tidy checks, and the doctest of `ikseed-benches`' library; bench targets are not built).
 fn test(ws: &Workspace, layer: Option<&str>, extra: &[String]) -> Result<()> {
     let mut cmd = cargo();
     cmd.current_dir(&ws.root).arg("test");
@@ -198,186 +117,25 @@ fn test(ws: &Workspace, layer: Option<&str>, extra: &[String]) -> Result<()> {
             cmd.args(["-p", &l.package]);
         }
         None => {
-            cmd.arg("--workspace").args(["--exclude", "ikseed-benches"]);
+            cmd.arg("--workspace");
         }
     }
     cmd.args(extra);
     status(&mut cmd)
 }
 
-/// The layer check: every workspace dependency must be of a strictly lower layer.
-fn layer_check(ws: &Workspace) -> Result<()> {
-    let mut bad = Vec::new();
-    for l in &ws.layers {
-        for d in &l.deps {
-            let Some(dep) = ws.layers.iter().find(|x| &x.package == d) else { continue };
-            if dep.level >= l.level {
-                bad.push(format!(
-                    "{} (layer {}) depends on {} (layer {}): a crate may only depend on lower layers",
-                    l.package, l.level, dep.package, dep.level
-                ));
-            }
-        }
-    }
-    if bad.is_empty() {
-        println!("layer check: ok ({} crates)", ws.layers.len());
-        Ok(())
-    } else {
-        bail!("layer check failed:\n  {}", bad.join("\n  "))
-    }
-}
-
+/// The one definition of CI (`.ci/run` runs it): formatting, the layer check, clippy with
+/// warnings denied, every test (the tidy checks among them), and the map reader's fuzz target's
+/// build (`crates/ikseed-reach/fuzz`: its own workspace, built with plain cargo on stable,
+/// `--locked`; running it needs cargo-fuzz and nightly).
 fn ci(ws: &Workspace) -> Result<()> {
     status(cargo().current_dir(&ws.root).args(["fmt", "--all", "--", "--check"]))?;
     layer_check(ws)?;
     status(cargo().current_dir(&ws.root).args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]))?;
-    test(ws, None, &[])
-}
-
-fn bench(ws: &Workspace, layer: Option<&str>, peers: bool, extra: &[String]) -> Result<()> {
-    let targets: Vec<String> = match layer {
-        Some(l) => {
-            let name = ws.layer(l)?.name.clone();
-            if !ws.bench_targets.contains(&name) {
-                bail!("layer '{name}' has no bench target in benches/Cargo.toml");
-            }
-            vec![name]
-        }
-        None => ws.layers.iter().map(|l| l.name.clone()).filter(|n| ws.bench_targets.contains(n)).collect(),
-    };
-    let started = std::time::SystemTime::now();
-    for t in &targets {
-        let mut cmd = cargo();
-        cmd.current_dir(&ws.root).args(["bench", "-p", "ikseed-benches", "--bench", t, "--"]).args(extra);
-        status(&mut cmd)?;
-    }
-    let peer_runs = if peers { run_peers(ws)? } else { Vec::new() };
-    write_summary(ws, &targets, started, &peer_runs)
-}
-
-/// Criterion's medians for the benchmarks of these targets measured since `since`.
-fn collect_estimates(root: &Path, targets: &[String], since: std::time::SystemTime) -> Result<BTreeMap<String, f64>> {
-    let mut out = BTreeMap::new();
-    let dir = root.join("target/criterion");
-    let mut stack = vec![dir];
-    while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else { continue };
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.file_name().is_some_and(|n| n == "estimates.json")
-                && p.parent().is_some_and(|x| x.ends_with("new"))
-            {
-                let modified = e.metadata().and_then(|m| m.modified()).ok();
-                if modified.is_some_and(|m| m < since) {
-                    continue;
-                }
-                let bench_json = p.with_file_name("benchmark.json");
-                let Ok(b) = std::fs::read(&bench_json) else { continue };
-                let b: Value = serde_json::from_slice(&b)?;
-                let id = b["full_id"].as_str().unwrap_or_default().to_string();
-                if !targets.iter().any(|t| id.starts_with(&format!("{t}/"))) {
-                    continue;
-                }
-                let est: Value = serde_json::from_slice(&std::fs::read(&p)?)?;
-                if let Some(median) = est["median"]["point_estimate"].as_f64() {
-                    out.insert(id, median);
-                }
-            }
-        }
-    }
-    Ok(out)
-}
-
-fn fmt_ns(ns: f64) -> String {
-    if ns < 1e3 {
-        format!("{ns:.1} ns")
-    } else if ns < 1e6 {
-        format!("{:.2} us", ns / 1e3)
-    } else if ns < 1e9 {
-        format!("{:.2} ms", ns / 1e6)
-    } else {
-        format!("{:.2} s", ns / 1e9)
-    }
-}
-
-struct PeerRun {
-    name: String,
-    command: String,
-    output: String,
-}
-
-/// Runs the peer benchmarks of `../shared/bench/peers` (reference material beside the repository)
-/// sequentially, in this run, on this machine. Needs their venv (`bash setup.sh` there).
-fn run_peers(ws: &Workspace) -> Result<Vec<PeerRun>> {
-    let dir = ws.root.join("../shared/bench/peers");
-    if !dir.exists() {
-        eprintln!("xtask: --peers: {} is absent; no peer figures in this run", dir.display());
-        return Ok(Vec::new());
-    }
-    let root = std::env::var("PEERS_ROOT").unwrap_or_else(|_| "/tmp/peers".into());
-    let py = format!("{root}/venv/bin/python");
-    if !Path::new(&py).exists() {
-        bail!("--peers: {py} not found; run `bash {}/setup.sh` once (it installs the peers from PyPI)", dir.display());
-    }
-    let out_dir = format!("{root}/out");
-    let runs: Vec<(&str, Vec<String>)> = vec![
-        ("targets", vec![py.clone(), "make_targets.py".into(), "1000".into(), "42".into()]),
-        ("pinocchio_cpp", vec!["bash".into(), "build_pin_cpp.sh".into(), "1000000".into()]),
-        ("rtb", vec![py.clone(), "bench_rtb.py".into()]),
-        ("tracik_speed", vec![py.clone(), "bench_tracik.py".into(), "Speed".into()]),
-        ("pygad", vec![py.clone(), "bench_pygad.py".into(), "3".into()]),
-    ];
-    let mut results = Vec::new();
-    for (name, argv) in runs {
-        eprintln!("xtask: peer {name}: {}", argv.join(" "));
-        let out = Command::new(&argv[0])
-            .args(&argv[1..])
-            .current_dir(&dir)
-            .env("PEERS_OUT", &out_dir)
-            .env("PYTHONDONTWRITEBYTECODE", "1")
-            .output()
-            .with_context(|| format!("running peer {name}"))?;
-        let mut text = String::from_utf8_lossy(&out.stdout).into_owned();
-        if !out.status.success() {
-            text.push_str(&format!("\n(failed: {})\n{}", out.status, String::from_utf8_lossy(&out.stderr)));
-        }
-        print!("{text}");
-        results.push(PeerRun { name: name.into(), command: argv.join(" "), output: text });
-    }
-    Ok(results)
-}
-
-fn write_summary(ws: &Workspace, targets: &[String], since: std::time::SystemTime, peers: &[PeerRun]) -> Result<()> {
-    let est = collect_estimates(&ws.root, targets, since)?;
-    let dir = ws.root.join("target/xtask");
-    std::fs::create_dir_all(&dir)?;
-    let mut md = String::new();
-    writeln!(md, "# ikseed benchmark summary\n")?;
-    writeln!(
-        md,
-        "Medians from criterion, this run (`cargo xtask bench{}`).\n",
-        match targets {
-            [one] => format!(" --layer {one}"),
-            _ => String::new(),
-        }
-    )?;
-    writeln!(md, "| benchmark | median |\n|---|---|")?;
-    for (id, ns) in &est {
-        writeln!(md, "| `{id}` | {} |", fmt_ns(*ns))?;
-    }
-    for p in peers {
-        writeln!(md, "\n## Peer: {} (`{}`)\n\n```\n{}\n```", p.name, p.command, p.output.trim_end())?;
-    }
-    let json = serde_json::json!({
-        "targets": targets,
-        "medians_ns": est,
-        "peers": peers.iter().map(|p| serde_json::json!({"name": p.name, "command": p.command, "output": p.output})).collect::<Vec<_>>(),
-    });
-    std::fs::write(dir.join("bench-summary.md"), &md)?;
-    std::fs::write(dir.join("bench-summary.json"), serde_json::to_string_pretty(&json)?)?;
-    println!("{md}");
-    println!("xtask: wrote {} and bench-summary.json", dir.join("bench-summary.md").display());
+    test(ws, None, &[])?;
+    let fuzz = ws.root.join("crates/ikseed-reach/fuzz");
+    let target_dir = ws.root.join("target/fuzz");
+    status(cargo().current_dir(&fuzz).args(["build", "--locked", "--target-dir"]).arg(&target_dir))?;
+    println!("xtask: ci passed");
     Ok(())
 }
