@@ -1,5 +1,4 @@
-//! Shared helpers of the ikseed benchmarks: the bundled robots, seeded random configurations and
-//! the criterion settings every layer uses.
+#![doc = include_str!("README.md")]
 
 use std::path::PathBuf;
 use std::time::Duration;

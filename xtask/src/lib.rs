@@ -4,4 +4,5 @@ pub mod bench;
 pub mod peers;
 pub mod summary;
 pub mod tables;
+pub mod tidy;
 pub mod workspace;
