@@ -1,8 +1,10 @@
 //! Optional cross-check against the upstream Seednoid description in `../shared` (reference
 //! material that is not part of the project): FK of the upstream flat URDF and of the project's
 //! own model agree within 1e-9 m and 1e-9 rad on every link they share, for random joint values.
-//! When the folder is absent the test says so and checks nothing else.
+//! When the folder is absent the test says that it skips, naming the missing file, and checks
+//! nothing else.
 
+use std::io::Write as _;
 use std::path::PathBuf;
 
 use ikseed_kinematics::testing::seednoid;
@@ -18,7 +20,13 @@ fn upstream_path() -> PathBuf {
 fn fk_agrees_with_the_upstream_urdf() {
     let path = upstream_path();
     if !path.exists() {
-        eprintln!("SKIPPED: upstream Seednoid URDF not found at {} (optional cross-check)", path.display());
+        // Straight to standard error: the test harness captures `eprintln!` of a passing test,
+        // which would make the skip silent.
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipped: fk_agrees_with_the_upstream_urdf: the upstream Seednoid URDF is not at {} (optional cross-check)",
+            path.display()
+        );
         return;
     }
     let upstream = Model::from_urdf_file(&path, &LoadOptions::default()).expect("upstream URDF loads");
