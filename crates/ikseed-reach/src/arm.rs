@@ -13,6 +13,7 @@ use ikseed_kinematics::glam::{DAffine3, DVec3};
 use ikseed_kinematics::{Chain, JointId, JointKind, LinkId, Model, SphericalWrist, VarId, VarKind};
 use serde::{Deserialize, Serialize};
 
+use crate::completion::{Completion, CompletionKind};
 use crate::error::ArmError;
 
 /// The largest number of joints of a full arm state (sampled plus wrist joints).
@@ -61,6 +62,10 @@ pub struct ArmDescription {
     /// Wrist joints held at a fixed value (rad); the remaining three form the spherical wrist.
     #[serde(default)]
     pub held_wrist_joints: BTreeMap<String, f64>,
+    /// How a map sample is completed to a full arm state (`"spherical-wrist"`, the default and
+    /// today's only kind; left out of [`ArmDescription::to_toml`] when it is the default).
+    #[serde(default, skip_serializing_if = "CompletionKind::is_default")]
+    pub completion: CompletionKind,
     /// The arm's rest pose: the value of each named joint (rad or m) when the arm has no target
     /// (an idle arm), for the joints nothing else sets. Not part of the map: maps do not depend
     /// on it ([`ArmDescription::to_toml`] leaves it out).
@@ -324,7 +329,7 @@ pub struct Arm {
     joints: Vec<ArmJoint>,
     /// The lower-arm link in the last sampled joint's child frame.
     tail: DAffine3,
-    wrist: SphericalWrist,
+    completion: Completion,
     /// The eight (or however many) arm joints of a full arm state: sampled joints, then wrist
     /// joints, as model variables.
     state_vars: Vec<VarId>,
@@ -582,7 +587,7 @@ impl Arm {
             grasp_link,
             joints,
             tail,
-            wrist,
+            completion: Completion::SphericalWrist(wrist),
             state_vars,
             wrist_slots,
             wrist_limits,
@@ -632,9 +637,9 @@ impl Arm {
         self.tail
     }
 
-    /// The spherical-wrist solver.
-    pub fn wrist(&self) -> &SphericalWrist {
-        &self.wrist
+    /// The arm completion: what solves the joints the map does not sample.
+    pub fn completion(&self) -> &Completion {
+        &self.completion
     }
 
     /// The model variables of a full arm state: the sampled joints, then every wrist joint

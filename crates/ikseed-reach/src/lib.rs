@@ -4,6 +4,7 @@
 pub mod arm;
 mod block;
 pub mod build;
+pub mod completion;
 pub mod error;
 pub mod format;
 pub mod grid;
@@ -17,6 +18,7 @@ pub use arm::{
     WristSlot,
 };
 pub use build::{BuildOptions, BuildProgress, BuildReport, BuildStage, MapBuilder};
+pub use completion::{Completion, CompletionKind};
 pub use error::{ArmError, BuildError, MapError, Section};
 pub use grid::{CentreKinematics, JointGrid, JointSpec, MAX_ARM_JOINTS, MAX_SAMPLES};
 pub use inspect::{ArmProposal, ArmReport, InspectError, RobotReport, WristSearch, inspect};

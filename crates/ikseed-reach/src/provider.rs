@@ -3,12 +3,11 @@
 
 use std::ops::ControlFlow;
 
-#[cfg(doc)]
-use ikseed_kinematics::SphericalWrist;
 use ikseed_kinematics::glam::{DAffine3, DVec3};
-use ikseed_kinematics::{PreparedHand, WristLimits};
+use ikseed_kinematics::{PreparedHand, SphericalWrist, WristLimits};
 
 use crate::arm::{Arm, MAX_STATE, WristSlot};
+use crate::completion::Completion;
 use crate::error::MapError;
 use crate::grid::MAX_ARM_JOINTS;
 use crate::map::{Candidate, QueryWorkspace, ReachabilityMap};
@@ -165,7 +164,7 @@ impl ArmInitialGuessProvider {
             }
         }
         if !close(&aff(&h.tail), &aff(&arm.tail()))
-            || !close(&h.centre.to_array(), &arm.wrist().center_in_lower_arm().to_array())
+            || !close(&h.centre.to_array(), &arm.completion().center_in_lower_arm().to_array())
         {
             return Err(wrong("the lower-arm link or the wrist centre differ from the map's".into()));
         }
@@ -183,6 +182,14 @@ impl ArmInitialGuessProvider {
         let hint = 0f64.clamp(lo, hi);
         let limits = WristLimits::new(*arm.wrist_limits());
         Ok(ArmInitialGuessProvider { arm, map, hint, limits })
+    }
+
+    /// The arm's spherical wrist: the provider's completion of a sample (see [`Completion`]).
+    #[inline]
+    fn wrist(&self) -> &SphericalWrist {
+        match self.arm.completion() {
+            Completion::SphericalWrist(w) => w,
+        }
     }
 
     /// The arm.
@@ -207,9 +214,9 @@ impl ArmInitialGuessProvider {
     /// [`for_each_candidate`](Self::for_each_candidate)). Allocates nothing once `ws` has grown.
     /// Errors only for a damaged map block.
     pub fn query(&self, hand: &DAffine3, radius: f64, ws: &mut ProviderWorkspace) -> Result<usize, MapError> {
-        let centre = hand.transform_point3(self.arm.wrist().center_in_hand());
+        let centre = hand.transform_point3(self.arm.completion().center_in_hand());
         self.map.query(centre, radius, &mut ws.query, &mut ws.hits)?;
-        ws.hand = Some(self.arm.wrist().prepare_hand(&hand.matrix3));
+        ws.hand = Some(self.wrist().prepare_hand(&hand.matrix3));
         Ok(ws.hits.len())
     }
 
@@ -246,7 +253,7 @@ impl ArmInitialGuessProvider {
     ) -> ControlFlow<()> {
         let n = self.arm.joints().len();
         let width = self.state_len();
-        let sols = self.arm.wrist().solve_within(&lower.matrix3, hand, self.hint, &self.limits);
+        let sols = self.wrist().solve_within(&lower.matrix3, hand, self.hint, &self.limits);
         for t in sols.as_slice() {
             for (v, slot) in state[n..width].iter_mut().zip(self.arm.wrist_slots()) {
                 *v = match *slot {
@@ -282,7 +289,7 @@ impl ArmInitialGuessProvider {
         for hit in &ws.hits {
             let lower = kinematics.values_frames_and_lower_arm_pose(hit.linear, &mut state[..n], &mut frames);
             // The wrist's cheap first check before `keep`, which may cost more.
-            if !self.arm.wrist().may_solve_within(&lower.matrix3, hand, &self.limits) {
+            if !self.wrist().may_solve_within(&lower.matrix3, hand, &self.limits) {
                 continue;
             }
             let view = SampleView {
@@ -317,7 +324,7 @@ impl ArmInitialGuessProvider {
         let n = self.arm.joints().len();
         let mut state = [0.0; MAX_STATE];
         let lower = kinematics.values_and_lower_arm_pose(linear, &mut state[..n]);
-        let prepared = self.arm.wrist().prepare_hand(&hand.matrix3);
+        let prepared = self.wrist().prepare_hand(&hand.matrix3);
         let mut seen = 0;
         let _ = self.solve_sample(&lower, &prepared, &mut state, &mut seen, &mut f);
         seen

@@ -4,7 +4,7 @@ mod common;
 
 use std::collections::BTreeMap;
 
-use ikseed_reach::{Arm, ArmDescription, ArmsFile, BuildOptions, JointGrid, MapBuilder};
+use ikseed_reach::{Arm, ArmDescription, ArmsFile, BuildOptions, Completion, CompletionKind, JointGrid, MapBuilder};
 
 fn right() -> ArmDescription {
     ArmsFile::read(common::arms_path()).unwrap().arm("right").unwrap().clone()
@@ -33,11 +33,21 @@ fn the_bundled_arms_resolve() {
         assert_eq!(names[5], format!("{}_wrist_p_joint", &name[..1]));
         assert!(arm.hand_to_grasp().is_some());
         // The hand is 0.04 m below the wrist centre.
-        assert!((arm.wrist().center_in_hand() - ikseed_kinematics::glam::DVec3::new(0.0, 0.0, 0.04)).length() < 1e-12);
+        assert!(
+            (arm.completion().center_in_hand() - ikseed_kinematics::glam::DVec3::new(0.0, 0.0, 0.04)).length() < 1e-12
+        );
     }
     // The description survives its TOML form (the map header embeds it).
     let d = right();
     assert_eq!(ArmDescription::from_toml(&d.to_toml()).unwrap(), d);
+    // The default completion is the spherical wrist, written out or not: maps built before the
+    // key existed keep their header's arm description.
+    assert_eq!(d.completion, CompletionKind::SphericalWrist);
+    assert!(!d.to_toml().contains("completion"));
+    let explicit = d.to_toml().replacen("name = \"right\"", "name = \"right\"\ncompletion = \"spherical-wrist\"", 1);
+    assert!(explicit.contains("completion"));
+    assert_eq!(ArmDescription::from_toml(&explicit).unwrap(), d);
+    assert!(matches!(common::arm("right").completion(), Completion::SphericalWrist(_)));
 }
 
 #[test]
@@ -83,6 +93,8 @@ fn malformed_files_name_the_file_and_the_key() {
         (text.replacen("hand_link = \"r_hand_link\"", "hand_link = 3", 1), "hand_link"),
         ("robot = \"x.urdf\"\n".to_string(), "no arm"),
         ("[[arm]\n".to_string(), "line 1"),
+        // A completion this version does not have is refused, naming the kinds it has.
+        (text.replacen("name = \"right\"", "name = \"right\"\ncompletion = \"pose-map\"", 1), "spherical-wrist"),
     ] {
         let p = write(&broken);
         let e = ArmsFile::read(&p).unwrap_err().to_string();

@@ -51,7 +51,7 @@ proptest! {
     fn the_frames_are_the_running_products_for_every_split(u in 0.0f64..1.0, step in prop::sample::select(vec![2.0, 7.0, 20.0])) {
         let base = kinematics(step);
         let n = base.num_joints();
-        let centre = common::arm("right").wrist().center_in_lower_arm();
+        let centre = common::arm("right").completion().center_in_lower_arm();
         let bits = |a: &DAffine3| a.to_cols_array().map(f64::to_bits);
         for h in 1..n as u32 {
             let Some(kin) = ikseed_reach::CentreKinematics::new(base.joints(), h, base.tail_pose(), centre) else { continue };

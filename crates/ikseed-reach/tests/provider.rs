@@ -54,7 +54,7 @@ fn check_round_trip(p: &ArmInitialGuessProvider, q: &[f64], radius: f64) -> Resu
     prop_assert_eq!(states.width(), 8);
     let hand_chain = Chain::from_names(model, "body_link", "r_hand_link").unwrap();
     let centre_chain = Chain::from_names(model, "body_link", "r_wrist_center").unwrap();
-    let want_centre = hand.transform_point3(p.arm().wrist().center_in_hand());
+    let want_centre = hand.transform_point3(p.arm().completion().center_in_hand());
     for s in states.iter() {
         let qc = with_state(model, p.arm(), &q, s);
         let pose = hand_chain.fk(&qc);

@@ -135,9 +135,11 @@ impl BoundPlan {
         if online.len() < 6 || !(d_max > 0.0 && w > 0.0) {
             return None;
         }
+        // The bound is the spherical wrist's: another completion has none (yet).
+        let wr = arm.completion().spherical_wrist()?;
         let n = arm.joints().len();
         let state = arm.state_variables();
-        let free = arm.wrist().variables();
+        let free = wr.variables();
         let mut trunk = Vec::new();
         let mut arm_limits: Vec<ArmColumn> =
             arm.joints().iter().map(|j| ArmColumn { limits: None, kind: j.kind, axis: j.axis }).collect();
@@ -148,7 +150,7 @@ impl BoundPlan {
         let arm_chain = Chain::new(model, arm.base_link(), tip).ok()?;
         let wrist_chain = Chain::new(model, arm.lower_arm_link(), arm.hand_link())
             .ok()?
-            .with_tool(DAffine3::from_translation(arm.wrist().center_in_hand()));
+            .with_tool(DAffine3::from_translation(wr.center_in_hand()));
         for &v in online {
             let var = model.variable(v);
             let in_base = base_chain.variables().contains(&v);
@@ -179,7 +181,7 @@ impl BoundPlan {
                         let before =
                             arm.wrist_slots()[..i - n].iter().filter(|s| matches!(s, WristSlot::Free(_))).count();
                         let coeffs = |x: DVec3, y: DVec3| [h.dot(x), h.dot(y), h.dot(x.cross(y))];
-                        let euler = arm.wrist().is_euler();
+                        let euler = wr.is_euler();
                         let axis = match before {
                             0 => Some(HeldAxis::Lower(h)),
                             3 => Some(HeldAxis::Hand(hand.matrix3.transpose() * h)),
@@ -204,7 +206,7 @@ impl BoundPlan {
         // in every configuration when it is orthogonal to both: an Euler wrist (Z-X-Z) and a
         // Tait-Bryan one (TALOS's Z-X-Y) alike. Rotations about the first axis keep its angle
         // with the middle one, rotations about the middle axis keep its angle with the last.
-        let middle_axis_known = arm.wrist().is_euler() || {
+        let middle_axis_known = wr.is_euler() || {
             let cols = VarSubset::new(model, &[free[0], free[1], free[2]]).ok()?;
             let mut col = [[0.0; 6]; 3];
             wrist_chain.jacobian(rest, &cols, JacobianFrame::Base, &mut col);
@@ -212,10 +214,10 @@ impl BoundPlan {
             let unit = |a: DVec3| (a.length() - 1.0).abs() < 1e-9;
             unit(a0) && unit(a1) && unit(a2) && a0.dot(a1).abs() < 1e-9 && a1.dot(a2).abs() < 1e-9
         };
-        let (first_axis, last_axis) = arm.wrist().outer_axes();
+        let (first_axis, last_axis) = wr.outer_axes();
         // At zero wrist angles the middle angle's cosine is 1.
-        let s3 = first_axis.dot(arm.wrist().zero_offset().matrix3 * last_axis).signum();
-        let middle = (arm.wrist().is_euler() && wrist[1] > 0.0).then(|| {
+        let s3 = first_axis.dot(wr.zero_offset().matrix3 * last_axis).signum();
+        let middle = (wr.is_euler() && wrist[1] > 0.0).then(|| {
             let v = model.variable(free[1]);
             let far = [1.0, -1.0].map(|branch: f64| far_cosines(branch, v.lower, v.upper, d_max));
             MiddleJoint { sign: s3, lower: v.lower, upper: v.upper, far }
@@ -474,7 +476,7 @@ wrist_joints = ["w5", "w6", "w7"]
         )
         .unwrap();
         let arm = Arm::new(&model, arms.arm("right").unwrap()).unwrap();
-        assert!(!arm.wrist().is_euler());
+        assert!(!arm.completion().spherical_wrist().unwrap().is_euler());
         let plan = check_bound(&model, &arm, &["t1", "t2"], &[], 100);
         assert!(plan.middle_axis_known, "the middle axis is orthogonal to the others");
     }
@@ -514,7 +516,7 @@ wrist_joints = ["w5", "w6", "w7"]
         .unwrap();
         let mut gws = evaluator.workspace();
         let tip_chain = Chain::new(&model, arm.base_link(), arm.hand_link()).unwrap();
-        let free = arm.wrist().variables();
+        let free = arm.completion().spherical_wrist().unwrap().variables();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let mut ws = ProviderWorkspace::new();
         let mut st = BoundState::default();

@@ -160,7 +160,7 @@ fn check_seed(g: &SeedGenerator, checker: Option<&CollisionChecker>, step: usize
         let got = chain.fk(state);
         let (_, rot_err) = ikseed::kinematics::math::pose_error_inf(&got, &want);
         assert!(rot_err < 1e-9, "step {step} target {t}: rotation error {rot_err}");
-        let centre = arm.wrist().center_in_hand();
+        let centre = arm.completion().center_in_hand();
         let hand = Chain::from_root(model, arm.hand_link()).unwrap().fk(state);
         let hand_want = want * arm.hand_to_grasp().unwrap().inverse();
         let d = (hand.transform_point3(centre) - hand_want.transform_point3(centre)).length();

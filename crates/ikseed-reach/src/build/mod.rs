@@ -193,7 +193,7 @@ impl MapBuilder {
         }
         let grids: Vec<JointGrid> = joints.iter().map(|j| j.grid).collect();
         let head_joints = head_split(&grids);
-        let kin = CentreKinematics::new(&joints, head_joints, arm.tail(), arm.wrist().center_in_lower_arm())
+        let kin = CentreKinematics::new(&joints, head_joints, arm.tail(), arm.completion().center_in_lower_arm())
             .ok_or_else(|| {
                 option_err("step", format!("the grid is too fine: a centre table would exceed {MAX_TABLE} entries"))
             })?;
@@ -205,7 +205,7 @@ impl MapBuilder {
             arm_toml: arm.description().to_toml(),
             head_joints,
             tail: arm.tail(),
-            centre: arm.wrist().center_in_lower_arm(),
+            centre: arm.completion().center_in_lower_arm(),
         })
     }
 
