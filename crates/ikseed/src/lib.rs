@@ -2,7 +2,7 @@
 
 /// Self and environment collision checking (`ikseed-collision`).
 pub use ikseed_collision as collision;
-/// Reachability maps and the arm-initial-guess provider (`ikseed-reach`).
+/// Checked file input and atomic output (`ikseed-fs`).
 pub use ikseed_fs as fs;
 /// The generic genetic algorithm (`ikseed-ga`).
 pub use ikseed_ga as ga;
@@ -12,11 +12,13 @@ pub use ikseed_goodness as goodness;
 pub use ikseed_ik as ik;
 /// Robot models, FK, Jacobians and analytic sub-solvers (`ikseed-kinematics`).
 pub use ikseed_kinematics as kinematics;
+/// Reachability maps and the arm-initial-guess provider (`ikseed-reach`).
 pub use ikseed_reach as reach;
 
 mod bound;
 pub mod eval;
 pub mod generator;
+pub mod output;
 pub mod plot;
 pub mod scenario;
 

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use ikseed::eval::{EvalReport, Evaluator, IkMode, SeedSet, Tally, baseline, seed_set, spearman};
+use ikseed::eval::{EvalReport, Evaluator, IkMode, SeedSet, Tally, baseline, seed_set};
 use ikseed::plot::{Plot, Series};
 use ikseed::{GeneratorOptions, Scenario};
 use indicatif::ProgressBar;
@@ -222,7 +222,10 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         &out,
         &[
             ("results.md", md.as_bytes()),
-            ("results.json", serde_json::to_string_pretty(&json(&reports, generator.scenario().radius))?.as_bytes()),
+            (
+                "results.json",
+                serde_json::to_string_pretty(&results_json(&reports, generator.scenario().radius))?.as_bytes(),
+            ),
             ("success-vs-fitness.svg", plot(&reports).to_svg().as_bytes()),
         ],
     )?;
@@ -239,17 +242,6 @@ fn cell(t: &Tally) -> String {
 }
 
 /// The correlation of fitness and whole-trajectory success over the generator's seeds.
-fn correlation(r: &EvalReport) -> Option<(f64, Option<f64>, usize)> {
-    let pts: Vec<(f64, f64)> =
-        r.seeds.iter().filter_map(|s| s.fitness.filter(|f| *f > 0.0).map(|f| (f, s.trajectories.rate()))).collect();
-    if pts.len() < 3 {
-        return None;
-    }
-    let (x, y): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
-    let (rho, p) = spearman(&x, &y);
-    Some((rho, p, x.len()))
-}
-
 fn markdown(reports: &[EvalReport], ga_s: f64, args: &EvalArgs, generations: &[String], perturbation: &str) -> String {
     let mut s = String::new();
     let Some(first) = reports.first() else { return s };
@@ -299,8 +291,8 @@ fn markdown(reports: &[EvalReport], ga_s: f64, args: &EvalArgs, generations: &[S
             let _ = write!(s, " {} |", cell(&seed.trajectories));
         }
         let _ = writeln!(s, "\n");
-        match correlation(r) {
-            Some((rho, p, n)) => {
+        match ikseed::output::correlation(r) {
+            Some(ikseed::output::Correlation { n, p_one_sided: p, spearman: rho }) => {
                 let _ = writeln!(
                     s,
                     "Spearman's rank correlation of fitness and whole-trajectory success over the {n} generator seeds: rho = {rho:.3}{}.\n",
@@ -321,35 +313,10 @@ fn markdown(reports: &[EvalReport], ga_s: f64, args: &EvalArgs, generations: &[S
     s
 }
 
-fn tally_json(t: &Tally) -> serde_json::Value {
-    let (lo, hi) = t.wilson95();
-    serde_json::json!({"successes": t.successes, "attempts": t.attempts, "rate": t.rate(), "wilson95": [lo, hi]})
-}
-
-/// The reports, each with the provider's candidate radius (m) the seeds were generated with.
-fn json(reports: &[EvalReport], radius: f64) -> serde_json::Value {
-    serde_json::Value::Array(
-        reports
-            .iter()
-            .map(|r| {
-                serde_json::json!({
-                    "scenario": r.scenario,
-                    "radius": radius,
-                    "mode": r.mode.name(),
-                    "trials": r.trials,
-                    "steps": r.step_names,
-                    "correlation": correlation(r).map(|(rho, p, n)| serde_json::json!({"spearman": rho, "p_one_sided": p, "n": n})),
-                    "seeds": r.seeds.iter().map(|s| serde_json::json!({
-                        "name": s.name,
-                        "fitness": s.fitness,
-                        "steps": s.steps.iter().map(tally_json).collect::<Vec<_>>(),
-                        "total": tally_json(&s.total),
-                        "trajectories": tally_json(&s.trajectories),
-                    })).collect::<Vec<_>>(),
-                })
-            })
-            .collect(),
-    )
+/// `results.json`: the reports, each with the provider's candidate radius (m) the seeds were
+/// generated with.
+fn results_json(reports: &[EvalReport], radius: f64) -> ikseed::output::EvalResults {
+    reports.iter().map(|r| ikseed::output::EvalEntry::new(r, radius)).collect()
 }
 
 fn plot(reports: &[EvalReport]) -> Plot {

@@ -7,9 +7,9 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use ikseed::generator::{SetupEvent, StepOutcome};
+use ikseed::generator::SetupEvent;
 use ikseed::plot::{Plot, Series};
-use ikseed::{GeneratorOptions, Scenario, SeedGenerator, SeedRun, Seeds};
+use ikseed::{GeneratorOptions, Scenario, SeedGenerator, SeedRun};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::io::write_all_atomic;
@@ -200,85 +200,8 @@ fn run_in_pool(args: &SeedArgs) -> Result<()> {
     Ok(())
 }
 
-/// The robot state of a step as `{joint: value}` (every variable, in configuration order).
-fn state_json(names: &[String], state: &Option<Vec<f64>>) -> serde_json::Value {
-    match state {
-        None => serde_json::Value::Null,
-        Some(q) => {
-            let map: serde_json::Map<String, serde_json::Value> =
-                names.iter().zip(q).map(|(n, x)| (n.clone(), serde_json::json!(x))).collect();
-            serde_json::Value::Object(map)
-        }
-    }
-}
-
-fn steps_json(generator: &SeedGenerator, names: &[String], steps: &[StepOutcome]) -> serde_json::Value {
-    serde_json::Value::Array(
-        steps
-            .iter()
-            .map(|s| {
-                let arms: Vec<&str> =
-                    generator.scenario().steps[s.step].targets.iter().map(|t| t.arm.as_str()).collect();
-                serde_json::json!({
-                    "step": s.step,
-                    "name": s.name,
-                    "arms": arms,
-                    "goodness": s.goodness,
-                    "candidates": s.candidates,
-                    "state": state_json(names, &s.state),
-                })
-            })
-            .collect(),
-    )
-}
-
-fn seeds_json(generator: &SeedGenerator, names: &[String], seeds: &Seeds) -> serde_json::Value {
-    // In gene order (a JSON object would not keep it).
-    let genes: Vec<serde_json::Value> = generator
-        .genes()
-        .iter()
-        .zip(&seeds.genes)
-        .map(|(g, x)| serde_json::json!({"name": g.name, "value": x}))
-        .collect();
-    serde_json::json!({
-        "fitness": seeds.fitness,
-        "genes": genes,
-        "steps": steps_json(generator, names, &seeds.steps),
-    })
-}
-
-/// The `seeds.json` document.
-pub fn seeds_document(generator: &SeedGenerator, run: &SeedRun) -> serde_json::Value {
-    let names = generator.variable_names();
-    let sc = generator.scenario();
-    serde_json::json!({
-        "format": "ikseed-seeds-1",
-        "scenario": sc.name,
-        "scenario_file": sc.path.display().to_string(),
-        "robot": generator.model().name(),
-        "model_fingerprint": format!("{:016x}", generator.model().fingerprint()),
-        "map": {"step_deg": sc.map_step.to_degrees(), "cell": sc.map_cell, "radius": sc.radius},
-        "variables": names,
-        "ga": {
-            "population": sc.population,
-            "parents": sc.parents,
-            "generations": run.ga.generations,
-            "seed": generator.ga_config().seed,
-            "evaluations": run.evaluations,
-        },
-        "best_generation": run.best_generation,
-        "best": seeds_json(generator, &names, &run.best),
-        "history": run.history,
-        "snapshots": run.snapshots.iter().map(|s| {
-            let mut v = seeds_json(generator, &names, &s.seeds);
-            v["generation"] = serde_json::json!(s.generation);
-            v
-        }).collect::<Vec<_>>(),
-    })
-}
-
 fn write_outputs(generator: &SeedGenerator, run: &SeedRun, out: &Path) -> Result<()> {
-    let doc = seeds_document(generator, run);
+    let doc = ikseed::output::SeedsDocument::new(generator, run);
     let seeds = serde_json::to_string_pretty(&doc)?;
     let mut csv = String::from("generation,best_fitness\n");
     for (g, f) in run.history.iter().enumerate() {

@@ -1,0 +1,278 @@
+//! The documents ikseed writes, as typed values: `seeds.json` ([`SeedsDocument`], from a GA
+//! run) and `results.json` ([`EvalResults`], from an evaluation). Their keys are declared in
+//! alphabetical order, the order the files have always had, so that a document's bytes are a
+//! function of its content alone.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::eval::{EvalReport, Tally, spearman};
+use crate::generator::{SeedGenerator, SeedRun, Seeds, StepOutcome};
+
+/// The `format` of `seeds.json`.
+pub const SEEDS_FORMAT: &str = "ikseed-seeds-1";
+
+/// `seeds.json`: the best seeds of a run, the snapshots, the history and what made them.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SeedsDocument {
+    /// The best seeds.
+    pub best: SeedsEntry,
+    /// The generation that found them.
+    pub best_generation: usize,
+    /// [`SEEDS_FORMAT`].
+    pub format: String,
+    /// The GA's setting.
+    pub ga: GaEntry,
+    /// The best fitness of every generation.
+    pub history: Vec<f64>,
+    /// The map's grid and the provider's radius.
+    pub map: MapEntry,
+    /// The model's fingerprint (hexadecimal): seeds are refused for another version of the URDF.
+    pub model_fingerprint: String,
+    /// The robot's name.
+    pub robot: String,
+    /// The scenario's name.
+    pub scenario: String,
+    /// The scenario file.
+    pub scenario_file: String,
+    /// The snapshots at the scenario's generations.
+    pub snapshots: Vec<SeedsEntry>,
+    /// Every variable of the model, in configuration order.
+    pub variables: Vec<String>,
+}
+
+/// The seeds of one gene.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SeedsEntry {
+    /// The fitness.
+    pub fitness: f64,
+    /// The generation (snapshots only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub generation: Option<usize>,
+    /// The genes, in gene order.
+    pub genes: Vec<GeneEntry>,
+    /// One entry per seeded step.
+    pub steps: Vec<StepEntry>,
+}
+
+/// A gene's value.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GeneEntry {
+    /// The gene (`joint`, or `joint@step` for a per-step gene).
+    pub name: String,
+    /// Its value.
+    pub value: f64,
+}
+
+/// A seeded step's outcome.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StepEntry {
+    /// The arms of its targets, in target order.
+    pub arms: Vec<String>,
+    /// The provider's candidate count per target.
+    pub candidates: Vec<usize>,
+    /// The chosen candidate's goodness per target (0 without one).
+    pub goodness: Vec<f64>,
+    /// The step's name.
+    pub name: String,
+    /// The full robot state by joint name (`null` when a target had no candidate).
+    pub state: Option<BTreeMap<String, f64>>,
+    /// The step's index in the scenario.
+    pub step: usize,
+}
+
+/// The GA's setting of a run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GaEntry {
+    /// Fitness evaluations made.
+    pub evaluations: usize,
+    /// Generations run.
+    pub generations: usize,
+    /// Parents mating.
+    pub parents: usize,
+    /// Population.
+    pub population: usize,
+    /// The random seed.
+    pub seed: u64,
+}
+
+/// The reachability maps' grid and the provider's radius.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MapEntry {
+    /// Cell size (m).
+    pub cell: f64,
+    /// Candidate radius (m).
+    pub radius: f64,
+    /// Grid step (degrees).
+    pub step_deg: f64,
+}
+
+impl SeedsDocument {
+    /// The document of a run of `generator`.
+    pub fn new(generator: &SeedGenerator, run: &SeedRun) -> SeedsDocument {
+        let names = generator.variable_names();
+        let sc = generator.scenario();
+        SeedsDocument {
+            best: SeedsEntry::new(generator, &names, &run.best, None),
+            best_generation: run.best_generation,
+            format: SEEDS_FORMAT.into(),
+            ga: GaEntry {
+                evaluations: run.evaluations,
+                generations: run.ga.generations,
+                parents: sc.parents,
+                population: sc.population,
+                seed: generator.ga_config().seed,
+            },
+            history: run.history.clone(),
+            map: MapEntry { cell: sc.map_cell, radius: sc.radius, step_deg: sc.map_step.to_degrees() },
+            model_fingerprint: format!("{:016x}", generator.model().fingerprint()),
+            robot: generator.model().name().to_string(),
+            scenario: sc.name.clone(),
+            scenario_file: sc.path.display().to_string(),
+            snapshots: run
+                .snapshots
+                .iter()
+                .map(|s| SeedsEntry::new(generator, &names, &s.seeds, Some(s.generation)))
+                .collect(),
+            variables: names,
+        }
+    }
+}
+
+impl SeedsEntry {
+    /// The entry of `seeds`; `names` are the model's variables.
+    pub fn new(generator: &SeedGenerator, names: &[String], seeds: &Seeds, generation: Option<usize>) -> SeedsEntry {
+        SeedsEntry {
+            fitness: seeds.fitness,
+            generation,
+            genes: generator
+                .genes()
+                .iter()
+                .zip(&seeds.genes)
+                .map(|(g, &value)| GeneEntry { name: g.name.clone(), value })
+                .collect(),
+            steps: seeds.steps.iter().map(|s| StepEntry::new(generator, names, s)).collect(),
+        }
+    }
+}
+
+impl StepEntry {
+    fn new(generator: &SeedGenerator, names: &[String], s: &StepOutcome) -> StepEntry {
+        StepEntry {
+            arms: generator.scenario().steps[s.step].targets.iter().map(|t| t.arm.clone()).collect(),
+            candidates: s.candidates.clone(),
+            goodness: s.goodness.clone(),
+            name: s.name.clone(),
+            state: s.state.as_ref().map(|q| names.iter().cloned().zip(q.iter().copied()).collect()),
+            step: s.step,
+        }
+    }
+}
+
+/// `results.json`: one entry per IK mode evaluated.
+pub type EvalResults = Vec<EvalEntry>;
+
+/// The evaluation of one IK mode.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EvalEntry {
+    /// The rank correlation of fitness and whole-trajectory success over the seeds with a
+    /// positive fitness (`null` for fewer than three).
+    pub correlation: Option<Correlation>,
+    /// The IK mode.
+    pub mode: String,
+    /// The provider's candidate radius the seeds were generated with (m).
+    pub radius: f64,
+    /// The scenario's name.
+    pub scenario: String,
+    /// One entry per seed.
+    pub seeds: Vec<SeedEvalEntry>,
+    /// The step names.
+    pub steps: Vec<String>,
+    /// The number of trials.
+    pub trials: usize,
+}
+
+/// Spearman's rank correlation with its one-sided permutation p-value.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Correlation {
+    /// The number of seeds.
+    pub n: usize,
+    /// The one-sided p-value (`null` when it cannot be computed).
+    pub p_one_sided: Option<f64>,
+    /// Spearman's rho.
+    pub spearman: f64,
+}
+
+/// One seed's success counts.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SeedEvalEntry {
+    /// Its fitness (`null` for a baseline without one).
+    pub fitness: Option<f64>,
+    /// The seed's name.
+    pub name: String,
+    /// Per step.
+    pub steps: Vec<TallyEntry>,
+    /// Over all steps.
+    pub total: TallyEntry,
+    /// Whole trajectories.
+    pub trajectories: TallyEntry,
+}
+
+/// Successes of attempts, with the rate and its 95% Wilson interval.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TallyEntry {
+    /// Attempts.
+    pub attempts: u64,
+    /// Successes over attempts.
+    pub rate: f64,
+    /// Successes.
+    pub successes: u64,
+    /// The 95% Wilson score interval of the rate.
+    pub wilson95: [f64; 2],
+}
+
+impl From<&Tally> for TallyEntry {
+    fn from(t: &Tally) -> TallyEntry {
+        let (lo, hi) = t.wilson95();
+        TallyEntry { attempts: t.attempts, rate: t.rate(), successes: t.successes, wilson95: [lo, hi] }
+    }
+}
+
+impl EvalEntry {
+    /// The entry of a report of seeds generated with candidate radius `radius`.
+    pub fn new(r: &EvalReport, radius: f64) -> EvalEntry {
+        EvalEntry {
+            correlation: correlation(r),
+            mode: r.mode.name().to_string(),
+            radius,
+            scenario: r.scenario.clone(),
+            seeds: r
+                .seeds
+                .iter()
+                .map(|s| SeedEvalEntry {
+                    fitness: s.fitness,
+                    name: s.name.clone(),
+                    steps: s.steps.iter().map(TallyEntry::from).collect(),
+                    total: (&s.total).into(),
+                    trajectories: (&s.trajectories).into(),
+                })
+                .collect(),
+            steps: r.step_names.clone(),
+            trials: r.trials,
+        }
+    }
+}
+
+/// Spearman's rho of fitness against whole-trajectory success over a report's seeds with a
+/// positive fitness, with its p-value; `None` for fewer than three such seeds.
+pub fn correlation(r: &EvalReport) -> Option<Correlation> {
+    let pts: Vec<(f64, f64)> =
+        r.seeds.iter().filter_map(|s| s.fitness.filter(|f| *f > 0.0).map(|f| (f, s.trajectories.rate()))).collect();
+    if pts.len() < 3 {
+        return None;
+    }
+    let (x, y): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
+    let (spearman, p_one_sided) = spearman(&x, &y);
+    Some(Correlation { n: x.len(), p_one_sided, spearman })
+}
