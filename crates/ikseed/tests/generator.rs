@@ -168,6 +168,12 @@ fn check_seed(g: &SeedGenerator, checker: Option<&CollisionChecker>, step: usize
     }
 }
 
+/// A GA run of `g` on `threads` threads.
+fn run_on(g: &SeedGenerator, threads: usize) -> ikseed::SeedRun {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| g.run(&mut |_, _| {}).unwrap())
+}
+
 fn glam_pose(xyz: [f64; 3], q: [f64; 4]) -> ikseed::kinematics::glam::DAffine3 {
     use ikseed::kinematics::glam::{DAffine3, DQuat, DVec3};
     DAffine3::from_rotation_translation(DQuat::from_xyzw(q[0], q[1], q[2], q[3]), DVec3::from_array(xyz))
@@ -181,11 +187,7 @@ fn short_runs_are_valid_and_deterministic() {
         let scenario = Scenario::load(data().join("scenarios").join(name)).unwrap();
         let opts = GeneratorOptions { generations: Some(20), ..options() };
         let g = SeedGenerator::new(scenario, &opts, &|_| {}).unwrap();
-        let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| g.run(&mut |_, _| {}).unwrap())
-        };
-        let (a, b) = (run(1), run(2));
+        let (a, b) = (run_on(&g, 1), run_on(&g, 2));
         assert_eq!(a.history, b.history, "{name}");
         // Without the candidate-list cache (and so without its hits) the run is the same.
         let uncached = GeneratorOptions { candidate_cache_mib: Some(0), ..opts.clone() };
@@ -228,11 +230,7 @@ fn another_measure_scores_the_seeds() {
         scenario.measure = measure;
         let opts = GeneratorOptions { generations: Some(15), ..options() };
         let g = SeedGenerator::new(scenario, &opts, &|_| {}).unwrap();
-        let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| g.run(&mut |_, _| {}).unwrap())
-        };
-        let (a, b) = (run(1), run(2));
+        let (a, b) = (run_on(&g, 1), run_on(&g, 2));
         assert_eq!(a.ga, b.ga, "{measure:?}: the thread count changed the run");
         let exact =
             ikseed::ga::Ga::new(g.ga_config()).unwrap().run_with_scratch(|| g.scratch(), |s, x| g.fitness(x, s));
