@@ -45,6 +45,8 @@ impl WristSolutions {
 pub struct PreparedHand {
     /// `H A3^T (A1 A2)^T` (times `C^T` for an Euler-type wrist).
     q: DMat3,
+    /// `q b3` (other wrists): with the lower arm, the middle angle's check.
+    qp: DVec3,
 }
 
 /// The frame that turns an Euler-type wrist (first and last axes equal at zero angles, the middle
@@ -80,6 +82,21 @@ pub struct SphericalWrist {
     center_in_hand: DVec3,
     lower_to_hand_zero: DAffine3,
     euler: Option<EulerFrame>,
+    /// A wrist that is not of the Euler type but whose middle axis is orthogonal to the first and
+    /// the last (Tait-Bryan: Z-X-Y, TALOS's): `A0 u` and the phase `phi` with
+    /// `u . (G b3) = cos(t2 - phi)`, so that the middle angle is checked before a solve.
+    middle: Option<MiddlePhase>,
+}
+
+/// The middle angle of a wrist whose middle axis `b2` is orthogonal to the first `u` and the last
+/// `b3`: `G b3 = R(u, t1) R(b2, t2) b3`, so `u . G b3 = u . R(b2, t2) b3 = (u . b3) cos t2 +
+/// (u . (b2 x b3)) sin t2 = cos(t2 - phi)` (`u` and `b3` are unit vectors in the plane normal to
+/// `b2`): one dot product tells whether any middle angle within the limits can solve the wrist.
+#[derive(Clone, Copy, Debug)]
+struct MiddlePhase {
+    /// `A0 u`, to dot with the lower-arm orientation.
+    a0u: DVec3,
+    phi: f64,
 }
 
 /// Tolerance for the axes meeting in a point (m).
@@ -225,8 +242,11 @@ impl SphericalWrist {
                 s3: b3.dot(u).signum(),
             }
         });
+        let middle = (euler.is_none() && u.dot(b2).abs() < 1e-12 && b2.dot(b3).abs() < 1e-12)
+            .then(|| MiddlePhase { a0u: a0 * u, phi: u.dot(b2.cross(b3)).atan2(u.dot(b3)) });
         Ok(SphericalWrist {
             euler,
+            middle,
             lower_arm,
             hand,
             joints: wrist,
@@ -330,8 +350,11 @@ impl SphericalWrist {
     #[inline]
     pub fn prepare_hand(&self, hand: &DMat3) -> PreparedHand {
         match &self.euler {
-            Some(e) => PreparedHand { q: *hand * e.hand },
-            None => PreparedHand { q: *hand * self.a3.transpose() * self.a12.transpose() },
+            Some(e) => PreparedHand { q: *hand * e.hand, qp: DVec3::ZERO },
+            None => {
+                let q = *hand * self.a3.transpose() * self.a12.transpose();
+                PreparedHand { q, qp: q * self.b3 }
+            }
         }
     }
 
@@ -344,6 +367,25 @@ impl SphericalWrist {
         if let Some(e) = &self.euler {
             return self.solve_euler(e, lower, hand, hint1, &WristLimits::UNBOUNDED);
         }
+        self.solve_general(lower, hand, hint1, None)
+    }
+
+    /// The general two-rotation solve; with `limits`, each branch stops at its first angle
+    /// outside them (each angle moved into its range as [`angle_within`] does), so a branch the
+    /// limits reject costs no more than its angles up to that one. The angles it returns are the
+    /// same, to the bit, as solving without limits and then filtering.
+    #[inline(always)]
+    fn solve_general(
+        &self,
+        lower: &DMat3,
+        hand: &PreparedHand,
+        hint1: f64,
+        limits: Option<&[(f64, f64); 3]>,
+    ) -> WristSolutions {
+        let within = |t: f64, k: usize| match limits {
+            Some(l) => angle_within(t, l[k].0, l[k].1),
+            None => Some(t),
+        };
         // R(u,t1) R(b2,t2) R(b3,t3) = A0^T L^T H A3^T (A1 A2)^T =: G.
         let g = self.a0.transpose() * lower.transpose() * hand.q;
         let (u, v, p) = (self.u, self.b2, self.b3);
@@ -381,15 +423,18 @@ impl SphericalWrist {
             let cp = c - u * u.dot(c);
             let qp = q - u * u.dot(q);
             let singular = cp.length() < 1e-9 || qp.length() < 1e-9;
-            let t1 = if singular { hint1 } else { u.dot(cp.cross(qp)).atan2(cp.dot(qp)) };
             out.singular |= singular;
+            let Some(a2) = within(wrap(t2), 1) else { continue };
+            let t1 = if singular { hint1 } else { u.dot(cp.cross(qp)).atan2(cp.dot(qp)) };
+            let Some(a1) = within(wrap(t1), 0) else { continue };
             // The rest of the rotation is about b3.
             let r1 = rot(u, t1);
             let r2 = rot(v, t2);
             let m = r2.transpose() * r1.transpose() * g;
             let w = p.any_orthonormal_vector();
             let t3 = p.dot(w.cross(m * w)).atan2(w.dot(m * w));
-            out.sols[out.len as usize] = [wrap(t1), wrap(t2), wrap(t3)];
+            let Some(a3) = within(wrap(t3), 2) else { continue };
+            out.sols[out.len as usize] = [a1, a2, a3];
             out.len += 1;
         }
         out
@@ -407,19 +452,10 @@ impl SphericalWrist {
     pub fn solve_within(&self, lower: &DMat3, hand: &PreparedHand, hint1: f64, limits: &WristLimits) -> WristSolutions {
         let lim = &limits.limits;
         let Some(e) = &self.euler else {
-            let all = self.solve_prepared(lower, hand, hint1);
-            let mut out = WristSolutions { sols: [[0.0; 3]; 2], len: 0, singular: all.singular };
-            for sol in all.as_slice() {
-                if let (Some(a), Some(b), Some(c)) = (
-                    angle_within(sol[0], lim[0].0, lim[0].1),
-                    angle_within(sol[1], lim[1].0, lim[1].1),
-                    angle_within(sol[2], lim[2].0, lim[2].1),
-                ) {
-                    out.sols[out.len as usize] = [a, b, c];
-                    out.len += 1;
-                }
+            if !self.middle_within(lower, hand, limits) {
+                return WristSolutions { sols: [[0.0; 3]; 2], len: 0, singular: false };
             }
-            return out;
+            return self.solve_general(lower, hand, hint1, Some(lim));
         };
         self.solve_euler(e, lower, hand, hint1, limits)
     }
@@ -434,9 +470,53 @@ impl SphericalWrist {
     pub fn may_solve_within(&self, lower: &DMat3, hand: &PreparedHand, limits: &WristLimits) -> bool {
         match &self.euler {
             Some(e) => middle_cosine_within(e, lower, hand, limits).is_some(),
-            None => true,
+            None => self.middle_within(lower, hand, limits),
         }
     }
+
+    /// The limits of the three free joints prepared for [`solve_within`](Self::solve_within):
+    /// [`WristLimits::new`], and for a wrist whose middle axis is orthogonal to the others
+    /// without being of the Euler type, the range of `u . G b3` that middle angles within their
+    /// limits give (see `MiddlePhase`), so that a wrist that cannot reach the hand costs one dot
+    /// product there too.
+    pub fn limits(&self, limits: [(f64, f64); 3]) -> WristLimits {
+        let mut out = WristLimits::new(limits);
+        if let Some(m) = &self.middle {
+            out.middle_dot = cos_range(limits[1].0 - m.phi, limits[1].1 - m.phi);
+        }
+        out
+    }
+
+    /// False when no middle angle within the limits solves the wrist (the check of a wrist with a
+    /// `MiddlePhase` and limits from [`limits`](Self::limits)); true otherwise.
+    #[inline(always)]
+    fn middle_within(&self, lower: &DMat3, hand: &PreparedHand, limits: &WristLimits) -> bool {
+        match (&self.middle, limits.middle_dot) {
+            (Some(m), Some((lo, hi))) => {
+                let s = (*lower * m.a0u).dot(hand.qp);
+                s >= lo && s <= hi
+            }
+            _ => true,
+        }
+    }
+}
+
+/// `[min, max]` of `cos` over `[a, b]`, widened by `1e-9` (rounding: the exact check follows);
+/// `None` when it is all of `[-1, 1]` (nothing to check) or the interval is not finite.
+fn cos_range(a: f64, b: f64) -> Option<(f64, f64)> {
+    use std::f64::consts::{PI, TAU};
+    if !(a.is_finite() && b.is_finite()) || b - a >= TAU {
+        return None;
+    }
+    if a > b {
+        // An empty range: nothing solves.
+        return Some((f64::INFINITY, f64::NEG_INFINITY));
+    }
+    // A multiple of 2 pi (a maximum of cos) or an odd multiple of pi (a minimum) inside [a, b].
+    let holds = |offset: f64| ((a - offset) / TAU).ceil() * TAU + offset <= b;
+    let hi = if holds(0.0) { 1.0 } else { a.cos().max(b.cos()) };
+    let lo = if holds(PI) { -1.0 } else { a.cos().min(b.cos()) };
+    (lo > -1.0 || hi < 1.0).then_some((lo - 1e-9, hi + 1e-9))
 }
 
 /// An Euler-type wrist's middle-angle cosine `m33` (entry (3, 3) of `M`, see `solve_euler`), when
@@ -457,12 +537,18 @@ pub struct WristLimits {
     /// angles in `[0, pi]` that a branch admits (the first takes `t`, the second `-t`); empty
     /// (`lower > upper`) when none does. The margin covers rounding: the exact check follows.
     middle_cos: (f64, f64),
+    /// For a wrist with a `MiddlePhase` ([`SphericalWrist::limits`]): the range of
+    /// `u . G b3`; `None`: no check.
+    middle_dot: Option<(f64, f64)>,
 }
 
 impl WristLimits {
     /// No limits: every solution, its angles in (-pi, pi] as solved.
-    pub const UNBOUNDED: WristLimits =
-        WristLimits { limits: [(f64::NEG_INFINITY, f64::INFINITY); 3], middle_cos: (f64::NEG_INFINITY, f64::INFINITY) };
+    pub const UNBOUNDED: WristLimits = WristLimits {
+        limits: [(f64::NEG_INFINITY, f64::INFINITY); 3],
+        middle_cos: (f64::NEG_INFINITY, f64::INFINITY),
+        middle_dot: None,
+    };
 
     /// The prepared limits. Any range is accepted; an empty one (`lower > upper`) admits no
     /// solution.
@@ -484,7 +570,7 @@ impl WristLimits {
         }
         let middle_cos =
             if tmin <= tmax { (tmax.cos() - 1e-9, tmin.cos() + 1e-9) } else { (f64::INFINITY, f64::NEG_INFINITY) };
-        WristLimits { limits, middle_cos }
+        WristLimits { limits, middle_cos, middle_dot: None }
     }
 
     /// The limits, in solution order.

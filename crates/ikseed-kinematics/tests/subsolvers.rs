@@ -91,18 +91,26 @@ proptest! {
         lower_euler in prop::array::uniform3(-3.1f64..3.1),
         centre in prop::array::uniform3(-4.0f64..4.0),
         width in prop::array::uniform3(0.0f64..7.0),
-        general in prop::bool::ANY,
+        kind in 0u8..3,
     ) {
         // Random ranges: narrow to wider than a turn, some beyond +-pi (the check moves angles
         // by whole turns), some empty-free. The early checks must keep exactly the solutions
         // that survive the per-angle check after a full solve, with the same bits.
         let limits: [(f64, f64); 3] = std::array::from_fn(|k| (centre[k] - width[k] / 2.0, centre[k] + width[k] / 2.0));
-        let w = if general {
-            SphericalWrist::from_names(&oblique_wrist(), "arm", "hand", ["w1", "w2", "w3"], &[]).unwrap()
-        } else {
-            right_wrist(&seednoid())
+        // The Seednoid's Euler-type wrist, an oblique one, and a Tait-Bryan one (whose middle
+        // angle is checked before the solve).
+        let w = match kind {
+            0 => right_wrist(&seednoid()),
+            1 => SphericalWrist::from_names(&oblique_wrist(), "arm", "hand", ["w1", "w2", "w3"], &[]).unwrap(),
+            _ => SphericalWrist::from_names(&tait_bryan_wrist(), "arm", "hand", ["w1", "w2", "w3"], &[]).unwrap(),
         };
-        let t = if near_singular { [t[0], t[1] * 1e-7, t[2]] } else { t };
+        // Near the singularity: the first and last axes line up (Euler: t2 = 0; Tait-Bryan:
+        // t2 = pi/2).
+        let t = match (near_singular, kind) {
+            (true, 2) => [t[0], std::f64::consts::FRAC_PI_2 + t[1] * 1e-7, t[2]],
+            (true, _) => [t[0], t[1] * 1e-7, t[2]],
+            _ => t,
+        };
         let lower = DMat3::from_euler(glam::EulerRot::ZYX, lower_euler[0], lower_euler[1] / 2.0, lower_euler[2]);
         let hand = lower * w.forward(t);
         let prepared = w.prepare_hand(&hand);
@@ -115,12 +123,15 @@ proptest! {
                 a.map(|a| [a[0].to_bits(), a[1].to_bits(), a[2].to_bits()])
             })
             .collect();
-        let within = w.solve_within(&lower, &prepared, 0.1, &WristLimits::new(limits));
-        let got: Vec<[u64; 3]> = within.as_slice().iter().map(|s| s.map(f64::to_bits)).collect();
-        prop_assert_eq!(&got, &expected, "limits {:?}, all {:?}", limits, all.as_slice());
-        // The cheap first check never rejects a wrist with solutions.
-        if !w.may_solve_within(&lower, &prepared, &WristLimits::new(limits)) {
-            prop_assert!(got.is_empty(), "rejected, yet {:?}", got);
+        // The wrist's own prepared limits and the plain ones give the same solutions.
+        for prepared_limits in [w.limits(limits), WristLimits::new(limits)] {
+            let within = w.solve_within(&lower, &prepared, 0.1, &prepared_limits);
+            let got: Vec<[u64; 3]> = within.as_slice().iter().map(|s| s.map(f64::to_bits)).collect();
+            prop_assert_eq!(&got, &expected, "limits {:?}, all {:?}", limits, all.as_slice());
+            // The cheap first check never rejects a wrist with solutions.
+            if !w.may_solve_within(&lower, &prepared, &prepared_limits) {
+                prop_assert!(got.is_empty(), "rejected, yet {:?}", got);
+            }
         }
     }
 
@@ -255,6 +266,52 @@ fn angle_helpers() {
     assert_eq!(angle_within(0.5, 0.0, 1.0), Some(0.5));
     assert!((angle_within(0.5 - 2.0 * PI, 0.0, 1.0).unwrap() - 0.5).abs() < 1e-12);
     assert_eq!(angle_within(2.0, -1.0, 1.0), None);
+}
+
+/// A Tait-Bryan wrist (Z-X-Y, as TALOS's), with rotated joint frames, meeting at (0, 0, 0.2).
+fn tait_bryan_wrist() -> Model {
+    let urdf = r#"<robot name="tait_bryan">
+  <link name="arm"/><link name="w1l"/><link name="w2l"/><link name="w3l"/><link name="hand"/>
+  <joint name="w1" type="revolute"><parent link="arm"/><child link="w1l"/>
+    <origin xyz="0 0 0.2" rpy="0.3 -0.2 0.1"/><axis xyz="0 0 1"/>
+    <limit lower="-2.5" upper="2.5" effort="1" velocity="1"/></joint>
+  <joint name="w2" type="revolute"><parent link="w1l"/><child link="w2l"/>
+    <axis xyz="1 0 0"/><limit lower="-1.4" upper="1.4" effort="1" velocity="1"/></joint>
+  <joint name="w3" type="revolute"><parent link="w2l"/><child link="w3l"/>
+    <axis xyz="0 1 0"/><limit lower="-2.0" upper="2.0" effort="1" velocity="1"/></joint>
+  <joint name="flange" type="fixed"><parent link="w3l"/><child link="hand"/>
+    <origin xyz="0 0 0.05" rpy="0 0.4 0"/></joint>
+</robot>"#;
+    Model::from_urdf_str(urdf, &LoadOptions::default()).unwrap()
+}
+
+/// The middle angle's check of a Tait-Bryan wrist rejects wrists whose middle angle is outside
+/// its limits, and only those: for hands made by angles inside and outside the middle limits,
+/// `may_solve_within` is false only when no solution is within them, and false for most hands
+/// whose middle angle is far outside (the check does its job).
+#[test]
+fn a_tait_bryan_wrist_checks_its_middle_angle_first() {
+    use rand::{Rng, SeedableRng};
+    let m = tait_bryan_wrist();
+    let w = SphericalWrist::from_names(&m, "arm", "hand", ["w1", "w2", "w3"], &[]).unwrap();
+    assert!(!w.is_euler());
+    let limits = [(-2.5, 2.5), (-0.6, 0.9), (-2.0, 2.0)];
+    let prepared_limits = w.limits(limits);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let (mut rejected_far, mut far) = (0, 0);
+    for _ in 0..2000 {
+        let t = [rng.random_range(-2.5..2.5), rng.random_range(-1.5..1.5), rng.random_range(-2.0..2.0)];
+        let hand = w.prepare_hand(&w.forward(t));
+        let may = w.may_solve_within(&DMat3::IDENTITY, &hand, &prepared_limits);
+        let sols = w.solve_within(&DMat3::IDENTITY, &hand, 0.0, &WristLimits::new(limits));
+        assert!(may || sols.is_empty(), "{t:?}: rejected, yet {:?}", sols.as_slice());
+        // Far outside: the other branch's middle angle (pi - t2) is outside too.
+        if t[1] < -0.7 || (t[1] > 1.0 && std::f64::consts::PI - t[1] > 0.9) {
+            far += 1;
+            rejected_far += usize::from(!may);
+        }
+    }
+    assert!(far > 100 && rejected_far == far, "{rejected_far} of {far} rejected");
 }
 
 /// A wrist with oblique, non-orthogonal axes meeting at (0.1, 0, 0.3) of `arm`.

@@ -180,7 +180,9 @@ impl ArmInitialGuessProvider {
         }
         let (lo, hi) = arm.wrist_limits()[0];
         let hint = 0f64.clamp(lo, hi);
-        let limits = WristLimits::new(*arm.wrist_limits());
+        let limits = match arm.completion() {
+            Completion::SphericalWrist(w) => w.limits(*arm.wrist_limits()),
+        };
         Ok(ArmInitialGuessProvider { arm, map, hint, limits })
     }
 
