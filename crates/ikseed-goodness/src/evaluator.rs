@@ -223,8 +223,7 @@ impl GoodnessEvaluator {
 
     /// [`evaluate`](Self::evaluate) of several configurations, written into `out` (one value per
     /// configuration, each equal to `evaluate`'s to the bit): the Jacobians and the paper's
-    /// goodness are computed four configurations at a time, side by side, about 1.4 times as
-    /// fast as one by one for a Seednoid arm with its waist and 1.6 times for the Panda
+    /// goodness are computed four configurations at a time, side by side, faster than one by one
     /// (`paper_batch4` in `cargo xtask bench --layer goodness`; `docs/benchmarks.md`). This is the
     /// call for scoring many candidates of one target. An invalid configuration is an error
     /// (naming it) and leaves `out` unspecified.
