@@ -25,9 +25,11 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use ikseed_benches::{panda, random_configurations, seednoid};
+use ikseed_ik::linalg;
 use ikseed_ik::{Bounds, Damping, IkConfig, IkJob, IkSolver, IkTip, IkWorkspace, Target};
 use ikseed_kinematics::math::{pose_error_inf, pose_from_xyz_quat};
 use ikseed_kinematics::{Chain, Model, VarSubset};
+use rand::{Rng, SeedableRng};
 
 const TOL: f64 = 1e-5;
 const PEERS_TARGETS: &str = "/tmp/peers/out/targets.csv";
@@ -263,5 +265,91 @@ fn bench_ik(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_ik);
+/// The damped normal matrix of one IK iteration with `m` rows, `S S^T + lambda I` of a random
+/// `m x 14` stacked Jacobian, row-major, and a right-hand side.
+fn normal_equations(m: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(m as u64);
+    let n = 14;
+    let s: Vec<f64> = (0..m * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut a = vec![0.0; m * m];
+    for r in 0..m {
+        for c in 0..m {
+            a[r * m + c] = (0..n).map(|k| s[r * n + k] * s[c * n + k]).sum::<f64>() + if r == c { 1e-3 } else { 0.0 };
+        }
+    }
+    (a, (0..m).map(|i| i as f64 + 1.0).collect())
+}
+
+/// The IK's own Cholesky solve beside faer's, at the sizes of one and two tips (6 and 12 rows):
+/// the reason the IK keeps its own kernels (docs/ARCHITECTURE.md, "faer is the test oracle").
+fn bench_linalg(c: &mut Criterion) {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::cholesky::llt;
+    use faer::{Mat, Par};
+    let mut group = c.benchmark_group("ik");
+    for m in [6usize, 12] {
+        let (a, b) = normal_equations(m);
+        group.bench_function(format!("linalg/{m}x{m}/ikseed_cholesky"), |bench| {
+            let (mut f, mut x) = (a.clone(), b.clone());
+            bench.iter(|| {
+                f.copy_from_slice(black_box(&a));
+                x.copy_from_slice(black_box(&b));
+                assert!(linalg::cholesky(&mut f, m));
+                linalg::cholesky_solve(&f, m, &mut x);
+                black_box(&x);
+            })
+        });
+        if m == 6 {
+            group.bench_function("linalg/6x6/ikseed_cholesky_fixed", |bench| {
+                bench.iter(|| {
+                    let mut f = [[0.0; 6]; 6];
+                    for (r, row) in f.iter_mut().enumerate() {
+                        row.copy_from_slice(&black_box(&a)[r * 6..r * 6 + 6]);
+                    }
+                    let mut x: [f64; 6] = black_box(&b)[..6].try_into().expect("6 values");
+                    assert!(linalg::cholesky_fixed(&mut f));
+                    linalg::cholesky_solve_fixed(&f, &mut x);
+                    black_box(&x);
+                })
+            });
+        }
+        group.bench_function(format!("linalg/{m}x{m}/faer_llt_in_place"), |bench| {
+            let (mut f, mut x) = (Mat::<f64>::zeros(m, m), Mat::<f64>::zeros(m, 1));
+            let scratch = llt::factor::cholesky_in_place_scratch::<f64>(m, Par::Seq, Default::default())
+                .or(llt::solve::solve_in_place_scratch::<f64>(m, 1, Par::Seq));
+            let mut buf = MemBuffer::new(scratch);
+            bench.iter(|| {
+                let (a, b) = (black_box(&a), black_box(&b));
+                for r in 0..m {
+                    for c in 0..m {
+                        f[(r, c)] = a[r * m + c];
+                    }
+                    x[(r, 0)] = b[r];
+                }
+                llt::factor::cholesky_in_place(
+                    f.as_mut(),
+                    Default::default(),
+                    Par::Seq,
+                    MemStack::new(&mut buf),
+                    Default::default(),
+                )
+                .expect("positive definite");
+                llt::solve::solve_in_place(f.as_ref(), x.as_mut(), Par::Seq, MemStack::new(&mut buf));
+                black_box(&x);
+            })
+        });
+        group.bench_function(format!("linalg/{m}x{m}/faer_llt_solve"), |bench| {
+            let f = Mat::from_fn(m, m, |r, c| a[r * m + c]);
+            let x = Mat::from_fn(m, 1, |r, _| b[r]);
+            use faer::linalg::solvers::Solve;
+            bench.iter(|| {
+                let l = black_box(&f).llt(faer::Side::Lower).expect("positive definite");
+                black_box(l.solve(black_box(&x)));
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_ik, bench_linalg);
 criterion_main!(benches);

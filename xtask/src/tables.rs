@@ -332,6 +332,17 @@ pub const TABLES: &[Table] = &[
                 "Panda, the 1000 targets as one batch on both cores",
                 median("ik/panda/default/batch_of_1000_all_threads"),
             ),
+            row(
+                "one tip's damped normal equations (6 x 6), the solver's fixed-size Cholesky",
+                median("ik/linalg/6x6/ikseed_cholesky_fixed"),
+            )
+            .vs("faer 0.24 `llt`, in place, preallocated", median("ik/linalg/6x6/faer_llt_in_place")),
+            row("the same, the solver's run-time-size Cholesky", median("ik/linalg/6x6/ikseed_cholesky"))
+                .vs("faer 0.24 `Mat::llt` + `solve`", median("ik/linalg/6x6/faer_llt_solve")),
+            row("two tips' (12 x 12), the solver's run-time-size Cholesky", median("ik/linalg/12x12/ikseed_cholesky"))
+                .vs("faer 0.24 `llt`, in place, preallocated", median("ik/linalg/12x12/faer_llt_in_place")),
+            row("the same", median("ik/linalg/12x12/ikseed_cholesky"))
+                .vs("faer 0.24 `Mat::llt` + `solve`", median("ik/linalg/12x12/faer_llt_solve")),
         ],
     },
     Table {

@@ -4,7 +4,7 @@
 mod batch;
 mod config;
 mod error;
-mod linalg;
+pub mod linalg;
 mod solver;
 
 pub use batch::{IkJob, IkSolution};

@@ -1,11 +1,23 @@
 //! Small dense kernels of one IK iteration: the Cholesky factorisation of the damped normal
-//! equations (at most a few dozen unknowns, in a caller-owned flat buffer) and its solve.
+//! equations (at most a few dozen unknowns, in a caller-owned flat buffer, or on the stack for a
+//! size known at compile time) and its solve. They allocate nothing; the IK benchmarks time them
+//! beside faer's `llt` (the reason the solver keeps them: docs/ARCHITECTURE.md).
+//!
+//! ```
+//! use ikseed_ik::linalg::{cholesky, cholesky_solve};
+//! // [[4, 2], [2, 3]] x = [2, 1]: x = [0.5, 0].
+//! let mut a = [4.0, 0.0, 2.0, 3.0];
+//! let mut x = [2.0, 1.0];
+//! assert!(cholesky(&mut a, 2));
+//! cholesky_solve(&a, 2, &mut x);
+//! assert!((x[0] - 0.5).abs() < 1e-15 && x[1].abs() < 1e-15);
+//! ```
 
 /// Factors the symmetric positive-definite `n x n` matrix in `a` (row-major; only the lower
 /// triangle is read) in place into `L` with `A = L L^T`. Returns `false` when a pivot is not
 /// positive (the matrix is not numerically positive definite).
 #[inline]
-pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
+pub fn cholesky(a: &mut [f64], n: usize) -> bool {
     for j in 0..n {
         let rj = j * n;
         let mut d = a[rj + j];
@@ -32,7 +44,7 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
 
 /// Solves `L L^T x = b` in place (`b` becomes `x`), with `L` from [`cholesky`].
 #[inline]
-pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
+pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
     for i in 0..n {
         let ri = i * n;
         let mut s = b[i];
@@ -52,7 +64,7 @@ pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
 
 /// [`cholesky`] for a fixed size `M`, on a stack array (`a[i][j]`, lower triangle read).
 #[inline(always)]
-pub(crate) fn cholesky_fixed<const M: usize>(a: &mut [[f64; M]; M]) -> bool {
+pub fn cholesky_fixed<const M: usize>(a: &mut [[f64; M]; M]) -> bool {
     for j in 0..M {
         let mut d = a[j][j];
         for k in 0..j {
@@ -77,7 +89,7 @@ pub(crate) fn cholesky_fixed<const M: usize>(a: &mut [[f64; M]; M]) -> bool {
 
 /// [`cholesky_solve`] for a fixed size `M`.
 #[inline(always)]
-pub(crate) fn cholesky_solve_fixed<const M: usize>(l: &[[f64; M]; M], b: &mut [f64; M]) {
+pub fn cholesky_solve_fixed<const M: usize>(l: &[[f64; M]; M], b: &mut [f64; M]) {
     for i in 0..M {
         let mut s = b[i];
         for k in 0..i {
