@@ -4,8 +4,9 @@
 
 use ikseed::kinematics::glam::{DAffine3, DMat3, DVec3};
 use ikseed::kinematics::math::pose_from_xyz_quat;
+use numpy::ndarray::IntoDimension;
 use numpy::prelude::*;
-use numpy::{PyArrayDyn, PyReadonlyArrayDyn};
+use numpy::{PyArray, PyArrayDyn};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -24,12 +25,38 @@ pub fn shape_error(name: &str, expected: &str, got: &[usize]) -> PyErr {
     PyValueError::new_err(format!("{name}: expected an array of shape {expected}, got shape {}", shape_text(got)))
 }
 
+/// A C-contiguous float64 numpy array read from an argument.
+#[derive(Debug)]
+pub struct Array<'py>(Bound<'py, PyArrayDyn<f64>>);
+
+impl Array<'_> {
+    /// The shape.
+    pub fn shape(&self) -> &[usize] {
+        self.0.shape()
+    }
+
+    /// The number of dimensions.
+    pub fn ndim(&self) -> usize {
+        self.0.ndim()
+    }
+
+    /// The values, row-major.
+    pub fn values(&self) -> &[f64] {
+        // SAFETY: the array is C-contiguous (`read` checks it or makes it so), and the view
+        // borrows `self`, which lives while the caller is attached to the interpreter and runs no
+        // Python code: no Python thread writes to the array meanwhile. Calls that release the GIL
+        // copy the values first. (numpy's borrow tracking would cost about 0.1 us per call and
+        // only guards against other Rust borrows, and this module takes none that write.)
+        unsafe { self.0.as_slice() }.expect("read() returns C-contiguous arrays")
+    }
+}
+
 /// `obj` as a C-contiguous float64 array: itself when it already is one, else converted.
-pub fn read<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
+pub fn read<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Array<'py>> {
     if let Ok(a) = obj.cast::<PyArrayDyn<f64>>()
         && a.is_c_contiguous()
     {
-        return Ok(a.readonly());
+        return Ok(Array(a.clone()));
     }
     static CONVERT: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
     let py = obj.py();
@@ -45,21 +72,24 @@ pub fn read<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyArra
     let array = converted
         .cast_into::<PyArrayDyn<f64>>()
         .map_err(|_| PyTypeError::new_err(format!("{name}: not an array of numbers")))?;
-    Ok(array.readonly())
-}
-
-/// The values of a C-contiguous array.
-pub fn values<'a>(a: &'a PyReadonlyArrayDyn<'_, f64>) -> &'a [f64] {
-    a.as_slice().expect("read() returns C-contiguous arrays")
+    Ok(Array(array))
 }
 
 /// A new float64 array of shape `dims`, filled by `fill` (which sees it zeroed, row-major).
-pub fn new_array<'py>(py: Python<'py>, dims: &[usize], fill: impl FnOnce(&mut [f64])) -> Bound<'py, PyArrayDyn<f64>> {
-    let a = PyArrayDyn::<f64>::zeros(py, dims, false);
-    // SAFETY: the array was just made here, is C-contiguous and no one else holds it.
-    let s = unsafe { a.as_slice_mut() }.expect("a new array is contiguous");
-    fill(s);
-    a
+pub fn new_array<'py, D: IntoDimension>(
+    py: Python<'py>,
+    dims: D,
+    fill: impl FnOnce(&mut [f64]),
+) -> Bound<'py, PyArray<f64, D::Dim>> {
+    // SAFETY: the array is new (uninitialised, C-contiguous) and no one else holds it; every
+    // element is written (zeroed, then by `fill`) before it is returned.
+    unsafe {
+        let a = PyArray::<f64, D::Dim>::new(py, dims, false);
+        let s = std::slice::from_raw_parts_mut(a.data(), a.len());
+        s.fill(0.0);
+        fill(s);
+        a
+    }
 }
 
 /// Writes a pose as a row-major 4x4 homogeneous matrix.
@@ -139,7 +169,7 @@ pub fn pose(kind: PoseKind, v: &[f64], name: &str) -> PyResult<DAffine3> {
 pub fn read_pose(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<DAffine3> {
     let a = read(obj, name)?;
     match PoseKind::of(a.shape(), false) {
-        Some((kind, k)) if a.ndim() == k => pose(kind, values(&a), name),
+        Some((kind, k)) if a.ndim() == k => pose(kind, a.values(), name),
         _ => Err(shape_error(name, "(4, 4) or (7,) (x, y, z, qx, qy, qz, qw)", a.shape())),
     }
 }

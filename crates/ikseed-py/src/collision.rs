@@ -14,7 +14,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
-use crate::arrays::{new_array, values};
+use crate::arrays::new_array;
 use crate::errors;
 use crate::long;
 use crate::model::{PyModel, read_config, read_configs};
@@ -131,7 +131,7 @@ impl PyCollisionChecker {
         match p.points {
             Some([a, b]) => d.set_item(
                 "points",
-                new_array(py, &[2, 3], |o| {
+                new_array(py, &[2, 3][..], |o| {
                     o[..3].copy_from_slice(&a.to_array());
                     o[3..].copy_from_slice(&b.to_array());
                 }),
@@ -153,7 +153,9 @@ impl PyCollisionChecker {
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
         let (qs, n) = read_configs(&self.model, Q, "Q")?;
         let nv = self.model.num_variables();
-        let qs = values(&qs);
+        // A copy: the work runs with the GIL released.
+        let qs = qs.values().to_vec();
+        let qs = &qs[..];
         let checker = &self.checker;
         let results = long::run(py, threads, |stop| {
             (0..n)

@@ -9,7 +9,7 @@ use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::arrays::{new_array, values};
+use crate::arrays::new_array;
 use crate::errors;
 use crate::ik::names;
 use crate::model::{PyModel, read_config, read_configs};
@@ -116,7 +116,7 @@ impl PyGoodness {
         let q = read_config(&self.model, q, "q")?;
         let mut out = vec![0.0; self.eval.num_tips()];
         self.with_ws(|ws| self.eval.evaluate_each(q.as_slice(), ws, &mut out)).map_err(errors::goodness)?;
-        Ok(new_array(py, &[out.len()], |o| o.copy_from_slice(&out)))
+        Ok(new_array(py, &[out.len()][..], |o| o.copy_from_slice(&out)))
     }
 
     /// [`evaluate`] of every row of `Q` (shape `(n, num_variables)`), four at a time: shape `(n,)`.
@@ -124,10 +124,10 @@ impl PyGoodness {
     fn evaluate_many<'py>(&self, py: Python<'py>, Q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let (qs, n) = read_configs(&self.model, Q, "Q")?;
         let nv = self.model.num_variables();
-        let rows: Vec<&[f64]> = values(&qs).chunks_exact(nv.max(1)).take(n).collect();
+        let rows: Vec<&[f64]> = qs.values().chunks_exact(nv.max(1)).take(n).collect();
         let mut out = vec![0.0; n];
         self.with_ws(|ws| self.eval.evaluate_many(&rows, ws, &mut out)).map_err(errors::goodness)?;
-        Ok(new_array(py, &[n], |o| o.copy_from_slice(&out)))
+        Ok(new_array(py, &[n][..], |o| o.copy_from_slice(&out)))
     }
 
     fn __repr__(&self) -> String {

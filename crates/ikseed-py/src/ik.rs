@@ -8,13 +8,12 @@ use ikseed::ik::rayon::prelude::*;
 use ikseed::ik::{IkConfig, IkReport, IkSolver, IkTip, IkWorkspace, Target};
 use ikseed::kinematics::glam::DVec3;
 use ikseed::kinematics::{Chain, Model, VarId, VarSubset};
-use numpy::prelude::*;
 use numpy::{PyArray1, PyArrayDyn};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
-use crate::arrays::{PoseKind, new_array, pose, read, shape_error, values};
+use crate::arrays::{PoseKind, new_array, pose, read, shape_error};
 use crate::errors;
 use crate::long;
 use crate::model::{PyModel, config_shape, read_config};
@@ -61,7 +60,8 @@ fn read_targets(
         1 => format!("{name}[{i}]"),
         _ => format!("{name}[{}, {}]", i / per_row, i % per_row),
     };
-    let targets = values(&a)
+    let targets = a
+        .values()
         .chunks_exact(kind.size())
         .enumerate()
         .map(|(i, c)| target(kind, c, &at(i)))
@@ -155,7 +155,7 @@ impl PyIkSolver {
         PyIkResult {
             status: r.status.as_str(),
             converged: r.converged(),
-            q: new_array(py, &[q.len()], |o| o.copy_from_slice(&q)).unbind(),
+            q: new_array(py, &[q.len()][..], |o| o.copy_from_slice(&q)).unbind(),
             position_error: r.position_error,
             rotation_error: r.rotation_error,
             iterations: r.iterations,
@@ -322,10 +322,11 @@ impl PyIkSolver {
             Some(s) => Some(read(s, "seeds")?),
             None => None,
         };
-        let (seeds, per_row): (&[f64], bool) = match &seeds {
-            None => (&self.mid, false),
-            Some(a) if a.shape() == [nv] => (values(a), false),
-            Some(a) if a.shape() == [n, nv] => (values(a), true),
+        // A copy: the solves run with the GIL released.
+        let (seeds, per_row): (Vec<f64>, bool) = match &seeds {
+            None => (self.mid.clone(), false),
+            Some(a) if a.shape() == [nv] => (a.values().to_vec(), false),
+            Some(a) if a.shape() == [n, nv] => (a.values().to_vec(), true),
             Some(a) => {
                 return Err(shape_error(
                     "seeds",
@@ -346,7 +347,7 @@ impl PyIkSolver {
                         if stop.requested() {
                             return None;
                         }
-                        let seed = if per_row { &seeds[i * nv..(i + 1) * nv] } else { seeds };
+                        let seed = if per_row { &seeds[i * nv..(i + 1) * nv] } else { &seeds[..] };
                         let mut q = vec![0.0; nv];
                         Some(
                             solver
@@ -368,7 +369,7 @@ impl PyIkSolver {
         let out = PyDict::new(py);
         out.set_item(
             "q",
-            new_array(py, &[n, nv], |o| {
+            new_array(py, &[n, nv][..], |o| {
                 for (row, (q, _)) in o.chunks_exact_mut(nv.max(1)).zip(&rows) {
                     row.copy_from_slice(q);
                 }
@@ -404,7 +405,7 @@ impl PyIkSolver {
         for (i, row) in out.chunks_exact_mut(nv.max(1)).enumerate() {
             self.solver.random_seed(&base, rng_seed, i as u64, row).map_err(errors::ik)?;
         }
-        Ok(new_array(py, &[n, nv], |o| o.copy_from_slice(&out)))
+        Ok(new_array(py, &[n, nv][..], |o| o.copy_from_slice(&out)))
     }
 
     fn __repr__(&self) -> String {

@@ -5,21 +5,20 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use ikseed::kinematics::{Chain, JacobianFrame, LinkId, LoadOptions, Model, VarSubset};
-use numpy::PyArrayDyn;
-use numpy::PyReadonlyArrayDyn;
-use numpy::prelude::*;
+use numpy::{PyArray2, PyArrayDyn};
 use pyo3::exceptions::{PyUserWarning, PyValueError};
+use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
-use crate::arrays::{new_array, read, shape_error, values, write_pose};
+use crate::arrays::{Array, new_array, read, shape_error, write_pose};
 use crate::errors;
 
 /// A configuration read from Python: an array of one value per variable, or a dict of joint
 /// names (the others at 0).
 pub enum Config<'py> {
     /// A float64 array of shape `(num_variables,)`.
-    Array(PyReadonlyArrayDyn<'py, f64>),
+    Array(Array<'py>),
     /// Values made from a dict.
     Owned(Vec<f64>),
 }
@@ -28,7 +27,7 @@ impl Config<'_> {
     /// The values, one per variable.
     pub fn as_slice(&self) -> &[f64] {
         match self {
-            Config::Array(a) => values(a),
+            Config::Array(a) => a.values(),
             Config::Owned(v) => v,
         }
     }
@@ -62,11 +61,7 @@ pub fn read_config<'py>(model: &Model, obj: &Bound<'py, PyAny>, name: &str) -> P
 }
 
 /// `Q`: one configuration per row, shape `(n, num_variables)`; returns the array and `n`.
-pub fn read_configs<'py>(
-    model: &Model,
-    obj: &Bound<'py, PyAny>,
-    name: &str,
-) -> PyResult<(PyReadonlyArrayDyn<'py, f64>, usize)> {
+pub fn read_configs<'py>(model: &Model, obj: &Bound<'py, PyAny>, name: &str) -> PyResult<(Array<'py>, usize)> {
     let a = read(obj, name)?;
     let nv = model.num_variables();
     match a.shape() {
@@ -83,12 +78,24 @@ enum Frame {
     Local,
 }
 
-fn frame(name: &str) -> PyResult<Frame> {
-    match name {
+/// The frame a name stands for (`None`: `world`). The names are compared first as the interned
+/// strings Python passes for literals, which saves reading the text (a copy, in the stable ABI
+/// of Python 3.9) on every call.
+fn frame(name: Option<&Bound<'_, PyString>>) -> PyResult<Frame> {
+    let Some(name) = name else { return Ok(Frame::World) };
+    let py = name.py();
+    for (text, f) in
+        [(intern!(py, "world"), Frame::World), (intern!(py, "local"), Frame::Local), (intern!(py, "base"), Frame::Base)]
+    {
+        if name.is(text) {
+            return Ok(f);
+        }
+    }
+    match &*name.to_cow()? {
         "world" => Ok(Frame::World),
         "base" => Ok(Frame::Base),
         "local" => Ok(Frame::Local),
-        _ => Err(PyValueError::new_err(format!("frame: '{name}' is not 'world', 'base' or 'local'"))),
+        other => Err(PyValueError::new_err(format!("frame: '{other}' is not 'world', 'base' or 'local'"))),
     }
 }
 
@@ -228,7 +235,7 @@ impl PyModel {
     #[getter]
     fn limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArrayDyn<f64>> {
         let (lo, hi) = (self.model.lower_limits(), self.model.upper_limits());
-        new_array(py, &[lo.len(), 2], |out| {
+        new_array(py, &[lo.len(), 2][..], |out| {
             for (i, (l, h)) in lo.iter().zip(hi).enumerate() {
                 out[2 * i] = *l;
                 out[2 * i + 1] = *h;
@@ -275,13 +282,13 @@ impl PyModel {
     /// Every variable at 0.
     fn zero_configuration<'py>(&self, py: Python<'py>) -> Bound<'py, PyArrayDyn<f64>> {
         let q = self.model.zero_configuration();
-        new_array(py, &[q.len()], |out| out.copy_from_slice(&q))
+        new_array(py, &[q.len()][..], |out| out.copy_from_slice(&q))
     }
 
     /// Every bounded variable at the middle of its range, the others at 0.
     fn mid_configuration<'py>(&self, py: Python<'py>) -> Bound<'py, PyArrayDyn<f64>> {
         let q = self.model.mid_configuration();
-        new_array(py, &[q.len()], |out| out.copy_from_slice(&q))
+        new_array(py, &[q.len()][..], |out| out.copy_from_slice(&q))
     }
 
     /// A configuration from joint values by name, the others from `base` (default 0).
@@ -304,7 +311,7 @@ impl PyModel {
             .model
             .configuration_from_named(&base, pairs.iter().map(|(k, v)| (k.as_str(), *v)))
             .map_err(|e| errors::urdf_in("named", e))?;
-        Ok(new_array(py, &[q.len()], |out| out.copy_from_slice(&q)))
+        Ok(new_array(py, &[q.len()][..], |out| out.copy_from_slice(&q)))
     }
 
     /// The variables that move link `tip` relative to link `base`, in configuration order.
@@ -320,11 +327,11 @@ impl PyModel {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         link: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let i = self.link_index(py, link, "link")?;
         let q = read_config(&self.model, q, "q")?;
         let pose = self.chains[i].fk(q.as_slice());
-        Ok(new_array(py, &[4, 4], |out| write_pose(&pose, out)))
+        Ok(new_array(py, [4, 4], |out| write_pose(&pose, out)))
     }
 
     /// The poses of `link` at every row of `Q` (shape `(n, num_variables)`): shape `(n, 4, 4)`.
@@ -339,8 +346,8 @@ impl PyModel {
         let (qs, n) = read_configs(&self.model, Q, "Q")?;
         let nv = self.model.num_variables();
         let chain = &self.chains[i];
-        let qs = values(&qs);
-        Ok(new_array(py, &[n, 4, 4], |out| {
+        let qs = qs.values();
+        Ok(new_array(py, &[n, 4, 4][..], |out| {
             for (q, o) in qs.chunks_exact(nv.max(1)).zip(out.chunks_exact_mut(16)) {
                 write_pose(&chain.fk(q), o);
             }
@@ -354,22 +361,22 @@ impl PyModel {
         self.model.fk_all(q.as_slice(), &mut buf);
         let out = PyDict::new(py);
         for (l, pose) in self.model.links().iter().zip(buf.links()) {
-            out.set_item(&l.name, new_array(py, &[4, 4], |o| write_pose(pose, o)))?;
+            out.set_item(&l.name, new_array(py, &[4, 4][..], |o| write_pose(pose, o)))?;
         }
         Ok(out)
     }
 
     /// The geometric Jacobian of `tip` at `q`, shape `(6, num_variables)`: rows vx, vy, vz, wx,
     /// wy, wz of the tip's origin, one column per variable (zero for those that do not move it).
-    #[pyo3(signature = (q, tip, base=None, frame="world"))]
+    #[pyo3(signature = (q, tip, base=None, frame=None))]
     fn jacobian<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         tip: &Bound<'py, PyAny>,
         base: Option<&Bound<'py, PyAny>>,
-        frame: &str,
-    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        frame: Option<&Bound<'py, PyString>>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let f = self::frame(frame)?;
         let t = self.link_index(py, tip, "tip")?;
         let q = read_config(&self.model, q, "q")?;
@@ -389,9 +396,17 @@ impl PyModel {
             }
         };
         let nv = self.model.num_variables();
-        let mut cols = vec![[0.0; 6]; nv];
-        chain.jacobian(q, &self.all, jf, &mut cols);
-        Ok(new_array(py, &[6, nv], |out| {
+        // The columns on the stack for arm-sized models (no allocation per call).
+        let mut stack = [[0.0; 6]; 32];
+        let mut heap = Vec::new();
+        let cols = if nv <= stack.len() {
+            &mut stack[..nv]
+        } else {
+            heap.resize(nv, [0.0; 6]);
+            &mut heap[..]
+        };
+        chain.jacobian(q, &self.all, jf, cols);
+        Ok(new_array(py, [6, nv], |out| {
             for (c, col) in cols.iter().enumerate() {
                 for (r, x) in col.iter().enumerate() {
                     out[r * nv + c] = *x;

@@ -151,7 +151,7 @@ impl PyReachMap {
         }
         .map_err(errors::map)?;
         let flat = states.as_flat();
-        Ok(new_array(py, &[states.len(), self.names.len()], |o| o.copy_from_slice(flat)))
+        Ok(new_array(py, &[states.len(), self.names.len()][..], |o| o.copy_from_slice(flat)))
     }
 
     /// The joints of a state (query columns): the sampled joints, then every wrist joint.
