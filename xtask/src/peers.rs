@@ -86,6 +86,16 @@ pub const PEERS: &[PeerSpec] = &[
         dir: ScriptDir::Shared,
         before_benches: false,
     },
+    // ikseed's own Python package beside the peers' Python bindings (Pinocchio, pytracik, the
+    // Robotics Toolbox): the script builds the wheel and installs it into the peers' venv.
+    PeerSpec {
+        key: "python",
+        name: "ikseed's Python package beside Pinocchio 4.1, pytracik 0.0.3 and Robotics Toolbox 1.5 (Python)",
+        python: false,
+        argv: &["crates/ikseed-py/bench/run.sh"],
+        dir: ScriptDir::Repo,
+        before_benches: false,
+    },
 ];
 
 /// The peer of this key.
