@@ -2,12 +2,11 @@
 //! configuration or many in parallel.
 
 use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use ikseed::collision::{
     AllowedCollisionMatrix, BodyPair, CollisionChecker, CollisionWorkspace, Environment, MeshLoader,
 };
-use ikseed::ik::rayon::prelude::*;
 use ikseed::kinematics::Model;
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
@@ -16,7 +15,7 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 
 use crate::arrays::new_array;
 use crate::errors;
-use crate::long;
+use crate::long::{self, Scratch};
 use crate::model::{PyModel, read_config, read_configs};
 use crate::toml_value::to_toml_document;
 
@@ -26,16 +25,13 @@ use crate::toml_value::to_toml_document;
 #[pyclass(module = "ikseed", name = "CollisionChecker", frozen)]
 pub struct PyCollisionChecker {
     checker: CollisionChecker,
-    ws: Mutex<CollisionWorkspace>,
+    ws: Scratch<CollisionWorkspace>,
     model: Arc<Model>,
 }
 
 impl PyCollisionChecker {
     fn with_ws<T>(&self, f: impl FnOnce(&mut CollisionWorkspace) -> T) -> T {
-        match self.ws.try_lock() {
-            Ok(mut ws) => f(&mut ws),
-            Err(_) => f(&mut self.checker.workspace()),
-        }
+        self.ws.with(|| self.checker.workspace(), f)
     }
 
     fn pair(&self, p: &BodyPair) -> (String, String) {
@@ -98,7 +94,7 @@ impl PyCollisionChecker {
             .margin(margin)
             .build()
             .map_err(errors::collision)?;
-        Ok(PyCollisionChecker { ws: Mutex::new(checker.workspace()), checker, model: m.clone() })
+        Ok(PyCollisionChecker { ws: Scratch::new(checker.workspace()), checker, model: m.clone() })
     }
 
     /// Whether the robot at `q` collides with itself or an environment object.
@@ -157,23 +153,15 @@ impl PyCollisionChecker {
         let qs = qs.values().to_vec();
         let qs = &qs[..];
         let checker = &self.checker;
-        let results = long::run(py, threads, |stop| {
-            (0..n)
-                .into_par_iter()
-                .map_init(
-                    || checker.workspace(),
-                    |ws, i| (!stop.requested()).then(|| checker.in_collision(&qs[i * nv..(i + 1) * nv], ws)),
-                )
-                .collect::<Vec<_>>()
-        })?;
-        let mut out = Vec::with_capacity(n);
-        for (i, r) in results.into_iter().enumerate() {
-            match r {
-                Some(Ok(c)) => out.push(c),
-                Some(Err(e)) => return Err(errors::CollisionError::new_err(format!("Q[{i}]: {e}"))),
-                None => return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")),
-            }
-        }
+        let out = long::batch(
+            py,
+            threads,
+            n,
+            || checker.workspace(),
+            |ws, i| checker.in_collision(&qs[i * nv..(i + 1) * nv], ws),
+            "Q",
+            errors::CollisionError::new_err,
+        )?;
         Ok(PyArray1::from_vec(py, out))
     }
 

@@ -1,7 +1,7 @@
 //! `ikseed.GoodnessEvaluator`, `goodness()` and `manipulability()`: the paper's goodness and the
 //! other measures of `ikseed_goodness`, over tips given by link name and the joints that count.
 
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use ikseed::goodness::{GoodnessEvaluator, GoodnessParams, GoodnessWorkspace, Measure};
 use ikseed::kinematics::{Chain, Model, VarSubset};
@@ -12,6 +12,7 @@ use pyo3::prelude::*;
 use crate::arrays::new_array;
 use crate::errors;
 use crate::ik::names;
+use crate::long::Scratch;
 use crate::model::{PyModel, read_config, read_configs};
 
 /// The measure a name stands for (the names of a scenario's `[goodness] measure`).
@@ -54,7 +55,7 @@ fn evaluator(
 #[pyclass(module = "ikseed", name = "GoodnessEvaluator", frozen)]
 pub struct PyGoodness {
     eval: GoodnessEvaluator,
-    ws: Mutex<GoodnessWorkspace>,
+    ws: Scratch<GoodnessWorkspace>,
     model: Arc<Model>,
     tips: Vec<String>,
     online: Vec<String>,
@@ -62,10 +63,7 @@ pub struct PyGoodness {
 
 impl PyGoodness {
     fn with_ws<T>(&self, f: impl FnOnce(&mut GoodnessWorkspace) -> T) -> T {
-        match self.ws.try_lock() {
-            Ok(mut ws) => f(&mut ws),
-            Err(_) => f(&mut self.eval.workspace()),
-        }
+        self.ws.with(|| self.eval.workspace(), f)
     }
 }
 
@@ -84,7 +82,7 @@ impl PyGoodness {
     ) -> PyResult<PyGoodness> {
         let m = self::measure(measure, d_max, w, k)?;
         let (eval, tips) = evaluator(&model.model, tips, &online, m)?;
-        Ok(PyGoodness { ws: Mutex::new(eval.workspace()), eval, model: model.model.clone(), tips, online })
+        Ok(PyGoodness { ws: Scratch::new(eval.workspace()), eval, model: model.model.clone(), tips, online })
     }
 
     /// The measure's name (`paper`, `yoshikawa`, `inverse-condition`, `manip1`, `manip2`).

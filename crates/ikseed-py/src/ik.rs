@@ -1,10 +1,9 @@
 //! `ikseed.IkSolver`: numerical IK from a seed (`ikseed_ik::IkSolver`), one target or a batch in
 //! parallel, targets as 4x4 poses, `x, y, z, qx, qy, qz, qw` or positions.
 
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Duration;
 
-use ikseed::ik::rayon::prelude::*;
 use ikseed::ik::{IkConfig, IkReport, IkSolver, IkTip, IkWorkspace, Target};
 use ikseed::kinematics::glam::DVec3;
 use ikseed::kinematics::{Chain, Model, VarId, VarSubset};
@@ -15,7 +14,7 @@ use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
 use crate::arrays::{PoseKind, new_array, pose, read, shape_error};
 use crate::errors;
-use crate::long;
+use crate::long::{self, Scratch};
 use crate::model::{PyModel, config_shape, read_config};
 
 /// Link names: one string or a sequence of them.
@@ -130,7 +129,7 @@ impl PyIkResult {
 #[pyclass(module = "ikseed", name = "IkSolver", frozen)]
 pub struct PyIkSolver {
     solver: IkSolver,
-    ws: Mutex<IkWorkspace>,
+    ws: Scratch<IkWorkspace>,
     model: Arc<Model>,
     base: String,
     tips: Vec<String>,
@@ -246,7 +245,7 @@ impl PyIkSolver {
         let solver =
             IkSolver::new(m, chains.into_iter().map(IkTip::new).collect(), active, config).map_err(errors::ik)?;
         Ok(PyIkSolver {
-            ws: Mutex::new(solver.workspace()),
+            ws: Scratch::new(solver.workspace()),
             solver,
             model: model.model.clone(),
             base: base.to_string(),
@@ -295,11 +294,10 @@ impl PyIkSolver {
         };
         let seed = seed.as_ref().map_or(self.mid.as_slice(), |s| s.as_slice());
         let mut q = vec![0.0; self.model.num_variables()];
-        let report = match self.ws.try_lock() {
-            Ok(mut ws) => self.solver.solve(seed, &targets, &mut ws, &mut q),
-            Err(_) => self.solver.solve(seed, &targets, &mut self.solver.workspace(), &mut q),
-        }
-        .map_err(errors::ik)?;
+        let report = self
+            .ws
+            .with(|| self.solver.workspace(), |ws| self.solver.solve(seed, &targets, ws, &mut q))
+            .map_err(errors::ik)?;
         Ok(self.result(py, q, &report))
     }
 
@@ -338,34 +336,19 @@ impl PyIkSolver {
         let t = self.tips.len();
         let solver = &self.solver;
         let targets = &targets;
-        let results = long::run(py, threads, |stop| {
-            (0..n)
-                .into_par_iter()
-                .map_init(
-                    || solver.workspace(),
-                    |ws, i| {
-                        if stop.requested() {
-                            return None;
-                        }
-                        let seed = if per_row { &seeds[i * nv..(i + 1) * nv] } else { &seeds[..] };
-                        let mut q = vec![0.0; nv];
-                        Some(
-                            solver
-                                .solve_stream(seed, &targets[i * t..(i + 1) * t], i as u64, ws, &mut q)
-                                .map(|r| (q, r)),
-                        )
-                    },
-                )
-                .collect::<Vec<_>>()
-        })?;
-        let mut rows = Vec::with_capacity(n);
-        for (i, r) in results.into_iter().enumerate() {
-            match r {
-                Some(Ok(row)) => rows.push(row),
-                Some(Err(e)) => return Err(errors::IkError::new_err(format!("targets[{i}]: {e}"))),
-                None => return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")),
-            }
-        }
+        let rows = long::batch(
+            py,
+            threads,
+            n,
+            || solver.workspace(),
+            |ws, i| {
+                let seed = if per_row { &seeds[i * nv..(i + 1) * nv] } else { &seeds[..] };
+                let mut q = vec![0.0; nv];
+                solver.solve_stream(seed, &targets[i * t..(i + 1) * t], i as u64, ws, &mut q).map(|r| (q, r))
+            },
+            "targets",
+            errors::IkError::new_err,
+        )?;
         let out = PyDict::new(py);
         out.set_item(
             "q",

@@ -123,3 +123,58 @@ pub fn run<T: Send>(py: Python<'_>, threads: Option<usize>, work: impl FnOnce(&S
         Err(payload) => resume_unwind(payload),
     }
 }
+
+/// Runs `item(workspace, i)` for every `i` in `0..n` in parallel with the GIL released (as
+/// [`run`]; one workspace per worker, from `workspace`), in input order. Once the call is to stop
+/// the items not begun are skipped and the call raises; an item's error is raised as `error` of
+/// its message, led by `name[i]`.
+pub fn batch<W, T, E>(
+    py: Python<'_>,
+    threads: Option<usize>,
+    n: usize,
+    workspace: impl Fn() -> W + Send + Sync,
+    item: impl Fn(&mut W, usize) -> Result<T, E> + Send + Sync,
+    name: &str,
+    error: impl Fn(String) -> PyErr,
+) -> PyResult<Vec<T>>
+where
+    T: Send,
+    E: Send + std::fmt::Display,
+{
+    use ikseed::ik::rayon::prelude::*;
+    let results = run(py, threads, |stop| {
+        (0..n)
+            .into_par_iter()
+            .map_init(&workspace, |ws, i| (!stop.requested()).then(|| item(ws, i)))
+            .collect::<Vec<_>>()
+    })?;
+    results
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| match r {
+            Some(Ok(v)) => Ok(v),
+            Some(Err(e)) => Err(error(format!("{name}[{i}]: {e}"))),
+            None => Err(PyKeyboardInterrupt::new_err("interrupted")),
+        })
+        .collect()
+}
+
+/// A workspace kept by an object for its calls under the GIL: its own when free, a fresh one
+/// when another thread is using it (calls never wait for each other).
+#[derive(Debug)]
+pub struct Scratch<W>(Mutex<W>);
+
+impl<W> Scratch<W> {
+    /// Keeps `ws`.
+    pub fn new(ws: W) -> Scratch<W> {
+        Scratch(Mutex::new(ws))
+    }
+
+    /// Calls `f` with the kept workspace, or with `make()` when it is in use.
+    pub fn with<T>(&self, make: impl FnOnce() -> W, f: impl FnOnce(&mut W) -> T) -> T {
+        match self.0.try_lock() {
+            Ok(mut ws) => f(&mut ws),
+            Err(_) => f(&mut make()),
+        }
+    }
+}

@@ -228,7 +228,7 @@ def generate_seeds(
         threads=threads,
         generations=generations,
         radius=radius,
-        cache_dir=None if cache_dir is None else os.fspath(cache_dir),
+        cache_dir=cache_dir,
         candidate_cache_mib=candidate_cache_mib,
         progress=progress,
     )
@@ -283,7 +283,7 @@ def evaluate(
         full_iters=full_iters,
         radius=radius,
         threads=threads,
-        cache_dir=None if cache_dir is None else os.fspath(cache_dir),
+        cache_dir=cache_dir,
         progress=progress,
     )
     return json.loads(results)

@@ -414,32 +414,11 @@ class Scenario:
     def measure(self) -> str:
         """The measure that scores candidates."""
 
-def generate_seeds_json(
-    scenario: Scenario,
-    rng_seed: Optional[int] = None,
-    threads: Optional[int] = None,
-    generations: Optional[int] = None,
-    radius: Optional[float] = None,
-    cache_dir: Optional[str] = None,
-    candidate_cache_mib: Optional[int] = None,
-    progress: Optional[Callable[[int, float], Any]] = None,
-) -> str:
-    """The text of seeds.json for a run of the seed generator (`ikseed.generate_seeds` wraps it)."""
+def generate_seeds_json(scenario: Scenario, **options: Any) -> str:
+    """The text of seeds.json for a run of the seed generator: `ikseed.generate_seeds` wraps it
+    (the options are its keyword arguments)."""
 
-def evaluate_json(
-    scenario: Scenario,
-    seeds: Optional[str] = None,
-    seeds_path: Optional[str] = None,
-    trials: int = 1000,
-    rng_seed: int = 1,
-    generations: Optional[List[str]] = None,
-    baselines: List[str] = ...,
-    mode: str = "both",
-    local_iters: int = 100,
-    full_iters: int = 2000,
-    radius: Optional[float] = None,
-    threads: Optional[int] = None,
-    cache_dir: Optional[str] = None,
-    progress: Optional[Callable[[int, float], Any]] = None,
-) -> str:
-    """The text of results.json (`ikseed.evaluate` wraps it)."""
+def evaluate_json(scenario: Scenario, seeds: Optional[str] = None, seeds_path: Optional[str] = None, **options: Any) -> str:
+    """The text of results.json for the seeds of a seeds.json text (`seeds`, named `seeds_path`
+    in errors) or of a GA run: `ikseed.evaluate` wraps it (the options are its keyword
+    arguments)."""
