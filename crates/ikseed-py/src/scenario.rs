@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-use ikseed::eval::{Evaluator, IkMode, SeedSet, baseline, seed_set, seeds_from_json};
+use ikseed::eval::{EvalPlan, Evaluator, SeedSet, seeds_from_json};
 use ikseed::generator::SetupEvent;
 use ikseed::output::{EvalEntry, EvalResults, SeedsDocument};
 use ikseed::{GeneratorOptions, Scenario, SeedGenerator};
@@ -230,64 +230,6 @@ pub fn generate_seeds_json(
     Ok(text)
 }
 
-/// The IK modes of `mode` (`local`, `full` or `both`).
-fn modes(mode: &str, local_iters: u32, full_iters: u32) -> PyResult<Vec<IkMode>> {
-    if local_iters == 0 || full_iters == 0 {
-        return Err(PyValueError::new_err("local_iters and full_iters must be at least 1"));
-    }
-    let local = IkMode::Local { max_iterations: local_iters };
-    let full = IkMode::Full { max_iterations: full_iters };
-    match mode {
-        "local" => Ok(vec![local]),
-        "full" => Ok(vec![full]),
-        "both" => Ok(vec![local, full]),
-        m => Err(PyValueError::new_err(format!("mode: '{m}' is not 'local', 'full' or 'both'"))),
-    }
-}
-
-/// The generations to evaluate (numbers and `best`; default the scenario's snapshots and
-/// `best`): the snapshots and whether the best is one of them.
-fn generations_of(sc: &Scenario, generations: Option<Vec<String>>) -> PyResult<(Vec<usize>, bool)> {
-    let list =
-        generations.unwrap_or_else(|| sc.snapshots.iter().map(|g| g.to_string()).chain(["best".to_string()]).collect());
-    let mut snaps = Vec::new();
-    let mut best = false;
-    for g in &list {
-        match g.trim() {
-            "best" => best = true,
-            x => {
-                let n: usize = x
-                    .parse()
-                    .map_err(|_| PyValueError::new_err(format!("generations: '{x}' is not a number or 'best'")))?;
-                if n > sc.generations {
-                    return Err(PyValueError::new_err(format!(
-                        "generations: generation {n} is past the scenario's last, {} (ga.generations in {})",
-                        sc.generations,
-                        sc.path.display()
-                    )));
-                }
-                snaps.push(n);
-            }
-        }
-    }
-    Ok((snaps, best))
-}
-
-/// The baselines asked for, checked (`random`, `mid`, `zero`; none twice).
-fn baselines_of(baselines: Vec<String>) -> PyResult<Vec<String>> {
-    let mut out: Vec<String> = Vec::new();
-    for b in baselines.iter().map(|b| b.trim()).filter(|b| !b.is_empty() && *b != "none") {
-        if !matches!(b, "random" | "mid" | "zero") {
-            return Err(PyValueError::new_err(format!("baselines: unknown baseline '{b}' (random, mid, zero, none)")));
-        }
-        if out.iter().any(|x| x == b) {
-            return Err(PyValueError::new_err(format!("baselines: '{b}' is given twice")));
-        }
-        out.push(b.to_string());
-    }
-    Ok(out)
-}
-
 /// The text of `results.json` for the evaluation of `ikseed eval`: seeds from a seeds.json
 /// text (`seeds`, named by `seeds_path`) or from a GA run (its snapshots at `generations`),
 /// with the baselines, in each IK mode.
@@ -326,17 +268,12 @@ pub fn evaluate_json(
             sc.path.display()
         )));
     }
-    let (snaps, want_best) = generations_of(&sc, generations)?;
-    let baselines = baselines_of(baselines)?;
-    let modes = modes(mode, local_iters, full_iters)?;
-    let options = GeneratorOptions {
-        cache_dir,
-        rng_seed: Some(rng_seed),
-        // Without `best`, the GA runs only up to the last snapshot asked for.
-        generations: (!want_best).then(|| snaps.iter().copied().max().unwrap_or(0)),
-        snapshots: Some(snaps),
-        candidate_cache_mib: None,
-    };
+    if local_iters == 0 || full_iters == 0 {
+        return Err(PyValueError::new_err("local_iters and full_iters must be at least 1"));
+    }
+    let plan = EvalPlan::new(&sc, generations.as_deref(), &baselines, mode, local_iters, full_iters)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let options = plan.generator_options(rng_seed, cache_dir);
     let warnings = Mutex::new(Vec::new());
     let seeds_path = seeds_path.unwrap_or_else(|| PathBuf::from("<seeds>"));
     let text = long::run(py, threads, |stop| -> PyResult<String> {
@@ -344,30 +281,12 @@ pub fn evaluate_json(
         let mut sets: Vec<SeedSet> = match &seeds {
             Some(text) => seeds_from_json(&generator, text, Path::new(&seeds_path))
                 .map_err(|e| errors::seed(e, Invalid::Seeds))?,
-            None => {
-                let run = run_ga(&generator, progress.as_ref(), stop)?;
-                let mut sets: Vec<SeedSet> = run
-                    .snapshots
-                    .iter()
-                    .map(|s| seed_set(&generator, &format!("gen {}", s.generation), &s.seeds))
-                    .collect();
-                if want_best {
-                    sets.push(seed_set(&generator, &format!("best (gen {})", run.best_generation), &run.best));
-                }
-                sets
-            }
+            None => plan.run_sets(&generator, &run_ga(&generator, progress.as_ref(), stop)?),
         };
-        for b in &baselines {
-            match baseline(&generator, b, rng_seed) {
-                Ok(s) => sets.push(s),
-                Err(why) => warnings
-                    .lock()
-                    .unwrap_or_else(std::sync::PoisonError::into_inner)
-                    .push(format!("baseline '{b}' skipped: {why}")),
-            }
-        }
+        let skipped = plan.add_baselines(&generator, rng_seed, &mut sets);
+        warnings.lock().unwrap_or_else(std::sync::PoisonError::into_inner).extend(skipped);
         let mut results: EvalResults = Vec::new();
-        for m in &modes {
+        for m in &plan.modes {
             let evaluator = Evaluator::new(&generator, *m, rng_seed).map_err(|e| errors::seed(e, Invalid::Scenario))?;
             let report = evaluator.run(&sets, trials, rng_seed, *m).map_err(|e| errors::seed(e, Invalid::Seeds))?;
             results.push(EvalEntry::new(&report, generator.scenario().radius));

@@ -15,8 +15,8 @@ use ikseed_kinematics::{Chain, VarSubset};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 
-use crate::generator::{SeedError, SeedGenerator, Seeds};
-use crate::scenario::{PerturbationMode, PerturbationSpec, TargetFrame};
+use crate::generator::{GeneratorOptions, SeedError, SeedGenerator, SeedRun, Seeds};
+use crate::scenario::{PerturbationMode, PerturbationSpec, Scenario, TargetFrame};
 
 /// How IK is run in the evaluation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -359,6 +359,134 @@ impl<'a> Evaluator<'a> {
             std::mem::swap(q, out);
         }
         (outcome, true)
+    }
+}
+
+/// What an evaluation runs, checked before any work (`ikseed eval` and the Python package's
+/// `evaluate` both make one): the generations of a GA run to evaluate (numbers, or `best`; by
+/// default the scenario's snapshots and the best), the baselines (`random`, `mid`, `zero`;
+/// `none` or empty for none; none twice) and the IK modes (`local`, `full` or `both`).
+///
+/// ```
+/// # use ikseed::eval::EvalPlan;
+/// # let scenario = ikseed::Scenario::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/scenarios/front-grasp.toml")).unwrap();
+/// let plan = EvalPlan::new(&scenario, Some(&["7".into(), "best".into()]), &["random".into()], "both", 30, 200).unwrap();
+/// assert_eq!((plan.snapshots.clone(), plan.best, plan.modes.len()), (vec![7], true, 2));
+/// let e = EvalPlan::new(&scenario, Some(&["seven".into()]), &[], "local", 30, 200).unwrap_err();
+/// assert_eq!(e.to_string(), "generations: 'seven' is not a number or 'best'");
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct EvalPlan {
+    /// The GA generations whose best seeds are evaluated.
+    pub snapshots: Vec<usize>,
+    /// Whether the run's best seeds are evaluated too.
+    pub best: bool,
+    /// The baselines, in the order given.
+    pub baselines: Vec<String>,
+    /// The IK modes.
+    pub modes: Vec<IkMode>,
+}
+
+/// An option of an [`EvalPlan`] that cannot be used: `option` is `generations`, `baselines` or
+/// `mode` (a caller adds its own spelling, such as `--`).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{option}: {message}")]
+pub struct PlanError {
+    /// The option.
+    pub option: &'static str,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl EvalPlan {
+    /// The plan for `scenario`; `generations` `None` takes its snapshots and the best.
+    pub fn new(
+        scenario: &Scenario,
+        generations: Option<&[String]>,
+        baselines: &[String],
+        mode: &str,
+        local_iters: u32,
+        full_iters: u32,
+    ) -> Result<EvalPlan, PlanError> {
+        let err = |option: &'static str, message: String| PlanError { option, message };
+        let default: Vec<String> = scenario.snapshots.iter().map(|g| g.to_string()).chain(["best".into()]).collect();
+        let (mut snapshots, mut best) = (Vec::new(), false);
+        for g in generations.unwrap_or(&default) {
+            match g.trim() {
+                "best" => best = true,
+                x => {
+                    let n: usize =
+                        x.parse().map_err(|_| err("generations", format!("'{x}' is not a number or 'best'")))?;
+                    if n > scenario.generations {
+                        return Err(err(
+                            "generations",
+                            format!(
+                                "generation {n} is past the scenario's last, {} (ga.generations in {})",
+                                scenario.generations,
+                                scenario.path.display()
+                            ),
+                        ));
+                    }
+                    snapshots.push(n);
+                }
+            }
+        }
+        let mut names: Vec<String> = Vec::new();
+        for b in baselines.iter().map(|b| b.trim()).filter(|b| *b != "none" && !b.is_empty()) {
+            if !matches!(b, "random" | "mid" | "zero") {
+                return Err(err("baselines", format!("unknown baseline '{b}' (random, mid, zero, none)")));
+            }
+            if names.iter().any(|n| n == b) {
+                return Err(err("baselines", format!("'{b}' is given twice")));
+            }
+            names.push(b.to_string());
+        }
+        let (local, full) =
+            (IkMode::Local { max_iterations: local_iters }, IkMode::Full { max_iterations: full_iters });
+        let modes = match mode {
+            "local" => vec![local],
+            "full" => vec![full],
+            "both" => vec![local, full],
+            m => return Err(err("mode", format!("'{m}' is not local, full or both"))),
+        };
+        Ok(EvalPlan { snapshots, best, baselines: names, modes })
+    }
+
+    /// The generator options of the plan's GA run: the snapshots, and without `best` a run only
+    /// up to the last of them (the earlier generations of a run do not depend on how many
+    /// follow).
+    pub fn generator_options(&self, rng_seed: u64, cache_dir: Option<std::path::PathBuf>) -> GeneratorOptions {
+        GeneratorOptions {
+            cache_dir,
+            rng_seed: Some(rng_seed),
+            generations: (!self.best).then(|| self.snapshots.iter().copied().max().unwrap_or(0)),
+            snapshots: Some(self.snapshots.clone()),
+            candidate_cache_mib: None,
+        }
+    }
+
+    /// The seed sets of a GA run: its snapshots (`gen N`), then its best (`best (gen N)`) when
+    /// the plan asks for it.
+    pub fn run_sets(&self, generator: &SeedGenerator, run: &SeedRun) -> Vec<SeedSet> {
+        let mut sets: Vec<SeedSet> =
+            run.snapshots.iter().map(|s| seed_set(generator, &format!("gen {}", s.generation), &s.seeds)).collect();
+        if self.best {
+            sets.push(seed_set(generator, &format!("best (gen {})", run.best_generation), &run.best));
+        }
+        sets
+    }
+
+    /// Appends the plan's baselines to `sets`; returns why each one that cannot be made was
+    /// skipped (`baseline 'mid' skipped: ...`).
+    pub fn add_baselines(&self, generator: &SeedGenerator, rng_seed: u64, sets: &mut Vec<SeedSet>) -> Vec<String> {
+        let mut skipped = Vec::new();
+        for b in &self.baselines {
+            match baseline(generator, b, rng_seed) {
+                Ok(s) => sets.push(s),
+                Err(why) => skipped.push(format!("baseline '{b}' skipped: {why}")),
+            }
+        }
+        skipped
     }
 }
 

@@ -6,9 +6,9 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use ikseed::eval::{EvalReport, Evaluator, IkMode, SeedSet, Tally, baseline, seed_set};
+use ikseed::Scenario;
+use ikseed::eval::{EvalPlan, EvalReport, Evaluator, SeedSet, Tally};
 use ikseed::plot::{Plot, Series};
-use ikseed::{GeneratorOptions, Scenario};
 use indicatif::ProgressBar;
 
 use crate::cmd::rayon_pool;
@@ -117,59 +117,23 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         if p.arms.is_empty() { String::new() } else { format!(", arms {}", p.arms.join(", ")) }
     )
     .to_lowercase();
-    let mut snaps = Vec::new();
-    let mut want_best = false;
-    // By default the scenario's own snapshots, and the best.
+    anyhow::ensure!(args.local_iters >= 1, "--local-iters must be at least 1");
+    anyhow::ensure!(args.full_iters >= 1, "--full-iters must be at least 1");
+    // The generations, baselines and modes, checked before the GA runs.
+    let plan = EvalPlan::new(
+        &scenario,
+        args.generations.as_deref(),
+        &args.baselines,
+        &args.mode,
+        args.local_iters,
+        args.full_iters,
+    )
+    .map_err(|e| anyhow::anyhow!("--{e}"))?;
     let generations: Vec<String> = match &args.generations {
         Some(g) => g.clone(),
         None => scenario.snapshots.iter().map(|g| g.to_string()).chain(["best".to_string()]).collect(),
     };
-    for g in &generations {
-        match g.trim() {
-            "best" => want_best = true,
-            x => snaps
-                .push(x.parse::<usize>().with_context(|| format!("--generations: '{x}' is not a number or 'best'"))?),
-        }
-    }
-    // The baselines, checked before the GA runs.
-    let mut baselines: Vec<&str> = Vec::new();
-    for b in args.baselines.iter().map(|b| b.trim()).filter(|b| *b != "none" && !b.is_empty()) {
-        anyhow::ensure!(
-            matches!(b, "random" | "mid" | "zero"),
-            "--baselines: unknown baseline '{b}' (random, mid, zero, none)"
-        );
-        baselines.push(b);
-    }
-    if let Some(b) = crate::cmd::first_repeat(&baselines) {
-        bail!("--baselines: '{b}' is given twice");
-    }
-    for g in &snaps {
-        anyhow::ensure!(
-            *g <= scenario.generations,
-            "--generations: generation {g} is past the scenario's last, {} (ga.generations in {})",
-            scenario.generations,
-            args.scenario.display()
-        );
-    }
-    anyhow::ensure!(args.local_iters >= 1, "--local-iters must be at least 1");
-    anyhow::ensure!(args.full_iters >= 1, "--full-iters must be at least 1");
-    let modes: Vec<IkMode> = match args.mode.as_str() {
-        "local" => vec![IkMode::Local { max_iterations: args.local_iters }],
-        "full" => vec![IkMode::Full { max_iterations: args.full_iters }],
-        "both" => {
-            vec![IkMode::Local { max_iterations: args.local_iters }, IkMode::Full { max_iterations: args.full_iters }]
-        }
-        m => bail!("--mode: '{m}' is not local, full or both"),
-    };
-    let options = GeneratorOptions {
-        cache_dir: args.map_cache.clone(),
-        rng_seed: Some(args.rng_seed),
-        // Without `best`, the GA runs only up to the last snapshot asked for: the earlier
-        // generations of a run do not depend on how many follow.
-        generations: (!want_best).then(|| snaps.iter().copied().max().unwrap_or(0)),
-        snapshots: Some(snaps.clone()),
-        candidate_cache_mib: None,
-    };
+    let options = plan.generator_options(args.rng_seed, args.map_cache.clone());
     // Before the work: an unwritable folder is found now, not after the GA and the trials.
     crate::io::check_out_dir(&out)?;
     let seeds_text = match &args.seeds {
@@ -177,10 +141,9 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         None => None,
     };
     let generator = compile(scenario, &options, args.quiet)?;
-    let mut seeds: Vec<SeedSet> = Vec::new();
     let mut ga_s = 0.0;
-    if let (Some(text), Some(p)) = (&seeds_text, &args.seeds) {
-        seeds = ikseed::eval::seeds_from_json(&generator, text, p).context("--seeds")?;
+    let mut seeds: Vec<SeedSet> = if let (Some(text), Some(p)) = (&seeds_text, &args.seeds) {
+        ikseed::eval::seeds_from_json(&generator, text, p).context("--seeds")?
     } else {
         if !args.quiet {
             crate::out::note!("running the seed generator ({} generations)", generator.ga_config().generations);
@@ -188,22 +151,14 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         let t0 = Instant::now();
         let run = generator.run(&mut |_, _| {})?;
         ga_s = t0.elapsed().as_secs_f64();
-        for s in &run.snapshots {
-            seeds.push(seed_set(&generator, &format!("gen {}", s.generation), &s.seeds));
-        }
-        if want_best {
-            seeds.push(seed_set(&generator, &format!("best (gen {})", run.best_generation), &run.best));
-        }
-    }
-    for b in &baselines {
-        match baseline(&generator, b, args.rng_seed) {
-            Ok(s) => seeds.push(s),
-            Err(why) => crate::out::note!("baseline '{b}' skipped: {why}"),
-        }
+        plan.run_sets(&generator, &run)
+    };
+    for why in plan.add_baselines(&generator, args.rng_seed, &mut seeds) {
+        crate::out::note!("{why}");
     }
     // Seeds the generator could not make feasible are evaluated too (they fail at once).
     let mut reports = Vec::new();
-    for mode in &modes {
+    for mode in &plan.modes {
         let evaluator = Evaluator::new(&generator, *mode, args.rng_seed)?;
         let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new_spinner() };
         bar.set_message(format!("{} trials x {} seeds, IK mode {}", args.trials, seeds.len(), mode.name()));
