@@ -13,7 +13,6 @@ use ikseed_collision::{CollisionChecker, CollisionError, Environment, MeshLoader
 use ikseed_kinematics::glam::DMat3;
 use ikseed_kinematics::{Geometry, LoadOptions, Model};
 use proptest::prelude::*;
-use proptest::sample::Index;
 
 /// Every shape and pose form (the module documentation's example and more).
 const EVERY_FORM: &str = r#"# Poses in the robot's root frame.
@@ -93,38 +92,7 @@ fn documents() -> &'static [String] {
 fn dict() -> &'static Dict {
     static D: OnceLock<Dict> = OnceLock::new();
     D.get_or_init(|| {
-        let mut t: Vec<String> = [
-            "[",
-            "]",
-            "[[",
-            "]]",
-            "=",
-            "\"",
-            "'",
-            "'''",
-            "{",
-            "}",
-            ",",
-            ".",
-            "#",
-            "\n",
-            "\r",
-            "\r\n",
-            "\\",
-            "\\u0000",
-            "\u{0}",
-            "\u{feff}",
-            "é",
-            "\u{202e}",
-            "𝄞",
-            "nan",
-            "inf",
-            "-1e309",
-            "1e308",
-            "0x10",
-            "true",
-            "[]",
-            "{}",
+        toml_dict(&[
             "\n[[object]]\n",
             "\n[[object]]\nname = \"table\"\nshape = \"sphere\"\nradius = 0.1\n",
             "\n[object]\n",
@@ -149,59 +117,16 @@ fn dict() -> &'static Dict {
             "xyz = [1e308, -1e308, 1e308]\n",
             "xyz = [1.0, 2.0]\n",
             "name = \"\"\n",
-            "unknown = 1\n",
             "box",
             "sphere",
             "cylinder",
             "capsule",
             "mesh",
-            "",
             "table",
             "ball",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        t.push("x".repeat(300));
-        t.push("ü".repeat(2000));
-        Dict { units: toml_units, boundary: b'\n', tokens: t, numbers: NUMBERS }
+        ])
     })
 }
-
-/// Extreme and malformed values a number is replaced with.
-const NUMBERS: &[&str] = &[
-    "nan",
-    "-nan",
-    "inf",
-    "-inf",
-    "1e308",
-    "-1e308",
-    "1.7976931348623157e308",
-    "1e300",
-    "1e200",
-    "1e155",
-    "1e309",
-    "1e-10",
-    "1e-300",
-    "5e-324",
-    "0",
-    "-0.0",
-    "1",
-    "-1",
-    "0x10",
-    "1_000",
-    "1.",
-    ".5",
-    "1e",
-    "9223372036854775808",
-    "1979-05-27",
-    "true",
-    "\"0\"",
-    "[]",
-    "[1.0, 2.0, 3.0, 4.0]",
-    "{}",
-    "",
-];
 
 // The mutation engine: `ikseed_fs::mutate`, shared by the fuzz tests of every layer.
 use ikseed_fs::mutate::*;
@@ -301,10 +226,6 @@ fn check_text(text: &str) -> Result<(), TestCaseError> {
     }
 }
 
-fn case() -> impl Strategy<Value = (Index, Vec<Mutation>)> {
-    (any::<Index>(), mutations())
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(20000))]
 
@@ -384,7 +305,7 @@ fn huge_numbers_are_refused_or_kept_sound() {
         let mut spans = number_spans(text.as_bytes());
         spans.reverse();
         for &(a, b) in &spans {
-            for v in NUMBERS {
+            for v in TOML_NUMBERS {
                 let t = format!("{}{v}{}", &text[..a], &text[b..]);
                 match std::panic::catch_unwind(|| check_text(&t)) {
                     Ok(Ok(())) => {}

@@ -25,6 +25,129 @@ pub struct Dict {
     pub numbers: &'static [&'static str],
 }
 
+/// The tokens every TOML fuzz test inserts: structure, quotes and escapes, odd characters and
+/// values. A format's own keys and names go beside them ([`toml_dict`]).
+pub const TOML_TOKENS: &[&str] = &[
+    "[",
+    "]",
+    "[[",
+    "]]",
+    "=",
+    "\"",
+    "'",
+    "\"\"\"",
+    "'''",
+    "{",
+    "}",
+    ",",
+    ".",
+    "#",
+    "\n",
+    "\r",
+    "\r\n",
+    "\\",
+    "\\u0000",
+    "\u{0}",
+    "\u{feff}",
+    "é",
+    "\u{202e}",
+    "𝄞",
+    "nan",
+    "inf",
+    "-1e309",
+    "1e308",
+    "0x10",
+    "true",
+    "[]",
+    "{}",
+    "",
+    "unknown = 1\n",
+    "\t",
+    "\\uD800",
+    "\\U0010FFFF",
+    "-inf",
+    "0o7",
+    "0b1",
+    "1_000",
+    "1979-05-27T07:32:00Z",
+    "false",
+    "[1, 2]",
+];
+
+/// The values numbers of a TOML document become: extremes, non-finite and malformed numbers,
+/// other types.
+pub const TOML_NUMBERS: &[&str] = &[
+    "nan",
+    "-nan",
+    "inf",
+    "-inf",
+    "1e308",
+    "-1e308",
+    "1e309",
+    "5e-324",
+    "0",
+    "-0.0",
+    "1",
+    "0.087",
+    "3.2",
+    "-3.2",
+    "0x10",
+    "1_000",
+    "1.",
+    ".5",
+    "1e",
+    "9223372036854775808",
+    "1979-05-27",
+    "true",
+    "\"0\"",
+    "[]",
+    "{}",
+    "",
+    "+nan",
+    "+inf",
+    "1.7976931348623157e308",
+    "-1e309",
+    "1e-320",
+    "-0",
+    "0.0",
+    "1e30",
+    "2",
+    "-1",
+    "0o17",
+    "0b11",
+    "1__0",
+    "+1",
+    "--1",
+    "9223372036854775807",
+    "-9223372036854775809",
+    "18446744073709551615",
+    "18446744073709551616",
+    "1000001",
+    "07:32:00",
+    "\"1\"",
+    "[1, 2, 3, 4]",
+    "1e300",
+    "1e200",
+    "1e155",
+    "1e-10",
+    "1e-300",
+    "[1.0, 2.0, 3.0, 4.0]",
+];
+
+/// The dictionary of a TOML format: [`TOML_TOKENS`], the format's own tokens and two long
+/// strings, TOML units ([`toml_units`]) starting at line starts, [`TOML_NUMBERS`].
+pub fn toml_dict(own: &[&str]) -> Dict {
+    let mut tokens: Vec<String> = TOML_TOKENS.iter().chain(own).map(|s| s.to_string()).collect();
+    tokens.push("x".repeat(300));
+    tokens.push("ü".repeat(2000));
+    Dict { units: toml_units, boundary: b'\n', tokens, numbers: TOML_NUMBERS }
+}
+
+/// A fuzz case: which of a test's valid documents, and the edits made to it.
+pub fn case() -> impl Strategy<Value = (Index, Vec<Mutation>)> {
+    (any::<Index>(), mutations())
+}
+
 /// What a structural edit does with unit `which` and unit `other`.
 #[derive(Clone, Copy, Debug)]
 pub enum UnitOp {

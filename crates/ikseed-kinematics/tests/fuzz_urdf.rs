@@ -10,7 +10,6 @@ use std::sync::OnceLock;
 
 use ikseed_kinematics::{Chain, LoadOptions, Model, ModelError, VirtualBase};
 use proptest::prelude::*;
-use proptest::sample::Index;
 
 /// A small valid URDF: revolute, prismatic, continuous and fixed joints, a mimic of a mimic,
 /// collision shapes of every kind, visual and inertial elements.
@@ -352,10 +351,6 @@ fn check_file(bytes: &[u8], path: &Path) -> Result<(), TestCaseError> {
         prop_assert!(msg.len() > path.display().to_string().len() + 2, "an empty message: {}", msg);
     }
     Ok(())
-}
-
-fn case() -> impl Strategy<Value = (Index, Vec<Mutation>)> {
-    (any::<Index>(), mutations())
 }
 
 proptest! {

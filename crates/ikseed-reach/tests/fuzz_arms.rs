@@ -12,7 +12,6 @@ use std::sync::OnceLock;
 
 use ikseed_reach::{Arm, ArmDescription, ArmError, ArmsFile, MAX_STATE};
 use proptest::prelude::*;
-use proptest::sample::Index;
 
 /// The documents the mutations start from: the bundled arms file and each of its arms alone.
 fn documents() -> &'static [String] {
@@ -31,39 +30,7 @@ fn documents() -> &'static [String] {
 fn dict() -> &'static Dict {
     static D: OnceLock<Dict> = OnceLock::new();
     D.get_or_init(|| {
-        let mut t: Vec<String> = [
-            "[",
-            "]",
-            "[[",
-            "]]",
-            "=",
-            "\"",
-            "'",
-            "\"\"\"",
-            "'''",
-            "{",
-            "}",
-            ",",
-            ".",
-            "#",
-            "\n",
-            "\r",
-            "\r\n",
-            "\\",
-            "\\u0000",
-            "\u{0}",
-            "\u{feff}",
-            "é",
-            "\u{202e}",
-            "𝄞",
-            "nan",
-            "inf",
-            "-1e309",
-            "1e308",
-            "0x10",
-            "true",
-            "[]",
-            "{}",
+        toml_dict(&[
             "\n[[arm]]\nname = \"right\"\n",
             "\n[[arm]]\n",
             "\n[trunk]\n",
@@ -74,10 +41,8 @@ fn dict() -> &'static Dict {
             "held_wrist_joints = { r_wrist_p_joint = 1e308 }\n",
             "arm_joints = []\n",
             "wrist_joints = [\"r_wrist_y_joint\", \"r_wrist_y_joint\", \"r_wrist_r_joint\"]\n",
-            "unknown = 1\n",
             "right",
             "left",
-            "",
             "world",
             "body_link",
             "r_elbow_link",
@@ -90,45 +55,9 @@ fn dict() -> &'static Dict {
             "r_wrist_p_joint",
             "knee_joint",
             "waist_y_joint",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        t.push("x".repeat(300));
-        t.push("ü".repeat(2000));
-        Dict { units: toml_units, boundary: b'\n', tokens: t, numbers: NUMBERS }
+        ])
     })
 }
-
-/// Extreme and malformed values a number is replaced with.
-const NUMBERS: &[&str] = &[
-    "nan",
-    "-nan",
-    "inf",
-    "-inf",
-    "1e308",
-    "-1e308",
-    "1e309",
-    "5e-324",
-    "0",
-    "-0.0",
-    "1",
-    "0.087",
-    "3.2",
-    "-3.2",
-    "0x10",
-    "1_000",
-    "1.",
-    ".5",
-    "1e",
-    "9223372036854775808",
-    "1979-05-27",
-    "true",
-    "\"0\"",
-    "[]",
-    "{}",
-    "",
-];
 
 // The mutation engine: `ikseed_fs::mutate`, shared by the fuzz tests of every layer.
 use ikseed_fs::mutate::*;
@@ -191,10 +120,6 @@ fn check_text(text: &str) -> Result<(), TestCaseError> {
         Err(e) => check_error(&e, None)?,
     }
     Ok(())
-}
-
-fn case() -> impl Strategy<Value = (Index, Vec<Mutation>)> {
-    (any::<Index>(), mutations())
 }
 
 proptest! {
@@ -266,7 +191,7 @@ fn huge_and_odd_held_values_are_refused_or_resolved_cleanly() {
     let single = &documents()[1];
     assert!(single.contains("r_wrist_p_joint = 0.0"), "{single}");
     let mut failures = Vec::new();
-    for v in NUMBERS {
+    for v in TOML_NUMBERS {
         let text = single.replace("r_wrist_p_joint = 0.0", &format!("r_wrist_p_joint = {v}"));
         if let Err(e) = check_text(&text) {
             failures.push(format!("{v}: {e}"));
