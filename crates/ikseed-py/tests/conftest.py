@@ -30,7 +30,7 @@ def seednoid():
 
 @pytest.fixture(scope="session")
 def cache_dir(tmp_path_factory):
-    """The map and collision-matrix cache of the whole session (maps are built on first use)."""
+    """The map and collision-matrix cache shared by every test of the run (maps are built on first use)."""
     return tmp_path_factory.mktemp("ikseed-cache")
 
 

@@ -138,14 +138,13 @@ pub const MAX_RADIUS: f64 = 0.5;
 /// The names `[goodness] measure` accepts.
 pub const MEASURE_NAMES: [&str; 5] = ["paper", "yoshikawa", "inverse-condition", "manip1", "manip2"];
 
-/// The `[goodness]` table as a measure, and the paper measure's `d_max` and `w` (their defaults
-/// when another measure is chosen). A parameter the chosen measure does not have is an error,
+/// The `[goodness]` table as a measure. A parameter the chosen measure does not have is an error,
 /// not ignored.
 fn measure(
     raw: &RawGoodness,
     positive: &dyn Fn(&str, f64) -> Result<f64, ScenarioError>,
     invalid: &dyn Fn(String, String) -> ScenarioError,
-) -> Result<(Measure, f64, f64), ScenarioError> {
+) -> Result<Measure, ScenarioError> {
     let name = raw.measure.as_str();
     let unused = |field: &str, value: Option<f64>| match value {
         Some(_) => {
@@ -179,7 +178,7 @@ fn measure(
             ));
         }
     };
-    Ok((measure, d_max, w))
+    Ok(measure)
 }
 
 fn check_radius(radius: f64) -> Result<(), String> {
@@ -255,14 +254,9 @@ pub struct Scenario {
     pub verify_iterations: u32,
     /// Where maps are cached (`None`: the default cache folder).
     pub map_cache: Option<PathBuf>,
-    /// The measure that scores candidates (`[goodness] measure`; the paper's by default).
+    /// The measure that scores candidates (`[goodness] measure`; the paper's by default, its
+    /// `d_max` and `w` inside).
     pub measure: Measure,
-    /// The paper measure's clipping distance (rad or m; its default when another measure is
-    /// chosen).
-    pub d_max: f64,
-    /// The paper measure's position/orientation ratio (its default when another measure is
-    /// chosen).
-    pub w: f64,
     /// GA population.
     pub population: usize,
     /// GA parents mating.
@@ -630,7 +624,7 @@ impl Scenario {
                 format!("{} is not an iteration budget from 1 to {MAX_VERIFY_ITERATIONS}", raw.map.verify_iterations),
             ));
         }
-        let (measure, d_max, w) = measure(&raw.goodness, &positive, &invalid)?;
+        let measure = measure(&raw.goodness, &positive, &invalid)?;
 
         let mut fixed = BTreeMap::new();
         for (k, v) in &raw.trunk.fixed {
@@ -867,8 +861,6 @@ impl Scenario {
             verify_iterations: raw.map.verify_iterations,
             map_cache: raw.map.cache.map(|c| dir.join(c)),
             measure,
-            d_max,
-            w,
             population: raw.ga.population,
             parents: raw.ga.parents,
             generations: raw.ga.generations,
@@ -929,7 +921,8 @@ rpy_deg = [0.0, 90.0, 0.0]
         let s = parse(MINIMAL).unwrap();
         assert_eq!(s.urdf, PathBuf::from("/data/s/r.urdf"));
         assert_eq!((s.population, s.parents, s.generations), (50, 10, 300));
-        assert_eq!((s.d_max, s.w, s.radius, s.map_cell), (0.25, 1.0, 0.01, 0.05));
+        assert_eq!(s.measure, Measure::Goodness(GoodnessParams { d_max: 0.25, w: 1.0 }));
+        assert_eq!((s.radius, s.map_cell), (0.01, 0.05));
         assert!((s.map_step - 2f64.to_radians()).abs() < 1e-15);
         assert_eq!(s.steps[0].targets[0].frame, TargetFrame::Grasp);
         let q = s.steps[0].targets[0].quat;

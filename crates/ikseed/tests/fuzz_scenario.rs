@@ -11,7 +11,6 @@ use ikseed::collision::Environment;
 use ikseed::scenario::MAX_RADIUS;
 use ikseed::{Scenario, ScenarioError};
 use proptest::prelude::*;
-use proptest::sample::Index;
 
 /// The bundled scenarios' folder.
 fn scenarios_dir() -> PathBuf {
@@ -44,49 +43,7 @@ fn documents() -> &'static [(PathBuf, String)] {
 fn dict() -> &'static Dict {
     static D: OnceLock<Dict> = OnceLock::new();
     D.get_or_init(|| {
-        let mut t: Vec<String> = [
-            "[",
-            "]",
-            "[[",
-            "]]",
-            "=",
-            "\"",
-            "'",
-            "\"\"\"",
-            "'''",
-            "{",
-            "}",
-            ",",
-            ".",
-            "#",
-            "\n",
-            "\r",
-            "\r\n",
-            "\t",
-            "\\",
-            "\\u0000",
-            "\\uD800",
-            "\\U0010FFFF",
-            "\u{0}",
-            "\u{feff}",
-            "é",
-            "\u{202e}",
-            "𝄞",
-            "nan",
-            "inf",
-            "-inf",
-            "-1e309",
-            "1e308",
-            "0x10",
-            "0o7",
-            "0b1",
-            "1_000",
-            "1979-05-27T07:32:00Z",
-            "true",
-            "false",
-            "[]",
-            "[1, 2]",
-            "{}",
+        let mut d = toml_dict(&[
             "\n[[step]]\nonline = [\"arm:right\"]\n[[step.target]]\narm = \"right\"\nxyz = [0.5, 0.0, 0.9]\n",
             "\n[[step.target]]\narm = \"left\"\nframe = \"hand\"\nxyz = [0.5, 0.2, 0.9]\nquat = [0.0, 0.0, 0.0, 0.0]\n",
             "\n[[gene]]\njoint = \"waist_y_joint\"\nrange = [1.0, 0.0]\n",
@@ -114,68 +71,13 @@ fn dict() -> &'static Dict {
             "left",
             "arm:right",
             "..",
-            "",
             "waist_p_joint",
             "base_theta_joint",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        t.push("x".repeat(300));
-        t.push("ü".repeat(2000));
-        t.push(format!("\"{}\"", "a".repeat(5000)));
-        Dict { units: toml_units, boundary: b'\n', tokens: t, numbers: NUMBERS }
+        ]);
+        d.tokens.push(format!("\"{}\"", "a".repeat(5000)));
+        d
     })
 }
-
-/// Extreme and malformed values a number is replaced with.
-const NUMBERS: &[&str] = &[
-    "nan",
-    "+nan",
-    "-nan",
-    "inf",
-    "+inf",
-    "-inf",
-    "1e308",
-    "-1e308",
-    "1.7976931348623157e308",
-    "1e309",
-    "-1e309",
-    "1e-320",
-    "5e-324",
-    "0",
-    "-0",
-    "0.0",
-    "-0.0",
-    "1e30",
-    "1",
-    "2",
-    "-1",
-    "0x10",
-    "0o17",
-    "0b11",
-    "1_000",
-    "1__0",
-    "+1",
-    "1.",
-    ".5",
-    "1e",
-    "--1",
-    "9223372036854775807",
-    "9223372036854775808",
-    "-9223372036854775809",
-    "18446744073709551615",
-    "18446744073709551616",
-    "1000001",
-    "1979-05-27",
-    "07:32:00",
-    "true",
-    "\"1\"",
-    "[]",
-    "[1, 2, 3, 4]",
-    "{}",
-    "",
-];
 
 // The mutation engine: `ikseed_fs::mutate`, shared by the fuzz tests of every layer.
 use ikseed_fs::mutate::*;
@@ -197,7 +99,9 @@ fn check_scenario(s: &Scenario, path: &Path) -> Result<(), TestCaseError> {
     let positive = |x: f64| x.is_finite() && x > 0.0;
     prop_assert!(positive(s.map_step) && positive(s.map_cell), "map step {:?}, cell {:?}", s.map_step, s.map_cell);
     prop_assert!(positive(s.radius) && s.radius <= MAX_RADIUS, "radius {:?}", s.radius);
-    prop_assert!(positive(s.d_max) && positive(s.w), "d_max {:?}, w {:?}", s.d_max, s.w);
+    if let ikseed::goodness::Measure::Goodness(p) = s.measure {
+        prop_assert!(positive(p.d_max) && positive(p.w), "d_max {:?}, w {:?}", p.d_max, p.w);
+    }
     for (k, v) in &s.fixed {
         prop_assert!(v.is_finite(), "trunk.fixed.{} = {:?}", k, v);
     }
@@ -261,10 +165,6 @@ fn check_text(text: &str, path: &Path) -> Result<(), TestCaseError> {
         Ok(s) => check_scenario(&s, path),
         Err(e) => check_error(&e, path),
     }
-}
-
-fn case() -> impl Strategy<Value = (Index, Vec<Mutation>)> {
-    (any::<Index>(), mutations())
 }
 
 proptest! {
@@ -349,7 +249,7 @@ fn huge_numbers_are_refused_or_kept_sound() {
     spans.reverse();
     // Every number of the file in turn replaced with every extreme value.
     for &(a, b) in &spans {
-        for v in NUMBERS {
+        for v in TOML_NUMBERS {
             let t = format!("{}{v}{}", &text[..a], &text[b..]);
             match std::panic::catch_unwind(|| check_text(&t, &path)) {
                 Ok(Ok(())) => {}
