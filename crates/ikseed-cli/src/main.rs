@@ -33,6 +33,9 @@ enum Command {
     Robot(cmd::robot::RobotArgs),
     /// Evaluate seeds under perturbed targets: IK success per step, with confidence intervals.
     Eval(cmd::eval::EvalArgs),
+    /// Draw seeds: the robot in each seeded state from the front, the side and above (SVG), and
+    /// as binary glTF.
+    View(cmd::view::ViewArgs),
 }
 
 fn main() {
@@ -45,6 +48,7 @@ fn main() {
         Command::Eval(args) => cmd::eval::run(args),
         Command::Map(args) => cmd::map::run(args),
         Command::Robot(args) => cmd::robot::run(args),
+        Command::View(args) => cmd::view::run(args),
     };
     if let Err(e) = result {
         if e.downcast_ref::<out::BrokenPipe>().is_some() {

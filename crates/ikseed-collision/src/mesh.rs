@@ -314,11 +314,42 @@ impl MeshLoader {
         self.cache.insert(key, hull.clone());
         Ok(hull)
     }
+
+    /// The triangles of a mesh, scaled per axis (a negative scale mirrors the mesh, and the
+    /// triangles are turned to keep facing out), for drawing: read from the file each time.
+    /// `owner` names the link or object in errors.
+    pub fn triangles(
+        &self,
+        owner: &str,
+        uri: &str,
+        scale: DVec3,
+        base_dir: Option<&Path>,
+    ) -> Result<(Vec<DVec3>, Vec<[u32; 3]>), CollisionError> {
+        let path = self.resolve(owner, uri, base_dir)?;
+        let (points, mut triangles) = read_mesh(&path).map_err(|message| CollisionError::MeshRead {
+            owner: owner.to_string(),
+            path: path.clone(),
+            message,
+        })?;
+        if scale.x * scale.y * scale.z < 0.0 {
+            for t in &mut triangles {
+                t.swap(1, 2);
+            }
+        }
+        Ok((points.iter().map(|p| *p * scale).collect(), triangles))
+    }
 }
 
 /// All vertices of all meshes of a mesh file (STL, OBJ or Collada, detected from the extension
 /// and contents), in the file's units after Collada unit and node transforms.
 pub fn read_mesh_points(path: &Path) -> Result<Vec<DVec3>, String> {
+    read_mesh(path).map(|(points, _)| points)
+}
+
+/// All meshes of a mesh file as one: their vertices (as [`read_mesh_points`] gives them) and
+/// their triangles, as indices into those vertices. A triangle that names a missing vertex is an
+/// error.
+pub fn read_mesh(path: &Path) -> Result<(Vec<DVec3>, Vec<[u32; 3]>), String> {
     let bytes = ikseed_fs::read_bytes(path).map_err(|e| e.to_string())?;
     // Collada is XML, and its parser recurses: refuse deep nesting before it sees the file.
     if bytes.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'<') {
@@ -336,16 +367,22 @@ pub fn read_mesh_points(path: &Path) -> Result<Vec<DVec3>, String> {
             m
         }
     })?;
-    let points: Vec<DVec3> = scene
-        .meshes
-        .iter()
-        .flat_map(|m| m.vertices.iter())
-        .map(|v| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64))
-        .collect();
+    let mut points = Vec::new();
+    let mut triangles = Vec::new();
+    for m in &scene.meshes {
+        let base = u32::try_from(points.len()).map_err(|_| "more than 2^32 vertices".to_string())?;
+        for f in &m.faces {
+            if let Some(&bad) = f.iter().find(|&&i| i as usize >= m.vertices.len()) {
+                return Err(format!("a face names vertex {bad} of a mesh of {} vertices", m.vertices.len()));
+            }
+            triangles.push(f.map(|i| i + base));
+        }
+        points.extend(m.vertices.iter().map(|v| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64)));
+    }
     if let Some(bad) = points.iter().find(|p| !p.is_finite()) {
         return Err(format!("the mesh has a non-finite vertex {bad}"));
     }
-    Ok(points)
+    Ok((points, triangles))
 }
 
 /// The convex hull of a point cloud as a parry polyhedron, or why there is none. A flat cloud

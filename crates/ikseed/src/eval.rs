@@ -11,7 +11,7 @@
 
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 use ikseed_ik::{IkConfig, IkSolver, IkTip, Target};
-use ikseed_kinematics::{Chain, VarSubset};
+use ikseed_kinematics::{Chain, Model, VarSubset};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 
@@ -510,8 +510,17 @@ pub fn seeds_from_json(
     text: &str,
     path: &std::path::Path,
 ) -> Result<Vec<SeedSet>, SeedError> {
-    let sc = generator.scenario();
-    let model = generator.model();
+    seed_sets_from_json(generator.scenario(), generator.model(), text, path)
+}
+
+/// [`seeds_from_json`] for a scenario and its robot model (loaded with the scenario's virtual
+/// base), without a generator: what `ikseed view` draws.
+pub fn seed_sets_from_json(
+    sc: &Scenario,
+    model: &Model,
+    text: &str,
+    path: &std::path::Path,
+) -> Result<Vec<SeedSet>, SeedError> {
     let invalid =
         |field: &str, message: String| SeedError::Invalid { path: path.to_path_buf(), field: field.into(), message };
     let doc: serde_json::Value = serde_json::from_str(text).map_err(|e| invalid("", format!("not JSON: {e}")))?;
@@ -542,7 +551,7 @@ pub fn seeds_from_json(
             ));
         }
     }
-    let names = generator.variable_names();
+    let names: Vec<String> = model.variable_names().map(str::to_string).collect();
     let vars: Vec<&str> =
         doc["variables"].as_array().map(|v| v.iter().filter_map(|x| x.as_str()).collect()).unwrap_or_default();
     if vars != names.iter().map(String::as_str).collect::<Vec<_>>() {

@@ -14,6 +14,8 @@ pub use ikseed_ik as ik;
 pub use ikseed_kinematics as kinematics;
 /// Reachability maps and the arm-initial-guess provider (`ikseed-reach`).
 pub use ikseed_reach as reach;
+/// Pictures of bodies and frames: SVG, binary glTF and scene JSON (`ikseed-viz`).
+pub use ikseed_viz as viz;
 
 mod bound;
 pub mod eval;
@@ -21,6 +23,7 @@ pub mod generator;
 pub mod output;
 pub mod plot;
 pub mod scenario;
+pub mod view;
 
 pub use generator::{GeneratorOptions, SeedError, SeedGenerator, SeedRun, Seeds};
 pub use scenario::{Scenario, ScenarioError};

@@ -7,6 +7,7 @@ pub mod ik;
 pub mod map;
 pub mod robot;
 pub mod seed;
+pub mod view;
 
 /// The most worker threads a command accepts: far beyond any machine's cores, far below what
 /// would take the system down.

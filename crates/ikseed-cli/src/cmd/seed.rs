@@ -19,8 +19,10 @@ use crate::io::write_all_atomic;
 ///
 /// Writes `seeds.json` (the best full robot state per seeded step by joint name, its fitness and
 /// per-target goodness, the best fitness of every generation, and snapshots of the best at the
-/// scenario's snapshot generations), `history.csv` (generation, best fitness) and `fitness.svg`
-/// (the best fitness per generation) into `--out`, and prints a summary. The reachability maps
+/// scenario's snapshot generations), `history.csv` (generation, best fitness), `fitness.svg`
+/// (the best fitness per generation), `poses.svg` (the robot in each seeded state from the front,
+/// the side and above, with the targets) and `scene.glb` (the same as a binary glTF scene per
+/// seeded step, for Blender or any glTF viewer) into `--out`, all or none, and prints a summary. The reachability maps
 /// the scenario needs are built on first use and cached (see `--map-cache`).
 #[derive(Debug, Args)]
 pub struct SeedArgs {
@@ -175,6 +177,9 @@ fn run_in_pool(args: &SeedArgs) -> Result<()> {
     };
     let t0 = Instant::now();
     let generator = compile(scenario, &options, args.quiet)?;
+    // The robot's geometry for the pictures, before the GA: a mesh that cannot be read is found
+    // now, not after the work.
+    let view = ikseed::view::SeedView::new(generator.scenario(), generator.model().clone())?;
     let setup = t0.elapsed();
     let generations = generator.ga_config().generations;
     let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(generations as u64) };
@@ -190,7 +195,7 @@ fn run_in_pool(args: &SeedArgs) -> Result<()> {
     })?;
     bar.finish_and_clear();
     let ga_time = t1.elapsed();
-    write_outputs(&generator, &run, &out)?;
+    write_outputs(&generator, &view, &run, &out)?;
     crate::out::print(&summary(&generator, &run, setup.as_secs_f64(), ga_time.as_secs_f64(), &out))?;
     if run.best.fitness <= 0.0 {
         // The outputs are written (they hold the diagnosis), but no seed is feasible: a script
@@ -200,7 +205,7 @@ fn run_in_pool(args: &SeedArgs) -> Result<()> {
     Ok(())
 }
 
-fn write_outputs(generator: &SeedGenerator, run: &SeedRun, out: &Path) -> Result<()> {
+fn write_outputs(generator: &SeedGenerator, view: &ikseed::view::SeedView, run: &SeedRun, out: &Path) -> Result<()> {
     let doc = ikseed::output::SeedsDocument::new(generator, run);
     let seeds = serde_json::to_string_pretty(&doc)?;
     let mut csv = String::from("generation,best_fitness\n");
@@ -225,10 +230,19 @@ fn write_outputs(generator: &SeedGenerator, run: &SeedRun, out: &Path) -> Result
             .collect(),
         y_from_zero: true,
     };
-    // All three or none: a failure leaves an earlier run's outputs as they were.
+    let scene = view.run_scene(run)?;
+    let poses = ikseed::viz::svg::render(&scene, &Default::default())?;
+    let glb = ikseed::viz::glb::render(&scene)?;
+    // All or none: a failure leaves an earlier run's outputs as they were.
     write_all_atomic(
         out,
-        &[("seeds.json", seeds.as_bytes()), ("history.csv", csv.as_bytes()), ("fitness.svg", plot.to_svg().as_bytes())],
+        &[
+            ("seeds.json", seeds.as_bytes()),
+            ("history.csv", csv.as_bytes()),
+            ("fitness.svg", plot.to_svg().as_bytes()),
+            ("poses.svg", poses.as_bytes()),
+            ("scene.glb", &glb),
+        ],
     )
 }
 
@@ -313,6 +327,6 @@ fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, ou
         );
         s.push_str(&diagnosis_text(&generator.diagnose(2000, 7)));
     }
-    let _ = writeln!(s, "wrote {}/seeds.json, history.csv, fitness.svg", out.display());
+    let _ = writeln!(s, "wrote {}/seeds.json, history.csv, fitness.svg, poses.svg, scene.glb", out.display());
     s
 }
