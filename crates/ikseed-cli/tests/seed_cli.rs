@@ -48,6 +48,13 @@ fn seed_writes_seeds_history_and_plot() {
     assert!(history.starts_with("generation,best_fitness\n0,") && history.lines().count() == 14);
     let svg = std::fs::read_to_string(out.path().join("fitness.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("polyline"));
+    // The pictures: three views of each of the two seeded steps, a glTF scene per step.
+    let poses = std::fs::read_to_string(out.path().join("poses.svg")).unwrap();
+    assert!(poses.starts_with("<svg") && poses.contains("r_forearm_link"), "{}", &poses[..200]);
+    assert_eq!(poses.matches(r#"class="view""#).count(), 6);
+    let glb = std::fs::read(out.path().join("scene.glb")).unwrap();
+    let (gltf, _) = ikseed::viz::glb::parse(&glb).unwrap();
+    assert_eq!(gltf.scenes.iter().map(|s| s.name.clone().unwrap()).collect::<Vec<_>>(), ["pre-grasp", "grasp"]);
     // Same seed, same output (on another thread count, and without the candidate-list cache).
     let out2 = tempfile::tempdir().unwrap();
     let (ok, _, stderr) =
@@ -208,4 +215,49 @@ fn eval_reads_existing_seeds_and_refuses_others() {
     std::fs::write(&broken, text.replacen("\"r_elbow_joint\": ", "\"r_elbow_joint\": \"x\", \"was\": ", 1)).unwrap();
     let (ok, _, stderr) = run(args(&broken, &sc));
     assert!(!ok && stderr.contains("r_elbow_joint"), "{stderr}");
+}
+
+#[test]
+fn view_draws_a_seeds_file_and_refuses_another_scenario() {
+    let out = tempfile::tempdir().unwrap();
+    let (ok, _, stderr) = seed("front-grasp.toml", out.path(), "2", &[]);
+    assert!(ok, "{stderr}");
+    let seeds = out.path().join("seeds.json");
+    let svg = out.path().join("again.svg");
+    let glb = out.path().join("again.glb");
+    let sc = scenario("front-grasp.toml");
+    let (ok, stdout, stderr) = ikseed(&[
+        "view",
+        seeds.to_str().unwrap(),
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--out",
+        svg.to_str().unwrap(),
+        "--glb",
+        glb.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("drew 2 seeded steps"), "{stdout}");
+    // The same drawing as the one `seed` wrote.
+    assert_eq!(std::fs::read(&svg).unwrap(), std::fs::read(out.path().join("poses.svg")).unwrap());
+    assert_eq!(std::fs::read(&glb).unwrap(), std::fs::read(out.path().join("scene.glb")).unwrap());
+    // Seeds of front grasp are not pouring's.
+    let pouring = scenario("pouring.toml");
+    let (ok, _, stderr) = ikseed(&["view", seeds.to_str().unwrap(), "--scenario", pouring.to_str().unwrap()]);
+    assert!(!ok && stderr.contains("scenario") && stderr.contains("front-grasp"), "{stderr}");
+    // The SVG and the glb are written together, so into one folder.
+    let elsewhere = tempfile::tempdir().unwrap();
+    let other = elsewhere.path().join("x.glb");
+    let (ok, _, stderr) = ikseed(&[
+        "view",
+        seeds.to_str().unwrap(),
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--glb",
+        other.to_str().unwrap(),
+    ]);
+    assert!(!ok && stderr.contains("one folder"), "{stderr}");
+    // Not a seeds file.
+    let (ok, _, stderr) = ikseed(&["view", out.path().join("history.csv").to_str().unwrap()]);
+    assert!(!ok && stderr.contains("history.csv") && stderr.contains("not JSON"), "{stderr}");
 }

@@ -1,5 +1,5 @@
-//! Orthographic drawings of a scene's posed steps as one SVG: a row per step, with the robot
-//! seen from the front, the side and above; every solid drawn as the filled outline of its
+//! Orthographic drawings of a scene's posed steps as one SVG: the steps side by side, a column
+//! each, with the robot seen from the front, the side and above (a row each); every solid drawn as the filled outline of its
 //! projection (its projected convex hull), painted back to front; targets and hands as small
 //! frames; the other steps' targets as a faint trail; a scale bar in metres.
 //!
@@ -7,7 +7,8 @@
 //! for tests: every view group carries `data-view`, `data-step`, `data-scale` (pixels per metre),
 //! `data-x0` and `data-y0`, so that a world point `p` is drawn at
 //! `x = x0 + scale (p . right)`, `y = y0 - scale (p . up)` with the view's [`View`] axes, and every
-//! solid's path carries `data-body` and `data-origin` (its body frame's origin, projected).
+//! solid's path carries `data-body`, `data-part` (the solid's index in its body) and
+//! `data-origin` (its body frame's origin, projected).
 
 use std::fmt::Write as _;
 
@@ -54,9 +55,11 @@ impl Default for SvgOptions {
 
 const PAD: f64 = 14.0;
 const GAP: f64 = 10.0;
-const HEADER: f64 = 38.0;
+const HEADER: f64 = 22.0;
+const LINE: f64 = 14.0;
+const MIN_COLUMN: f64 = 200.0;
 const TITLE: f64 = 34.0;
-const FOOTER: f64 = 42.0;
+const FOOTER: f64 = 50.0;
 const AXIS_COLORS: [&str; 3] = ["#d62728", "#2ca02c", "#1f5fd6"];
 
 /// A filled outline to paint: its depth toward the viewer, body index, points.
@@ -116,11 +119,13 @@ pub fn render(scene: &Scene, options: &SvgOptions) -> Result<String, VizError> {
     let extent = |v: usize| (hi[v] - lo[v]).max(DVec2::splat(0.05));
     let largest = (0..3).map(|v| extent(v).max_element()).fold(0.0, f64::max);
     let scale = if largest.is_finite() && largest > 0.0 { options.view_size / largest } else { 100.0 };
-    let panel_w: Vec<f64> = (0..3).map(|v| extent(v).x * scale + 2.0 * PAD).collect();
-    let panel_h = (0..3).map(|v| extent(v).y * scale).fold(0.0, f64::max) + 2.0 * PAD;
-    let width = (panel_w.iter().sum::<f64>() + 4.0 * GAP).max(420.0);
-    let row_h = HEADER + panel_h + GAP;
-    let height = TITLE + row_h * steps.len().max(1) as f64 + FOOTER;
+    // A column per step, a row per view: the steps side by side.
+    let col_w = ((0..3).map(|v| extent(v).x * scale).fold(0.0, f64::max) + 2.0 * PAD).max(MIN_COLUMN);
+    let row_h: Vec<f64> = (0..3).map(|v| extent(v).y * scale + 2.0 * PAD).collect();
+    let lines = steps.iter().map(|(st, _)| st.lines.len()).max().unwrap_or(0);
+    let header = HEADER + LINE * lines as f64;
+    let width = (GAP + (col_w + GAP) * steps.len() as f64).max(520.0);
+    let height = TITLE + header + row_h.iter().map(|h| h + GAP).sum::<f64>() + FOOTER;
 
     let mut s = String::new();
     let _ = writeln!(
@@ -135,27 +140,27 @@ pub fn render(scene: &Scene, options: &SvgOptions) -> Result<String, VizError> {
     if steps.is_empty() {
         let _ = writeln!(s, r##"<text x="{GAP}" y="{}" fill="#a00">no seeded state to draw</text>"##, TITLE + 20.0);
     }
-    for (r, (step, _)) in steps.iter().enumerate() {
-        let top = TITLE + r as f64 * row_h;
+    for (c, (step, _)) in steps.iter().enumerate() {
+        let x = GAP + c as f64 * (col_w + GAP);
         let _ = writeln!(s, r#"<g class="step" data-step="{}">"#, escape(&step.name));
         let _ = writeln!(
             s,
-            r##"<text x="{GAP}" y="{:.1}" font-size="13" font-weight="bold">{}</text>"##,
-            top + 14.0,
+            r##"<text x="{x:.1}" y="{:.1}" font-size="13" font-weight="bold">{}</text>"##,
+            TITLE + 12.0,
             escape(&step.name)
         );
-        if !step.lines.is_empty() {
+        for (k, line) in step.lines.iter().enumerate() {
             let _ = writeln!(
                 s,
-                r##"<text x="{GAP}" y="{:.1}" fill="#444">{}</text>"##,
-                top + 29.0,
-                escape(&step.lines.join("  ·  "))
+                r##"<text x="{x:.1}" y="{:.1}" fill="#444">{}</text>"##,
+                TITLE + 12.0 + LINE * (k + 1) as f64,
+                escape(line)
             );
         }
-        let mut x = GAP;
+        let mut y_top = TITLE + header;
         for (v, view) in VIEWS.iter().enumerate() {
-            let y_top = top + HEADER;
-            let x0 = x + PAD - lo[v].x * scale;
+            let (panel_w, panel_h) = (col_w, row_h[v]);
+            let x0 = x + (col_w - extent(v).x * scale) / 2.0 - lo[v].x * scale;
             let y0 = y_top + PAD + hi[v].y * scale;
             let to_px = |p: DVec2| DVec2::new(x0 + scale * p.x, y0 - scale * p.y);
             let _ = writeln!(
@@ -166,8 +171,7 @@ pub fn render(scene: &Scene, options: &SvgOptions) -> Result<String, VizError> {
             );
             let _ = writeln!(
                 s,
-                r##"<rect x="{x:.1}" y="{y_top:.1}" width="{:.1}" height="{panel_h:.1}" fill="#f6f7f9" stroke="#d0d4da"/>"##,
-                panel_w[v]
+                r##"<rect x="{x:.1}" y="{y_top:.1}" width="{panel_w:.1}" height="{panel_h:.1}" fill="#f6f7f9" stroke="#d0d4da"/>"##
             );
             let _ = writeln!(
                 s,
@@ -179,7 +183,7 @@ pub fn render(scene: &Scene, options: &SvgOptions) -> Result<String, VizError> {
             // The trail: every step's targets, one faint polyline per target name.
             trail(&mut s, scene, view, &to_px);
             // The solids, back to front.
-            let list = &items[r][v];
+            let list = &items[c][v];
             let mut order: Vec<usize> = (0..list.len()).collect();
             order.sort_by(|&a, &b| {
                 list[a]
@@ -195,11 +199,12 @@ pub fn render(scene: &Scene, options: &SvgOptions) -> Result<String, VizError> {
                 let t = if dmax > dmin { (it.depth - dmin) / (dmax - dmin) } else { 1.0 };
                 let fill = rgb(body.color, 0.72 + 0.28 * t);
                 let stroke = rgb(body.color, 0.45);
-                let origin = to_px(project(view, steps[r].1[it.body].translation));
+                let origin = to_px(project(view, steps[c].1[it.body].translation));
                 let _ = write!(
                     s,
-                    r#"<path class="part" data-body="{}" data-origin="{:.2} {:.2}" fill="{fill}" stroke="{stroke}" stroke-width="0.6" stroke-linejoin="round"{} d=""#,
+                    r#"<path class="part" data-body="{}" data-part="{}" data-origin="{:.2} {:.2}" fill="{fill}" stroke="{stroke}" stroke-width="0.6" stroke-linejoin="round"{} d=""#,
                     escape(&body.name),
+                    it.part,
                     origin.x,
                     origin.y,
                     if body.kind == crate::BodyKind::Object { r#" fill-opacity="0.8""# } else { "" }
@@ -217,7 +222,7 @@ pub fn render(scene: &Scene, options: &SvgOptions) -> Result<String, VizError> {
                 }
             }
             let _ = writeln!(s, "</g>");
-            x += panel_w[v] + GAP;
+            y_top += panel_h + GAP;
         }
         let _ = writeln!(s, "</g>");
     }
@@ -323,7 +328,7 @@ fn footer(s: &mut String, scale: f64, height: f64, options: &SvgOptions) {
     let lx = GAP + px + 70.0;
     let _ = writeln!(
         s,
-        r##"<g class="legend" font-size="10" fill="#333"><circle cx="{lx:.1}" cy="{:.1}" r="3" fill="none" stroke="#111"/><text x="{:.1}" y="{:.1}">target</text><circle cx="{:.1}" cy="{:.1}" r="1.6" fill="#111"/><text x="{:.1}" y="{:.1}">hand in the seeded state</text><text x="{:.1}" y="{:.1}">axes: x red, y green, z blue ({} px); dashed: the targets of every step</text></g>"##,
+        r##"<g class="legend" font-size="10" fill="#333"><circle cx="{lx:.1}" cy="{:.1}" r="3" fill="none" stroke="#111"/><text x="{:.1}" y="{:.1}">target</text><circle cx="{:.1}" cy="{:.1}" r="1.6" fill="#111"/><text x="{:.1}" y="{:.1}">hand in the seeded state</text><text x="{GAP}" y="{:.1}">axes: x red, y green, z blue ({} px); dashed: the targets of every step</text></g>"##,
         y - 3.0,
         lx + 6.0,
         y,
@@ -331,8 +336,7 @@ fn footer(s: &mut String, scale: f64, height: f64, options: &SvgOptions) {
         y - 3.0,
         lx + 56.0,
         y,
-        lx + 200.0,
-        y,
+        y + 16.0,
         options.axis_px
     );
 }
@@ -359,14 +363,21 @@ pub fn escape(text: &str) -> String {
 }
 
 /// The convex hull of points in the plane, counter-clockwise from the lowest-leftmost point
-/// (Andrew's monotone chain); fewer than three distinct points are returned as they are.
+/// (Andrew's monotone chain), without vertices on an edge (to a relative 1e-9); fewer than three
+/// distinct points are returned as they are.
 pub fn convex_hull_2d(mut pts: Vec<DVec2>) -> Vec<DVec2> {
     pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
     pts.dedup();
     if pts.len() < 3 {
         return pts;
     }
-    let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
+    // A turn this small relative to the two edges is no turn: nearly collinear points are
+    // dropped, so that the last bits of a pose cannot change the outline's vertex list.
+    let cross = |o: DVec2, a: DVec2, b: DVec2| {
+        let (u, v) = (a - o, b - o);
+        let c = u.perp_dot(v);
+        if c.abs() <= 1e-9 * u.length() * v.length() { 0.0 } else { c }
+    };
     let mut hull: Vec<DVec2> = Vec::with_capacity(2 * pts.len());
     for pass in 0..2 {
         let start = hull.len();

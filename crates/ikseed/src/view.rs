@@ -219,14 +219,12 @@ impl SeedView {
     }
 }
 
-/// A seeded step's label: its goodness per target, by arm.
+/// A seeded step's label: its goodness per target, a line per arm.
 fn step_lines(sc: &Scenario, step: usize, goodness: &[f64], seeded: bool) -> Vec<String> {
     if !seeded {
         return vec!["no collision-free seed".into()];
     }
-    let parts: Vec<String> =
-        sc.steps[step].targets.iter().zip(goodness).map(|(t, g)| format!("{} {g:.3e}", t.arm)).collect();
-    vec![format!("goodness {}", parts.join(", "))]
+    sc.steps[step].targets.iter().zip(goodness).map(|(t, g)| format!("{}: goodness {g:.3e}", t.arm)).collect()
 }
 
 /// A URDF geometry as a solid to draw; a mesh is read as its triangles.

@@ -422,3 +422,31 @@ def evaluate_json(scenario: Scenario, seeds: Optional[str] = None, seeds_path: O
     """The text of results.json for the seeds of a seeds.json text (`seeds`, named `seeds_path`
     in errors) or of a GA run: `ikseed.evaluate` wraps it (the options are its keyword
     arguments)."""
+
+def scene_json(
+    seeds_path: PathLike,
+    scenario_path: Optional[PathLike] = None,
+    mesh_path: Sequence[PathLike] = (),
+    seeds_text: Optional[str] = None,
+) -> str:
+    """The `ikseed-scene-1` JSON of the best seeds of a seeds.json (its text `seeds_text`, else
+    the file `seeds_path`) on `scenario_path` (else the scenario file the seeds record): every
+    body as a triangle mesh in its own frame, and per step the bodies' world poses and the target
+    and hand frames. `ikseed.viz` shows it."""
+
+def scene_svg(
+    seeds_path: PathLike,
+    scenario_path: Optional[PathLike] = None,
+    mesh_path: Sequence[PathLike] = (),
+    seeds_text: Optional[str] = None,
+) -> str:
+    """The poses.svg of the same seeds, as `ikseed view` draws it (front, side and top views of
+    every seeded step)."""
+
+def scene_glb(
+    seeds_path: PathLike,
+    scenario_path: Optional[PathLike] = None,
+    mesh_path: Sequence[PathLike] = (),
+    seeds_text: Optional[str] = None,
+) -> bytes:
+    """The scene.glb (binary glTF 2.0, one glTF scene per seeded step) of the same seeds."""
