@@ -477,6 +477,24 @@ pub const TABLES: &[Table] = &[
         ],
     },
     Table {
+        key: "viz",
+        target: "viz",
+        rows: &[
+            row("front grasp: the robot's geometry (SeedView::new)", median("viz/front_grasp_geometry")),
+            row("front grasp: poses.svg (2 steps x 3 views)", median("viz/front_grasp_poses_svg")),
+            row("front grasp: scene.glb", median("viz/front_grasp_scene_glb")),
+            row("front grasp: all pictures, after the GA", median("viz/front_grasp_all_pictures"))
+                .vs("ikseed seed, front grasp 50 x 300", FRONT_GRASP)
+                .goal(ratio_at_most("< 0.05", 0.05)),
+            row("pouring: all pictures (4 steps)", median("viz/pouring_all_pictures"))
+                .vs("ikseed seed, pouring 50 x 300", median("seed/pouring_50x300"))
+                .goal(ratio_at_most("< 0.05", 0.05)),
+            row("TALOS front grasp: all pictures (meshes)", median("viz/talos_front_grasp_all_pictures"))
+                .vs("ikseed seed, TALOS front grasp warm", median("seed/talos_front_grasp_50x300_warm"))
+                .goal(ratio_at_most("< 0.05", 0.05)),
+        ],
+    },
+    Table {
         key: "seed",
         target: "seed",
         rows: &[

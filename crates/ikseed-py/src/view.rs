@@ -11,13 +11,37 @@ use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 
 use crate::errors::{self, Invalid};
+use crate::scenario::PyScenario;
+
+/// The scenario argument: a `Scenario` object or the path of a scenario file.
+pub enum ScenarioArg {
+    /// A loaded scenario.
+    Loaded(Box<Scenario>),
+    /// A file to load.
+    File(PathBuf),
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for ScenarioArg {
+    type Error = PyErr;
+
+    fn extract(ob: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        if let Ok(sc) = ob.cast::<PyScenario>() {
+            return Ok(ScenarioArg::Loaded(Box::new(sc.borrow().scenario.clone())));
+        }
+        ob.extract::<PathBuf>().map(ScenarioArg::File).map_err(|_| {
+            pyo3::exceptions::PyTypeError::new_err(
+                "scenario: expected an ikseed.Scenario or the path of a scenario file",
+            )
+        })
+    }
+}
 
 /// The scene of the best seeds of a seeds.json (its text `seeds_text`, else the file
-/// `seeds_path`) on `scenario_path` (else the scenario file the seeds record), with extra mesh
+/// `seeds_path`) on `scenario` (else the scenario file the seeds record), with extra mesh
 /// folders.
 fn scene(
     seeds_path: &Path,
-    scenario_path: Option<PathBuf>,
+    scenario: Option<ScenarioArg>,
     mesh_path: Vec<PathBuf>,
     seeds_text: Option<String>,
 ) -> PyResult<Scene> {
@@ -25,8 +49,9 @@ fn scene(
         Some(t) => t,
         None => ikseed::fs::read_text(seeds_path).map_err(|e| errors::SeedError::new_err(e.to_string()))?,
     };
-    let scenario_path = match scenario_path {
-        Some(p) => p,
+    let scenario_path = match scenario {
+        Some(ScenarioArg::Loaded(sc)) => return scene_of(*sc, seeds_path, mesh_path, &text),
+        Some(ScenarioArg::File(p)) => p,
         None => {
             let doc: serde_json::Value = serde_json::from_str(&text)
                 .map_err(|e| errors::SeedError::new_err(format!("{}: not JSON: {e}", seeds_path.display())))?;
@@ -41,12 +66,16 @@ fn scene(
             }
         }
     };
-    let mut sc = Scenario::load(&scenario_path).map_err(errors::scenario)?;
+    let sc = Scenario::load(&scenario_path).map_err(errors::scenario)?;
+    scene_of(sc, seeds_path, mesh_path, &text)
+}
+
+fn scene_of(mut sc: Scenario, seeds_path: &Path, mesh_path: Vec<PathBuf>, text: &str) -> PyResult<Scene> {
     let mut paths = mesh_path;
     paths.append(&mut sc.mesh_path);
     sc.mesh_path = paths;
     let view = SeedView::load(&sc).map_err(|e| errors::seed(e, Invalid::Scenario))?;
-    view.seeds_json_scene(&text, seeds_path).map_err(|e| errors::seed(e, Invalid::Seeds))
+    view.seeds_json_scene(text, seeds_path).map_err(|e| errors::seed(e, Invalid::Seeds))
 }
 
 fn viz_error(e: ikseed::viz::VizError) -> PyErr {
@@ -59,7 +88,7 @@ fn viz_error(e: ikseed::viz::VizError) -> PyErr {
 pub fn scene_json(
     py: Python<'_>,
     seeds_path: PathBuf,
-    scenario_path: Option<PathBuf>,
+    scenario_path: Option<ScenarioArg>,
     mesh_path: Vec<PathBuf>,
     seeds_text: Option<String>,
 ) -> PyResult<String> {
@@ -72,7 +101,7 @@ pub fn scene_json(
 pub fn scene_svg(
     py: Python<'_>,
     seeds_path: PathBuf,
-    scenario_path: Option<PathBuf>,
+    scenario_path: Option<ScenarioArg>,
     mesh_path: Vec<PathBuf>,
     seeds_text: Option<String>,
 ) -> PyResult<String> {
@@ -88,7 +117,7 @@ pub fn scene_svg(
 pub fn scene_glb<'py>(
     py: Python<'py>,
     seeds_path: PathBuf,
-    scenario_path: Option<PathBuf>,
+    scenario_path: Option<ScenarioArg>,
     mesh_path: Vec<PathBuf>,
     seeds_text: Option<String>,
 ) -> PyResult<Bound<'py, PyBytes>> {

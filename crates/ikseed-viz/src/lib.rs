@@ -87,6 +87,10 @@ pub struct Step {
 pub struct Scene {
     /// A title (the scenario and robot).
     pub title: String,
+    /// The robot's name, for viewers.
+    pub robot: String,
+    /// The scenario's name, for viewers.
+    pub scenario: String,
     /// The bodies.
     pub bodies: Vec<Body>,
     /// The steps, in the scenario's order.
@@ -204,6 +208,8 @@ impl Scene {
         struct JScene<'a> {
             format: &'static str,
             title: &'a str,
+            robot: &'a str,
+            scenario: &'a str,
             bodies: Vec<JBody<'a>>,
             steps: Vec<JStep<'a>>,
         }
@@ -214,6 +220,8 @@ impl Scene {
         let doc = JScene {
             format: SCENE_FORMAT,
             title: &self.title,
+            robot: &self.robot,
+            scenario: &self.scenario,
             bodies: self
                 .bodies
                 .iter()

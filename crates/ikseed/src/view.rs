@@ -172,7 +172,13 @@ impl SeedView {
                 frames,
             });
         }
-        Ok(Scene { title: title.to_string(), bodies: self.bodies.clone(), steps })
+        Ok(Scene {
+            title: title.to_string(),
+            robot: self.model.name().to_string(),
+            scenario: self.scenario.name.clone(),
+            bodies: self.bodies.clone(),
+            steps,
+        })
     }
 
     /// The scene of a run's best seeds, titled with the scenario, the robot and the fitness, each

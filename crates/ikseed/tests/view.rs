@@ -217,3 +217,33 @@ fn bad_states_and_scenes_are_refused() {
     let e = view.seeds_json_scene(text, std::path::Path::new("s.json")).unwrap_err().to_string();
     assert!(e.contains("scenario") && e.contains("pouring"), "{e}");
 }
+
+#[test]
+fn environment_objects_are_drawn_and_placed() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/front-grasp.toml");
+    let text = std::fs::read_to_string(&path).unwrap().replace(
+        "[collision]\nenabled = true\n",
+        "[collision]\nenabled = true\n[[collision.object]]\nname = \"table\"\nshape = \"box\"\n\
+         size = [0.6, 1.2, 0.04]\nxyz = [0.95, 0.0, 0.76]\nrpy = [0.0, 0.0, 0.3]\n",
+    );
+    let sc = Scenario::parse(&text, &path).unwrap();
+    let view = SeedView::load(&sc).unwrap();
+    let table = view.bodies().iter().position(|b| b.name == "table").expect("the table is a body");
+    assert_eq!(view.bodies()[table].kind, ikseed::viz::BodyKind::Object);
+    let set = random_set(&view, &sc, 3);
+    let scene = view.scene("t", &set, &[]).unwrap();
+    let want = DAffine3::from_rotation_translation(DQuat::from_rotation_z(0.3), DVec3::new(0.95, 0.0, 0.76));
+    for (_, poses) in scene.posed_steps() {
+        assert!(poses[table].abs_diff_eq(want, 1e-12), "the table stays where the scenario puts it");
+    }
+    let svg = ikseed::viz::svg::render(&scene, &Default::default()).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let drawn = doc.descendants().filter(|n| n.attribute("data-body") == Some("table")).count();
+    assert_eq!(drawn, 3 * scene.posed_steps().count(), "the table in every view of every step");
+    let (gltf, _) = ikseed::viz::glb::parse(&ikseed::viz::glb::render(&scene).unwrap()).unwrap();
+    let nodes = gltf.nodes.iter().filter(|n| n.name.as_deref() == Some("table")).count();
+    assert_eq!(nodes, scene.posed_steps().count());
+    let json: serde_json::Value = serde_json::from_str(&scene.to_json().unwrap()).unwrap();
+    assert_eq!(json["bodies"][table]["kind"], "object");
+    assert_eq!(json["bodies"][table]["triangles"].as_array().unwrap().len(), 12);
+}

@@ -425,7 +425,7 @@ def evaluate_json(scenario: Scenario, seeds: Optional[str] = None, seeds_path: O
 
 def scene_json(
     seeds_path: PathLike,
-    scenario_path: Optional[PathLike] = None,
+    scenario_path: Union["Scenario", PathLike, None] = None,
     mesh_path: Sequence[PathLike] = (),
     seeds_text: Optional[str] = None,
 ) -> str:
@@ -436,7 +436,7 @@ def scene_json(
 
 def scene_svg(
     seeds_path: PathLike,
-    scenario_path: Optional[PathLike] = None,
+    scenario_path: Union["Scenario", PathLike, None] = None,
     mesh_path: Sequence[PathLike] = (),
     seeds_text: Optional[str] = None,
 ) -> str:
@@ -445,7 +445,7 @@ def scene_svg(
 
 def scene_glb(
     seeds_path: PathLike,
-    scenario_path: Optional[PathLike] = None,
+    scenario_path: Union["Scenario", PathLike, None] = None,
     mesh_path: Sequence[PathLike] = (),
     seeds_text: Optional[str] = None,
 ) -> bytes:
