@@ -29,7 +29,7 @@ needs_viser = pytest.mark.skipif(
     importlib.util.find_spec("viser") is None, reason="viser is not installed (pip install 'ikseed[viz]')"
 )
 
-GREEN = [0.1, 0.8, 0.2]  # the base link's colour, looked for in the screenshot
+GREEN = [0.1, 0.8, 0.2]  # a body colour of the synthetic scenes
 
 
 def box(size, color, name, kind):
@@ -319,80 +319,10 @@ def chromium():
     pytest.skip("no Chromium (apt-get install chromium): the browser test skips")
 
 
-def is_body_colour(image):
-    """The pixels of the base link's green, as lit: green well above red and blue."""
+def is_arm_colour(image):
+    """The pixels of the right arm's blue (ikseed::view::ARM_COLORS), as lit: blue well above red."""
     r, g, b = (image[:, :, i].astype(np.int32) for i in range(3))
-    return (g > 90) & (g > 1.6 * r) & (g > 1.6 * b)
-
-
-@needs_viser
-def test_the_page_shows_the_robot(servers, tmp_path):
-    """A headless Chromium (software WebGL) loads the view; the screenshot shows the bodies.
-
-    It waits on the DevTools protocol for the GUI's text (the websocket's scene has arrived),
-    then takes screenshots until the base link's colour covers enough of the picture: the first
-    frame waits for the environment map, whose prefiltering takes SwiftShader about 10 s of CPU.
-    About 10-20 s in all on two cores; it gives up after 45 s."""
-    browser = chromium()
-    s = show(servers, synthetic_scene())
-    url = f"http://127.0.0.1:{s.get_port()}/"
-    profile = tempfile.mkdtemp(prefix="ikseed-viz-chromium-")
-    proc = subprocess.Popen(
-        [browser, "--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-         "--window-size=800,600", "--hide-scrollbars", "--no-first-run", "--no-default-browser-check",
-         "--disable-extensions", "--disable-dev-shm-usage", "--mute-audio", "--remote-debugging-port=0",
-         f"--user-data-dir={profile}", url],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
-    )
-    tools = None
-    try:
-        deadline = time.monotonic() + 45
-        port_file = Path(profile) / "DevToolsActivePort"
-        while not (port_file.is_file() and port_file.read_text().strip()):
-            assert proc.poll() is None, f"chromium exited with status {proc.returncode}"
-            assert time.monotonic() < deadline, "chromium did not open its DevTools port"
-            time.sleep(0.1)
-        devtools_port = int(port_file.read_text().split()[0])
-        while True:
-            with urllib.request.urlopen(f"http://127.0.0.1:{devtools_port}/json/list", timeout=5) as f:
-                pages = [t for t in json.load(f) if t.get("type") == "page" and t.get("url", "").startswith(url)]
-            if pages:
-                break
-            assert time.monotonic() < deadline, "chromium opened no page at the view's URL"
-            time.sleep(0.2)
-        tools = DevTools(pages[0]["webSocketDebuggerUrl"], deadline)
-        text = "document.body ? document.body.innerText : ''"
-        while "pre-grasp" not in tools.call("Runtime.evaluate", expression=text)["result"].get("value", ""):
-            assert time.monotonic() < deadline, "the view's GUI did not arrive over the websocket"
-            time.sleep(0.2)
-        while True:
-            # Two animation frames: a render has run since the last message.
-            tools.call("Runtime.evaluate", awaitPromise=True,
-                       expression="new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
-            png = base64.b64decode(tools.call("Page.captureScreenshot", format="png")["data"])
-            image = decode_png(png)
-            body = is_body_colour(image).mean()
-            if body > 0.003 or time.monotonic() > deadline:
-                break
-            time.sleep(0.3)
-    finally:
-        if tools is not None:
-            tools.close()
-        os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-        shutil.rmtree(profile, ignore_errors=True)
-    (tmp_path / "view.png").write_bytes(png)
-    background = np.all(image >= 250, axis=2).mean()
-    colours = len(np.unique(image.reshape(-1, 3), axis=0))
-    detail = f"(screenshot: {tmp_path / 'view.png'})"
-    assert colours > 200, f"only {colours} distinct colours: blank {detail}"
-    assert background < 0.95, f"{background:.1%} of the picture is white {detail}"
-    assert body > 0.003, f"the base link's green covers {body:.2%} of the picture {detail}"
-    np.testing.assert_array_equal(decode_png_zlib(png), image)
+    return (b > 90) & (b > 1.4 * r) & (b > 1.1 * g)
 
 
 # --- the whole way: ikseed seed, the native scene, the view -----------------------------------
@@ -450,3 +380,75 @@ def test_poses_svg_renders_in_chromium(front_grasp, tmp_path):
     r, g, b = (image[:, :, i].astype(np.int32) for i in range(3))
     blue = ((b > 1.3 * r) & (b > 1.15 * g) & (b > 120)).mean()  # the right arm (ikseed::view::ARM_COLORS)
     assert blue > 0.005, f"the right arm's blue covers {blue:.2%}"
+
+
+@needs_viser
+def test_the_page_shows_the_robot(front_grasp, monkeypatch, servers, tmp_path):
+    """A headless Chromium (software WebGL) loads the view of front grasp's seeds; the screenshot
+    shows the robot (the right arm's blue).
+
+    It waits on the DevTools protocol for the GUI's text (the websocket's scene has arrived),
+    then takes screenshots until the arm's colour covers enough of the picture: the first
+    frame waits for the environment map, whose prefiltering takes SwiftShader about 10 s of CPU.
+    About 10-20 s in all on two cores; it gives up after 45 s."""
+    browser = chromium()
+    monkeypatch.chdir(REPO)
+    s = show(servers, viz.load_scene(front_grasp / "seeds.json"))
+    url = f"http://127.0.0.1:{s.get_port()}/"
+    profile = tempfile.mkdtemp(prefix="ikseed-viz-chromium-")
+    proc = subprocess.Popen(
+        [browser, "--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+         "--window-size=800,600", "--hide-scrollbars", "--no-first-run", "--no-default-browser-check",
+         "--disable-extensions", "--disable-dev-shm-usage", "--mute-audio", "--remote-debugging-port=0",
+         f"--user-data-dir={profile}", url],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+    )
+    tools = None
+    try:
+        deadline = time.monotonic() + 45
+        port_file = Path(profile) / "DevToolsActivePort"
+        while not (port_file.is_file() and port_file.read_text().strip()):
+            assert proc.poll() is None, f"chromium exited with status {proc.returncode}"
+            assert time.monotonic() < deadline, "chromium did not open its DevTools port"
+            time.sleep(0.1)
+        devtools_port = int(port_file.read_text().split()[0])
+        while True:
+            with urllib.request.urlopen(f"http://127.0.0.1:{devtools_port}/json/list", timeout=5) as f:
+                pages = [t for t in json.load(f) if t.get("type") == "page" and t.get("url", "").startswith(url)]
+            if pages:
+                break
+            assert time.monotonic() < deadline, "chromium opened no page at the view's URL"
+            time.sleep(0.2)
+        tools = DevTools(pages[0]["webSocketDebuggerUrl"], deadline)
+        text = "document.body ? document.body.innerText : ''"
+        while "pre-grasp" not in tools.call("Runtime.evaluate", expression=text)["result"].get("value", ""):
+            assert time.monotonic() < deadline, "the view's GUI did not arrive over the websocket"
+            time.sleep(0.2)
+        while True:
+            # Two animation frames: a render has run since the last message.
+            tools.call("Runtime.evaluate", awaitPromise=True,
+                       expression="new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+            png = base64.b64decode(tools.call("Page.captureScreenshot", format="png")["data"])
+            image = decode_png(png)
+            body = is_arm_colour(image).mean()
+            if body > 0.003 or time.monotonic() > deadline:
+                break
+            time.sleep(0.3)
+    finally:
+        if tools is not None:
+            tools.close()
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        shutil.rmtree(profile, ignore_errors=True)
+    (tmp_path / "view.png").write_bytes(png)
+    background = np.all(image >= 250, axis=2).mean()
+    colours = len(np.unique(image.reshape(-1, 3), axis=0))
+    detail = f"(screenshot: {tmp_path / 'view.png'})"
+    assert colours > 200, f"only {colours} distinct colours: blank {detail}"
+    assert background < 0.95, f"{background:.1%} of the picture is white {detail}"
+    assert body > 0.003, f"the right arm's blue covers {body:.2%} of the picture {detail}"
+    np.testing.assert_array_equal(decode_png_zlib(png), image)

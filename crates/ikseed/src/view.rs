@@ -17,8 +17,9 @@ use crate::eval::SeedSet;
 use crate::generator::{SeedError, SeedRun, scenario_mesh_loader};
 use crate::scenario::{Scenario, TargetFrame};
 
-/// The colours of the arms, in arms-file order (then again); trunk and head links are grey,
-/// environment objects sand.
+/// The colours of the arms: a right arm (named `right...` or `r_...`) the first, a left arm the
+/// second, others in arms-file order from the third (then again); trunk and head links are
+/// grey, environment objects sand.
 pub const ARM_COLORS: [[f64; 3]; 4] = [[0.27, 0.47, 0.74], [0.86, 0.50, 0.20], [0.30, 0.62, 0.36], [0.58, 0.40, 0.70]];
 
 /// The colour of links outside the arms.
@@ -81,7 +82,7 @@ impl SeedView {
                     pose: s.origin,
                 });
             }
-            let color = arm_of[i].map_or(TRUNK_COLOR, |a| ARM_COLORS[a % ARM_COLORS.len()]);
+            let color = arm_of[i].map_or(TRUNK_COLOR, |a| arm_color(&arms.arms[a].name, a));
             let id = model.link_id(&link.name)?;
             bodies.push(Body { name: link.name.clone(), kind: BodyKind::Link, color, parts });
             links.push(Some(id));
@@ -189,7 +190,8 @@ impl SeedView {
         for st in &run.best.steps {
             if st.step < states.len() {
                 states[st.step] = st.state.clone();
-                lines[st.step] = step_lines(&self.scenario, st.step, &st.goodness, st.state.is_some());
+                lines[st.step] =
+                    step_lines(&self.scenario, st.step, run.best.fitness, &st.goodness, st.state.is_some());
             }
         }
         let set = SeedSet { name: "best".into(), fitness: Some(run.best.fitness), states };
@@ -212,7 +214,8 @@ impl SeedView {
             if let Some(k) = st["step"].as_u64().map(|k| k as usize).filter(|&k| k < lines.len()) {
                 let g: Vec<f64> =
                     st["goodness"].as_array().into_iter().flatten().filter_map(serde_json::Value::as_f64).collect();
-                lines[k] = step_lines(&self.scenario, k, &g, !st["state"].is_null());
+                let fitness = best.fitness.unwrap_or(f64::NAN);
+                lines[k] = step_lines(&self.scenario, k, fitness, &g, !st["state"].is_null());
             }
         }
         let generation = doc["best_generation"].as_u64().map(|g| g as usize);
@@ -225,12 +228,27 @@ impl SeedView {
     }
 }
 
-/// A seeded step's label: its goodness per target, a line per arm.
-fn step_lines(sc: &Scenario, step: usize, goodness: &[f64], seeded: bool) -> Vec<String> {
+/// The colour of arm `name`, the `index`-th of its arms file (see [`ARM_COLORS`]).
+fn arm_color(name: &str, index: usize) -> [f64; 3] {
+    let n = name.to_ascii_lowercase();
+    if n.starts_with("right") || n.starts_with("r_") {
+        ARM_COLORS[0]
+    } else if n.starts_with("left") || n.starts_with("l_") {
+        ARM_COLORS[1]
+    } else {
+        ARM_COLORS[(2 + index) % ARM_COLORS.len()]
+    }
+}
+
+/// A seeded step's label: the seed set's fitness (the minimum over its steps), then the goodness
+/// of each target, a line per arm.
+fn step_lines(sc: &Scenario, step: usize, fitness: f64, goodness: &[f64], seeded: bool) -> Vec<String> {
     if !seeded {
         return vec!["no collision-free seed".into()];
     }
-    sc.steps[step].targets.iter().zip(goodness).map(|(t, g)| format!("{}: goodness {g:.3e}", t.arm)).collect()
+    let mut lines = vec![format!("fitness {fitness:.4e} (the minimum over the steps)")];
+    lines.extend(sc.steps[step].targets.iter().zip(goodness).map(|(t, g)| format!("{}: goodness {g:.3e}", t.arm)));
+    lines
 }
 
 /// A URDF geometry as a solid to draw; a mesh is read as its triangles.
