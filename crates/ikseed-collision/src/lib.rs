@@ -6,6 +6,7 @@ pub mod checker;
 pub mod env;
 pub mod error;
 pub mod generate;
+pub mod hull;
 pub mod mesh;
 mod narrow;
 pub mod shape;

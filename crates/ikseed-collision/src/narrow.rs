@@ -207,7 +207,7 @@ fn point_shape(p: DVec3, b: &CollisionShape, pb: &DAffine3, limit: f64) -> Optio
     let proj = match &b.core {
         Core::Cuboid(c) => local.clamp(-c.half_extents, c.half_extents),
         Core::Cylinder(c) => c.project_local_point(local, true).point,
-        Core::Convex(h) => h.project_local_point(local, true).point,
+        Core::Convex(h) => h.polyhedron().project_local_point(local, true).point,
         Core::Point | Core::Segment(_) => unreachable!("handled in closed form"),
     };
     if local.distance_squared(proj) <= limit * limit { Some((p, pb.transform_point3(proj))) } else { None }

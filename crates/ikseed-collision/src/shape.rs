@@ -11,9 +11,10 @@ use std::sync::Arc;
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 use ikseed_kinematics::{Geometry, Shape};
 use parry3d_f64::math::Pose;
-use parry3d_f64::shape::{ConvexPolyhedron, Cuboid, Cylinder, SharedShape};
+use parry3d_f64::shape::{Cuboid, Cylinder, SharedShape};
 
 use crate::error::CollisionError;
+use crate::hull::Hull;
 use crate::mesh::MeshLoader;
 
 /// The convex part of a shape, in its own frame.
@@ -28,8 +29,8 @@ pub(crate) enum Core {
     /// A cylinder along the frame's y axis, centred on the origin (parry's convention; the
     /// frame is rotated so that this is the URDF cylinder's z axis).
     Cylinder(Cylinder),
-    /// A convex polyhedron (a mesh's hull).
-    Convex(Arc<ConvexPolyhedron>),
+    /// A convex polyhedron (a mesh's hull), with its edge graph for GJK's support queries.
+    Convex(Arc<Hull>),
 }
 
 /// A collision shape of a link or an environment object, ready for queries.
@@ -126,7 +127,7 @@ impl CollisionShape {
                     return Err(bad(format!("mesh '{filename}' has a zero or non-finite scale {scale}")));
                 }
                 let hull = loader.hull(owner, filename, *scale, base_dir)?;
-                (Core::Convex(hull), 0.0, origin)
+                (Core::Convex(Arc::new(Hull::new(hull))), 0.0, origin)
             }
         };
         let (box_center, box_half) = match &core {
@@ -136,6 +137,7 @@ impl CollisionShape {
             Core::Cylinder(c) => (DVec3::ZERO, DVec3::new(c.radius, c.half_height, c.radius)),
             Core::Convex(h) => {
                 let (lo, hi) = h
+                    .polyhedron()
                     .points()
                     .iter()
                     .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
@@ -148,7 +150,7 @@ impl CollisionShape {
             Core::Cuboid(c) => (DVec3::ZERO, c.half_extents.length()),
             Core::Cylinder(c) => (DVec3::ZERO, c.half_height.hypot(c.radius)),
             Core::Convex(h) => {
-                let pts = h.points();
+                let pts = h.polyhedron().points();
                 let (lo, hi) =
                     pts.iter().fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
                 let c = 0.5 * (lo + hi);
@@ -187,7 +189,7 @@ impl CollisionShape {
     /// For a mesh, the number of vertices of its convex hull; `None` for primitives.
     pub fn hull_vertices(&self) -> Option<usize> {
         match &self.core {
-            Core::Convex(h) => Some(h.points().len()),
+            Core::Convex(h) => Some(h.polyhedron().points().len()),
             _ => None,
         }
     }
@@ -200,7 +202,7 @@ impl CollisionShape {
             Core::Segment(h) => SharedShape::capsule(DVec3::new(0.0, 0.0, -h), DVec3::new(0.0, 0.0, *h), self.radius),
             Core::Cuboid(c) => SharedShape::new(*c),
             Core::Cylinder(c) => SharedShape::new(*c),
-            Core::Convex(h) => SharedShape::new((**h).clone()),
+            Core::Convex(h) => SharedShape::new(h.polyhedron().clone()),
         };
         (pose_from_affine(&self.local), shape)
     }
