@@ -3,13 +3,14 @@
 //! and robot meshes' hulls have hundreds of vertices (TALOS's: 233 on average, up to 953), where
 //! parry's linear scan of `ConvexPolyhedron` is most of a query's cost.
 //!
-//! The climb gives the vertex the linear scan gives, to the bit: a linear function on a convex
+//! The climb gives the vertex the linear scan gives: a linear function on a convex
 //! polytope has no local maximum on its edge graph that is not global (if a vertex is not the
-//! farthest, one of its edges leads farther), and among vertices of equal projection the lowest
-//! index is taken, as the scan's first maximum is. The climb starts at the best of six vertices
+//! farthest, one of its edges leads farther); when several vertices are farthest (a face or an
+//! edge across the direction), the scan itself names the lowest index, as its first maximum.
+//! (Rounding could only tell the two apart between vertices whose projections differ in the
+//! last bits.) The climb starts at the best of six vertices
 //! (the extremes along the coordinate axes), which usually leaves a handful of steps.
 
-use std::collections::VecDeque;
 use std::sync::Arc;
 
 use glam::DVec3;
@@ -107,7 +108,9 @@ impl Hull {
             tie = false;
         }
         if tie {
-            best = self.lowest_on_plateau(best, best_dot, dir);
+            // Several vertices are farthest (a face or an edge across the direction): the scan
+            // names the lowest index among them. Rare, and without allocating.
+            return scan(pts, dir);
         }
         for &v in &self.isolated {
             let d = dot(v);
@@ -120,25 +123,6 @@ impl Hull {
 
     fn neighbours_of(&self, v: u32) -> &[u32] {
         &self.neighbours[self.offsets[v as usize] as usize..self.offsets[v as usize + 1] as usize]
-    }
-
-    /// The lowest index among the vertices joined to `start` through vertices of the same
-    /// projection `level` (the farthest face or edge, when several vertices are farthest).
-    fn lowest_on_plateau(&self, start: u32, level: f64, dir: DVec3) -> u32 {
-        let pts = self.poly.points();
-        let mut seen = vec![start];
-        let mut queue = VecDeque::from([start]);
-        let mut lowest = start;
-        while let Some(v) = queue.pop_front() {
-            for &n in self.neighbours_of(v) {
-                if !seen.contains(&n) && pts[n as usize].dot(dir) == level {
-                    seen.push(n);
-                    queue.push_back(n);
-                    lowest = lowest.min(n);
-                }
-            }
-        }
-        lowest
     }
 }
 

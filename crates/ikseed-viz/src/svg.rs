@@ -366,7 +366,7 @@ pub fn escape(text: &str) -> String {
 /// (Andrew's monotone chain), without vertices on an edge (to a relative 1e-9); fewer than three
 /// distinct points are returned as they are.
 pub fn convex_hull_2d(mut pts: Vec<DVec2>) -> Vec<DVec2> {
-    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    pts.sort_unstable_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
     pts.dedup();
     if pts.len() < 3 {
         return pts;
