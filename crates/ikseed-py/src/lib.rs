@@ -34,8 +34,6 @@ fn _ikseed(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(goodness::manipulability, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::generate_seeds_json, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::evaluate_json, m)?)?;
-    m.add_function(wrap_pyfunction!(view::scene_json, m)?)?;
-    m.add_function(wrap_pyfunction!(view::scene_svg, m)?)?;
-    m.add_function(wrap_pyfunction!(view::scene_glb, m)?)?;
+    m.add_function(wrap_pyfunction!(view::scene, m)?)?;
     Ok(())
 }

@@ -39,7 +39,7 @@ impl<'a, 'py> FromPyObject<'a, 'py> for ScenarioArg {
 /// The scene of the best seeds of a seeds.json (its text `seeds_text`, else the file
 /// `seeds_path`) on `scenario` (else the scenario file the seeds record), with extra mesh
 /// folders.
-fn scene(
+fn scene_of_file(
     seeds_path: &Path,
     scenario: Option<ScenarioArg>,
     mesh_path: Vec<PathBuf>,
@@ -82,47 +82,38 @@ fn viz_error(e: ikseed::viz::VizError) -> PyErr {
     errors::SeedError::new_err(e.to_string())
 }
 
-/// The `ikseed-scene-1` JSON of the best seeds of a seeds.json.
+/// The pictures of the best seeds of a seeds.json in one format: `"json"` the `ikseed-scene-1`
+/// document (a str) that `ikseed.viz` shows, `"svg"` the `poses.svg` of `ikseed view` (a str),
+/// `"glb"` its `scene.glb` (bytes).
 #[pyfunction]
-#[pyo3(signature = (seeds_path, scenario_path=None, mesh_path=vec![], seeds_text=None))]
-pub fn scene_json(
-    py: Python<'_>,
-    seeds_path: PathBuf,
-    scenario_path: Option<ScenarioArg>,
-    mesh_path: Vec<PathBuf>,
-    seeds_text: Option<String>,
-) -> PyResult<String> {
-    py.detach(|| scene(&seeds_path, scenario_path, mesh_path, seeds_text)?.to_json().map_err(viz_error))
-}
-
-/// The `poses.svg` of the best seeds of a seeds.json, as `ikseed view` draws it.
-#[pyfunction]
-#[pyo3(signature = (seeds_path, scenario_path=None, mesh_path=vec![], seeds_text=None))]
-pub fn scene_svg(
-    py: Python<'_>,
-    seeds_path: PathBuf,
-    scenario_path: Option<ScenarioArg>,
-    mesh_path: Vec<PathBuf>,
-    seeds_text: Option<String>,
-) -> PyResult<String> {
-    py.detach(|| {
-        ikseed::viz::svg::render(&scene(&seeds_path, scenario_path, mesh_path, seeds_text)?, &Default::default())
-            .map_err(viz_error)
-    })
-}
-
-/// The `scene.glb` (binary glTF) of the best seeds of a seeds.json.
-#[pyfunction]
-#[pyo3(signature = (seeds_path, scenario_path=None, mesh_path=vec![], seeds_text=None))]
-pub fn scene_glb<'py>(
+#[pyo3(signature = (seeds_path, scenario_path=None, mesh_path=vec![], seeds_text=None, format="json"))]
+pub fn scene<'py>(
     py: Python<'py>,
     seeds_path: PathBuf,
     scenario_path: Option<ScenarioArg>,
     mesh_path: Vec<PathBuf>,
     seeds_text: Option<String>,
-) -> PyResult<Bound<'py, PyBytes>> {
-    let bytes = py.detach(|| {
-        ikseed::viz::glb::render(&scene(&seeds_path, scenario_path, mesh_path, seeds_text)?).map_err(viz_error)
+    format: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    enum Out {
+        Text(String),
+        Bytes(Vec<u8>),
+    }
+    if !["json", "svg", "glb"].contains(&format) {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "format: {format:?} is not \"json\", \"svg\" or \"glb\""
+        )));
+    }
+    let out = py.detach(|| -> PyResult<Out> {
+        let scene = scene_of_file(&seeds_path, scenario_path, mesh_path, seeds_text)?;
+        Ok(match format {
+            "json" => Out::Text(scene.to_json().map_err(viz_error)?),
+            "svg" => Out::Text(ikseed::viz::svg::render(&scene, &Default::default()).map_err(viz_error)?),
+            _ => Out::Bytes(ikseed::viz::glb::render(&scene).map_err(viz_error)?),
+        })
     })?;
-    Ok(PyBytes::new(py, &bytes))
+    Ok(match out {
+        Out::Text(t) => t.into_pyobject(py)?.into_any(),
+        Out::Bytes(b) => PyBytes::new(py, &b).into_any(),
+    })
 }

@@ -191,11 +191,11 @@ def test_load_scene(tmp_path, monkeypatch):
     seeds.write_text("{}")
     calls = []
 
-    def scene_json(seeds_path, scenario_path, mesh_path, seeds_text):
+    def scene(seeds_path, scenario_path, mesh_path, seeds_text):
         calls.append((seeds_path, scenario_path, mesh_path, seeds_text))
         return json.dumps(document)
 
-    monkeypatch.setattr(ikseed._ikseed, "scene_json", scene_json, raising=False)
+    monkeypatch.setattr(ikseed._ikseed, "scene", scene)
     document = synthetic_scene()
     assert viz.load_scene(seeds, mesh_path=[tmp_path]) == document
     assert viz.load_scene(seeds, scenario=Path("sc.toml")) == document
@@ -221,10 +221,10 @@ def test_main_errors(tmp_path):
 
 
 def test_main_reports_a_bad_seeds_file(tmp_path, monkeypatch, capsys):
-    def scene_json(seeds_path, scenario_path, mesh_path, seeds_text):
+    def scene(seeds_path, scenario_path, mesh_path, seeds_text):
         raise ikseed.SeedError(f"{seeds_path}: not JSON: expected value at line 1 column 1")
 
-    monkeypatch.setattr(ikseed._ikseed, "scene_json", scene_json, raising=False)
+    monkeypatch.setattr(ikseed._ikseed, "scene", scene)
     seeds = tmp_path / "seeds.json"
     seeds.write_text("not json")
     assert viz.main([str(seeds)]) == 2
@@ -357,10 +357,12 @@ def test_front_grasp_end_to_end(front_grasp, monkeypatch, servers):
 def test_the_pictures_of_python_are_the_command_lines(front_grasp, monkeypatch):
     monkeypatch.chdir(REPO)
     seeds = str(front_grasp / "seeds.json")
-    assert ikseed._ikseed.scene_svg(seeds) == (front_grasp / "poses.svg").read_text()
-    assert ikseed._ikseed.scene_glb(seeds) == (front_grasp / "scene.glb").read_bytes()
+    assert ikseed._ikseed.scene(seeds, format="svg") == (front_grasp / "poses.svg").read_text()
+    assert ikseed._ikseed.scene(seeds, format="glb") == (front_grasp / "scene.glb").read_bytes()
     with pytest.raises(ikseed.SeedError, match="scenario"):
-        ikseed._ikseed.scene_json(seeds, REPO / "data" / "scenarios" / "pouring.toml")
+        ikseed._ikseed.scene(seeds, REPO / "data" / "scenarios" / "pouring.toml")
+    with pytest.raises(ValueError, match="format"):
+        ikseed._ikseed.scene(seeds, format="png")
 
 
 def test_poses_svg_renders_in_chromium(front_grasp, tmp_path):

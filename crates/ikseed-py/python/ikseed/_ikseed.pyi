@@ -423,30 +423,16 @@ def evaluate_json(scenario: Scenario, seeds: Optional[str] = None, seeds_path: O
     in errors) or of a GA run: `ikseed.evaluate` wraps it (the options are its keyword
     arguments)."""
 
-def scene_json(
+def scene(
     seeds_path: PathLike,
     scenario_path: Union["Scenario", PathLike, None] = None,
     mesh_path: Sequence[PathLike] = (),
     seeds_text: Optional[str] = None,
-) -> str:
-    """The `ikseed-scene-1` JSON of the best seeds of a seeds.json (its text `seeds_text`, else
-    the file `seeds_path`) on `scenario_path` (else the scenario file the seeds record): every
-    body as a triangle mesh in its own frame, and per step the bodies' world poses and the target
-    and hand frames. `ikseed.viz` shows it."""
-
-def scene_svg(
-    seeds_path: PathLike,
-    scenario_path: Union["Scenario", PathLike, None] = None,
-    mesh_path: Sequence[PathLike] = (),
-    seeds_text: Optional[str] = None,
-) -> str:
-    """The poses.svg of the same seeds, as `ikseed view` draws it (front, side and top views of
-    every seeded step)."""
-
-def scene_glb(
-    seeds_path: PathLike,
-    scenario_path: Union["Scenario", PathLike, None] = None,
-    mesh_path: Sequence[PathLike] = (),
-    seeds_text: Optional[str] = None,
-) -> bytes:
-    """The scene.glb (binary glTF 2.0, one glTF scene per seeded step) of the same seeds."""
+    format: str = "json",
+) -> Union[str, bytes]:
+    """The pictures of the best seeds of a seeds.json (its text `seeds_text`, else the file
+    `seeds_path`) on `scenario_path` (an `ikseed.Scenario` or a path; else the scenario file the
+    seeds record), in one `format`: "json" the `ikseed-scene-1` document that `ikseed.viz` shows
+    (every body as a triangle mesh in its own frame, and per step the bodies' world poses and the
+    target and hand frames), "svg" the poses.svg of `ikseed view` (front, side and top views of
+    every seeded step), "glb" its scene.glb (binary glTF 2.0, bytes)."""

@@ -3,7 +3,7 @@
 `show(seeds_json)` serves the robot's links and the environment's objects at every step of the
 scenario, with a slider over the steps, each step's name and fitness, its target and hand frames,
 and the targets' trajectories; `python -m ikseed.viz out/front-grasp/seeds.json` does the same
-from a shell. The scene comes from the native module (`ikseed._ikseed.scene_json`: the meshes
+from a shell. The scene comes from the native module (`ikseed._ikseed.scene`: the meshes
 of the links and objects, and the pose of every body in every seeded state) as a document of
 format "ikseed-scene-1"; `load_scene` reads it, `show_scene` serves it, `add_scene` puts it on a
 viser server of your own.
@@ -87,9 +87,7 @@ def load_scene(
         )
     if scenario is not None and not isinstance(scenario, Scenario):
         scenario = os.fspath(scenario)
-    if not hasattr(_ikseed, "scene_json"):
-        raise RuntimeError("the native module has no scene_json (rebuild the package)")
-    text = _ikseed.scene_json(path, scenario, [os.fspath(p) for p in mesh_path], text)
+    text = _ikseed.scene(path, scenario, [os.fspath(p) for p in mesh_path], text)
     try:
         scene = json.loads(text)
     except json.JSONDecodeError as e:
