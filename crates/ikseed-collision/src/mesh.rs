@@ -304,7 +304,14 @@ impl MeshLoader {
                 p
             }
         };
-        let scaled: Vec<DVec3> = points.iter().map(|p| *p * scale).collect();
+        // A mesh file repeats every vertex for each triangle that uses it (an STL file is a
+        // triangle soup): the hull needs each point once, first occurrences in file order.
+        let mut seen = HashSet::with_capacity(points.len());
+        let scaled: Vec<DVec3> = points
+            .iter()
+            .filter(|p| seen.insert([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]))
+            .map(|p| *p * scale)
+            .collect();
         let hull = convex_hull(&scaled).map_err(|message| CollisionError::MeshHull {
             owner: owner.to_string(),
             path: path.clone(),
@@ -316,7 +323,8 @@ impl MeshLoader {
     }
 
     /// The triangles of a mesh, scaled per axis (a negative scale mirrors the mesh, and the
-    /// triangles are turned to keep facing out), for drawing: read from the file each time.
+    /// triangles are turned to keep facing out), equal vertices welded, for drawing: read from
+    /// the file each time.
     /// `owner` names the link or object in errors.
     pub fn triangles(
         &self,
@@ -336,7 +344,23 @@ impl MeshLoader {
                 t.swap(1, 2);
             }
         }
-        Ok((points.iter().map(|p| *p * scale).collect(), triangles))
+        // Equal vertices welded into one (an STL file repeats each for every triangle), first
+        // occurrences in file order.
+        let mut index: HashMap<[u64; 3], u32> = HashMap::with_capacity(points.len());
+        let mut welded = Vec::new();
+        let remap: Vec<u32> = points
+            .iter()
+            .map(|p| {
+                *index.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert_with(|| {
+                    welded.push(*p * scale);
+                    (welded.len() - 1) as u32
+                })
+            })
+            .collect();
+        for t in &mut triangles {
+            *t = t.map(|i| remap[i as usize]);
+        }
+        Ok((welded, triangles))
     }
 }
 
