@@ -71,11 +71,6 @@ impl Hull {
         &self.poly
     }
 
-    /// The shared polyhedron.
-    pub fn shared(&self) -> &Arc<ConvexPolyhedron> {
-        &self.poly
-    }
-
     /// The index of the first vertex farthest along `dir` (parry's linear scan's answer).
     pub fn support_id(&self, dir: DVec3) -> usize {
         let pts = self.poly.points();

@@ -304,14 +304,7 @@ impl MeshLoader {
                 p
             }
         };
-        // A mesh file repeats every vertex for each triangle that uses it (an STL file is a
-        // triangle soup): the hull needs each point once, first occurrences in file order.
-        let mut seen = HashSet::with_capacity(points.len());
-        let scaled: Vec<DVec3> = points
-            .iter()
-            .filter(|p| seen.insert([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]))
-            .map(|p| *p * scale)
-            .collect();
+        let scaled: Vec<DVec3> = points.iter().map(|p| *p * scale).collect();
         let hull = convex_hull(&scaled).map_err(|message| CollisionError::MeshHull {
             owner: owner.to_string(),
             path: path.clone(),
@@ -323,8 +316,7 @@ impl MeshLoader {
     }
 
     /// The triangles of a mesh, scaled per axis (a negative scale mirrors the mesh, and the
-    /// triangles are turned to keep facing out), equal vertices welded, for drawing: read from
-    /// the file each time.
+    /// triangles are turned to keep facing out), for drawing: read from the file each time.
     /// `owner` names the link or object in errors.
     pub fn triangles(
         &self,
@@ -344,34 +336,19 @@ impl MeshLoader {
                 t.swap(1, 2);
             }
         }
-        // Equal vertices welded into one (an STL file repeats each for every triangle), first
-        // occurrences in file order.
-        let mut index: HashMap<[u64; 3], u32> = HashMap::with_capacity(points.len());
-        let mut welded = Vec::new();
-        let remap: Vec<u32> = points
-            .iter()
-            .map(|p| {
-                *index.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert_with(|| {
-                    welded.push(*p * scale);
-                    (welded.len() - 1) as u32
-                })
-            })
-            .collect();
-        for t in &mut triangles {
-            *t = t.map(|i| remap[i as usize]);
-        }
-        Ok((welded, triangles))
+        Ok((points.iter().map(|p| *p * scale).collect(), triangles))
     }
 }
 
-/// All vertices of all meshes of a mesh file (STL, OBJ or Collada, detected from the extension
-/// and contents), in the file's units after Collada unit and node transforms.
+/// The distinct vertices of all meshes of a mesh file (STL, OBJ or Collada, detected from the
+/// extension and contents), in the file's units after Collada unit and node transforms, first
+/// occurrences in file order.
 pub fn read_mesh_points(path: &Path) -> Result<Vec<DVec3>, String> {
     read_mesh(path).map(|(points, _)| points)
 }
 
-/// All meshes of a mesh file as one: their vertices (as [`read_mesh_points`] gives them) and
-/// their triangles, as indices into those vertices. A triangle that names a missing vertex is an
+/// All meshes of a mesh file as one: their distinct vertices (as [`read_mesh_points`] gives
+/// them; equal ones welded) and their triangles, as indices into those vertices. A triangle that names a missing vertex is an
 /// error.
 pub fn read_mesh(path: &Path) -> Result<(Vec<DVec3>, Vec<[u32; 3]>), String> {
     let bytes = ikseed_fs::read_bytes(path).map_err(|e| e.to_string())?;
@@ -391,17 +368,28 @@ pub fn read_mesh(path: &Path) -> Result<(Vec<DVec3>, Vec<[u32; 3]>), String> {
             m
         }
     })?;
+    // Equal vertices are welded into one, first occurrences in file order: an STL file repeats
+    // each vertex for every triangle that uses it, and a hull or a drawing needs it once.
     let mut points = Vec::new();
+    let mut index: HashMap<[u64; 3], u32> = HashMap::new();
     let mut triangles = Vec::new();
     for m in &scene.meshes {
-        let base = u32::try_from(points.len()).map_err(|_| "more than 2^32 vertices".to_string())?;
+        let mut remap = Vec::with_capacity(m.vertices.len());
+        for v in &m.vertices {
+            let p = DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+            let next = u32::try_from(points.len()).map_err(|_| "more than 2^32 vertices".to_string())?;
+            let i = *index.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert(next);
+            if i == next {
+                points.push(p);
+            }
+            remap.push(i);
+        }
         for f in &m.faces {
             if let Some(&bad) = f.iter().find(|&&i| i as usize >= m.vertices.len()) {
                 return Err(format!("a face names vertex {bad} of a mesh of {} vertices", m.vertices.len()));
             }
-            triangles.push(f.map(|i| i + base));
+            triangles.push(f.map(|i| remap[i as usize]));
         }
-        points.extend(m.vertices.iter().map(|v| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64)));
     }
     if let Some(bad) = points.iter().find(|p| !p.is_finite()) {
         return Err(format!("the mesh has a non-finite vertex {bad}"));

@@ -82,6 +82,11 @@ pub fn map(e: ikseed::reach::MapError) -> PyErr {
     MapError::new_err(e.to_string())
 }
 
+/// A scene that cannot be drawn (raised as `SeedError`: it comes from the seeds drawn).
+pub fn viz(e: ikseed::viz::VizError) -> PyErr {
+    SeedError::new_err(e.to_string())
+}
+
 /// A map error (building).
 pub fn build(e: ikseed::reach::BuildError) -> PyErr {
     MapError::new_err(e.to_string())

@@ -78,10 +78,6 @@ fn scene_of(mut sc: Scenario, seeds_path: &Path, mesh_path: Vec<PathBuf>, text: 
     view.seeds_json_scene(text, seeds_path).map_err(|e| errors::seed(e, Invalid::Seeds))
 }
 
-fn viz_error(e: ikseed::viz::VizError) -> PyErr {
-    errors::SeedError::new_err(e.to_string())
-}
-
 /// The pictures of the best seeds of a seeds.json in one format: `"json"` the `ikseed-scene-1`
 /// document (a str) that `ikseed.viz` shows, `"svg"` the `poses.svg` of `ikseed view` (a str),
 /// `"glb"` its `scene.glb` (bytes).
@@ -107,9 +103,9 @@ pub fn scene<'py>(
     let out = py.detach(|| -> PyResult<Out> {
         let scene = scene_of_file(&seeds_path, scenario_path, mesh_path, seeds_text)?;
         Ok(match format {
-            "json" => Out::Text(scene.to_json().map_err(viz_error)?),
-            "svg" => Out::Text(ikseed::viz::svg::render(&scene, &Default::default()).map_err(viz_error)?),
-            _ => Out::Bytes(ikseed::viz::glb::render(&scene).map_err(viz_error)?),
+            "json" => Out::Text(scene.to_json().map_err(errors::viz)?),
+            "svg" => Out::Text(ikseed::viz::svg::render(&scene, &Default::default()).map_err(errors::viz)?),
+            _ => Out::Bytes(ikseed::viz::glb::render(&scene).map_err(errors::viz)?),
         })
     })?;
     Ok(match out {

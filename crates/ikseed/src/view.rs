@@ -38,6 +38,9 @@ pub struct SeedView {
     links: Vec<Option<LinkId>>,
     /// Each object's world pose (identity for links).
     fixed: Vec<DAffine3>,
+    /// Per scenario step, its targets: the arm, the target pose, and the link whose frame the
+    /// target is for (hand or grasp link; `None` when the arm names no grasp link).
+    targets: Vec<Vec<(String, DAffine3, Option<LinkId>)>>,
 }
 
 impl SeedView {
@@ -91,7 +94,6 @@ impl SeedView {
         if !scenario.environment_toml.is_empty() {
             let env = Environment::from_toml_str(&scenario.environment_toml, &scenario.path)?;
             let env_dir = scenario.path.parent().map(Path::to_path_buf);
-            loader = scenario_mesh_loader(scenario);
             for o in env.objects() {
                 let owner = format!("object '{}'", o.name);
                 let solid = solid(&owner, &o.geometry, &mut loader, env_dir.as_deref())?;
@@ -105,7 +107,24 @@ impl SeedView {
                 fixed.push(o.pose);
             }
         }
-        Ok(SeedView { scenario: scenario.clone(), model, bodies, links, fixed })
+        let mut targets = Vec::with_capacity(scenario.steps.len());
+        for spec in &scenario.steps {
+            let mut step = Vec::with_capacity(spec.targets.len());
+            for t in &spec.targets {
+                let arm = arms.arm(&t.arm)?;
+                let pose = DAffine3::from_rotation_translation(
+                    DQuat::from_xyzw(t.quat[0], t.quat[1], t.quat[2], t.quat[3]).normalize(),
+                    DVec3::from_array(t.xyz),
+                );
+                let link = match t.frame {
+                    TargetFrame::Hand => Some(&arm.hand_link),
+                    TargetFrame::Grasp => arm.grasp_link.as_ref(),
+                };
+                step.push((t.arm.clone(), pose, link.and_then(|n| model.link_id(n).ok())));
+            }
+            targets.push(step);
+        }
+        Ok(SeedView { scenario: scenario.clone(), model, bodies, links, fixed, targets })
     }
 
     /// The robot model.
@@ -124,19 +143,15 @@ impl SeedView {
     /// (by scenario step; missing entries are none).
     pub fn scene(&self, title: &str, set: &SeedSet, lines: &[Vec<String>]) -> Result<Scene, SeedError> {
         let sc = &self.scenario;
-        let arms = ArmsFile::read(&sc.arms)?;
         let mut fk = self.model.fk_buffer();
         let mut steps = Vec::new();
         for (k, spec) in sc.steps.iter().enumerate() {
             let state = set.states.get(k).and_then(|s| s.as_ref());
-            let mut frames = Vec::new();
-            for t in &spec.targets {
-                let pose = DAffine3::from_rotation_translation(
-                    DQuat::from_xyzw(t.quat[0], t.quat[1], t.quat[2], t.quat[3]).normalize(),
-                    DVec3::from_array(t.xyz),
-                );
-                frames.push(Frame { name: t.arm.clone(), kind: FrameKind::Target, pose });
-            }
+            let targets = &self.targets[k];
+            let mut frames: Vec<Frame> = targets
+                .iter()
+                .map(|(arm, pose, _)| Frame { name: arm.clone(), kind: FrameKind::Target, pose: *pose })
+                .collect();
             let poses = match state {
                 Some(q) => {
                     if q.len() != self.model.num_variables() || q.iter().any(|x| !x.is_finite()) {
@@ -151,14 +166,9 @@ impl SeedView {
                         });
                     }
                     self.model.fk_all(q, &mut fk);
-                    for t in &spec.targets {
-                        let arm = arms.arm(&t.arm)?;
-                        let name = match t.frame {
-                            TargetFrame::Hand => Some(&arm.hand_link),
-                            TargetFrame::Grasp => arm.grasp_link.as_ref(),
-                        };
-                        if let Some(link) = name.and_then(|n| self.model.link_id(n).ok()) {
-                            frames.push(Frame { name: t.arm.clone(), kind: FrameKind::Hand, pose: *fk.link(link) });
+                    for (arm, _, link) in targets {
+                        if let Some(link) = link {
+                            frames.push(Frame { name: arm.clone(), kind: FrameKind::Hand, pose: *fk.link(*link) });
                         }
                     }
                     Some(self.links.iter().zip(&self.fixed).map(|(l, f)| l.map_or(*f, |l| *fk.link(l))).collect())
