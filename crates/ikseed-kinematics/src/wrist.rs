@@ -82,6 +82,10 @@ pub struct SphericalWrist {
     center_in_hand: DVec3,
     lower_to_hand_zero: DAffine3,
     euler: Option<EulerFrame>,
+    /// The frame `C` of a Tait-Bryan wrist (three mutually orthogonal axes at zero angles:
+    /// Z-X-Y, TALOS's), built as for an Euler-type wrist (`C u = z`, `C b2 = x`; then
+    /// `C b3 = s3 y`): its closed form ([`SphericalWrist::solve_tait`]).
+    tait: Option<EulerFrame>,
     /// A wrist that is not of the Euler type but whose middle axis is orthogonal to the first and
     /// the last (Tait-Bryan: Z-X-Y, TALOS's): `A0 u` and the phase `phi` with
     /// `u . (G b3) = cos(t2 - phi)`, so that the middle angle is checked before a solve.
@@ -244,8 +248,17 @@ impl SphericalWrist {
         });
         let middle = (euler.is_none() && u.dot(b2).abs() < 1e-12 && b2.dot(b3).abs() < 1e-12)
             .then(|| MiddlePhase { a0u: a0 * u, phi: u.dot(b2.cross(b3)).atan2(u.dot(b3)) });
+        let tait = (middle.is_some() && u.dot(b3).abs() < 1e-12).then(|| {
+            let c = DMat3::from_cols(b2, u.cross(b2), u).transpose();
+            EulerFrame {
+                a0ct: a0 * c.transpose(),
+                hand: (a1 * a2 * a3).transpose() * c.transpose(),
+                s3: b3.dot(u.cross(b2)).signum(),
+            }
+        });
         Ok(SphericalWrist {
             euler,
+            tait,
             middle,
             lower_arm,
             hand,
@@ -349,7 +362,7 @@ impl SphericalWrist {
     /// against many lower-arm orientations (the arm-initial-guess provider's case).
     #[inline]
     pub fn prepare_hand(&self, hand: &DMat3) -> PreparedHand {
-        match &self.euler {
+        match self.euler.as_ref().or(self.tait.as_ref()) {
             Some(e) => PreparedHand { q: *hand * e.hand, qp: DVec3::ZERO },
             None => {
                 let q = *hand * self.a3.transpose() * self.a12.transpose();
@@ -361,11 +374,15 @@ impl SphericalWrist {
     /// [`solve`](Self::solve) with a prepared hand orientation. Euler-type wrists (the first and
     /// last axes equal at zero angles and the middle one orthogonal to them, as the Seednoid's
     /// Z-X-Z) use a closed form: one matrix product, a square root, three `atan2` and one
-    /// `sin_cos`; other wrists the general two-rotation subproblem.
+    /// `sin_cos`; Tait-Bryan wrists (Z-X-Y) one of the same cost; other wrists the general
+    /// two-rotation subproblem.
     #[inline]
     pub fn solve_prepared(&self, lower: &DMat3, hand: &PreparedHand, hint1: f64) -> WristSolutions {
         if let Some(e) = &self.euler {
             return self.solve_euler(e, lower, hand, hint1, &WristLimits::UNBOUNDED);
+        }
+        if let Some(e) = &self.tait {
+            return self.solve_tait(e, lower, hand, hint1, &WristLimits::UNBOUNDED);
         }
         self.solve_general(lower, hand, hint1, None)
     }
@@ -447,10 +464,14 @@ impl SphericalWrist {
     /// ([`angle_within`]): the same values, to the bit, as solving and then filtering. An
     /// Euler-type wrist checks as it goes: the middle angle's cosine first (one dot product,
     /// against the bounds [`WristLimits::new`] derived), then each angle as soon as it is known,
-    /// so a sample whose wrist cannot reach the hand costs a fraction of a solve.
+    /// so a sample whose wrist cannot reach the hand costs a fraction of a solve; a Tait-Bryan
+    /// wrist the same with the middle angle's sine (against [`limits`](Self::limits)' range).
     #[inline]
     pub fn solve_within(&self, lower: &DMat3, hand: &PreparedHand, hint1: f64, limits: &WristLimits) -> WristSolutions {
         let lim = &limits.limits;
+        if let Some(e) = &self.tait {
+            return self.solve_tait(e, lower, hand, hint1, limits);
+        }
         let Some(e) = &self.euler else {
             if !self.middle_within(lower, hand, limits) {
                 return WristSolutions { sols: [[0.0; 3]; 2], len: 0, singular: false };
@@ -468,9 +489,10 @@ impl SphericalWrist {
     /// needs.
     #[inline]
     pub fn may_solve_within(&self, lower: &DMat3, hand: &PreparedHand, limits: &WristLimits) -> bool {
-        match &self.euler {
-            Some(e) => middle_cosine_within(e, lower, hand, limits).is_some(),
-            None => self.middle_within(lower, hand, limits),
+        match (&self.euler, &self.tait) {
+            (Some(e), _) => middle_cosine_within(e, lower, hand, limits).is_some(),
+            (None, Some(e)) => middle_sine_within(e, lower, hand, limits).is_some(),
+            (None, None) => self.middle_within(lower, hand, limits),
         }
     }
 
@@ -525,6 +547,18 @@ fn cos_range(a: f64, b: f64) -> Option<(f64, f64)> {
 fn middle_cosine_within(e: &EulerFrame, lower: &DMat3, hand: &PreparedHand, limits: &WristLimits) -> Option<f64> {
     let m33 = (*lower * e.a0ct.z_axis).dot(hand.q.z_axis);
     (m33 >= limits.middle_cos.0 && m33 <= limits.middle_cos.1).then_some(m33)
+}
+
+/// A Tait-Bryan wrist's middle-angle sine `m32` (entry (3, 2) of `M`, see `solve_tait`), when
+/// `s3 m32 = u . G b3` lies within the range the limits admit (`WristLimits::middle_dot`, from
+/// [`SphericalWrist::limits`]; no check without it).
+#[inline(always)]
+fn middle_sine_within(e: &EulerFrame, lower: &DMat3, hand: &PreparedHand, limits: &WristLimits) -> Option<f64> {
+    let m32 = (*lower * e.a0ct.z_axis).dot(hand.q.y_axis);
+    match limits.middle_dot {
+        Some((lo, hi)) => (e.s3 * m32 >= lo && e.s3 * m32 <= hi).then_some(m32),
+        None => Some(m32),
+    }
 }
 
 /// The joint limits `(lower, upper)` of a wrist's three free joints, in solution order,
@@ -644,6 +678,69 @@ impl SphericalWrist {
     }
 }
 
+impl SphericalWrist {
+    /// The closed form of a Tait-Bryan wrist: with `M = C G C^T = Rz(t1) Rx(t2) Ry(s3 t3)`,
+    /// whose last row is `(-c2 sin(s3 t3), sin t2, c2 cos(s3 t3))` and second column
+    /// `(-s1 c2, c1 c2, sin t2)`: `t2 = atan2(m32, +-sqrt(m12^2 + m22^2))`, `t1 = atan2(-m12, m22)`
+    /// (the hint at the singularity, `t2 = +-pi/2`), and `s3 t3` from what remains after `t1`: the
+    /// first row of `Rz(-t1) M = Rx(t2) Ry(s3 t3)` is `(cos, 0, sin)` of `s3 t3`. The second branch
+    /// is `(t1 + pi, pi - t2, t3 + pi)`. Only the solutions inside `limits` are returned (each
+    /// angle moved into its range, as [`angle_within`]); the middle angle's sine is checked first
+    /// (against [`SphericalWrist::limits`]' range), then each angle as it comes.
+    #[inline]
+    fn solve_tait(
+        &self,
+        e: &EulerFrame,
+        lower: &DMat3,
+        hand: &PreparedHand,
+        hint1: f64,
+        limits: &WristLimits,
+    ) -> WristSolutions {
+        let lim = &limits.limits;
+        let none = WristSolutions { sols: [[0.0; 3]; 2], len: 0, singular: false };
+        let q = hand.q;
+        let Some(m32) = middle_sine_within(e, lower, hand, limits) else { return none };
+        let p1 = *lower * e.a0ct.x_axis;
+        let p2 = *lower * e.a0ct.y_axis;
+        let m12 = p1.dot(q.y_axis);
+        let m22 = p2.dot(q.y_axis);
+        let cb = (m12 * m12 + m22 * m22).sqrt();
+        let w2 = [
+            angle_within(m32.atan2(cb), lim[1].0, lim[1].1),
+            if cb != 0.0 { angle_within(m32.atan2(-cb), lim[1].0, lim[1].1) } else { None },
+        ];
+        if w2 == [None, None] {
+            return none;
+        }
+        let singular = cb < 1e-12;
+        let t1 = if singular { hint1 } else { (-m12).atan2(m22) };
+        let pi = std::f64::consts::PI;
+        let w1 = [
+            w2[0].and_then(|_| angle_within(wrap(t1), lim[0].0, lim[0].1)),
+            w2[1].and_then(|_| angle_within(wrap(t1 + pi), lim[0].0, lim[0].1)),
+        ];
+        if w1 == [None, None] {
+            return none;
+        }
+        let m11 = p1.dot(q.x_axis);
+        let m13 = p1.dot(q.z_axis);
+        let m21 = p2.dot(q.x_axis);
+        let m23 = p2.dot(q.z_axis);
+        let (s1, c1) = sin_cos(t1);
+        let n11 = c1 * m11 + s1 * m21;
+        let n13 = c1 * m13 + s1 * m23;
+        let t3 = e.s3 * n13.atan2(n11);
+        let mut out = WristSolutions { sols: [[0.0; 3]; 2], len: 0, singular };
+        for (b, t3b) in [wrap(t3), wrap(t3 + pi)].into_iter().enumerate() {
+            if let (Some(a), Some(m), Some(c)) = (w1[b], w2[b], angle_within(t3b, lim[2].0, lim[2].1)) {
+                out.sols[out.len as usize] = [a, m, c];
+                out.len += 1;
+            }
+        }
+        out
+    }
+}
+
 fn rot(a: DVec3, t: f64) -> DMat3 {
     let (s, c) = sin_cos(t);
     rotation_about(a, s, c)
@@ -702,6 +799,62 @@ mod tests {
             &[("r_wrist_p_joint", 0.0)],
         )
         .unwrap()
+    }
+
+    /// The Tait-Bryan closed form and the general subproblem solver give the same solutions, on
+    /// wrists whose last axis runs either way.
+    #[test]
+    fn tait_bryan_fast_path_matches_the_general_solver() {
+        for (axis3, flip) in [("0 1 0", 1.0), ("0 -1 0", -1.0)] {
+            let urdf = format!(
+                r#"<robot name="tb">
+  <link name="arm"/><link name="a"/><link name="b"/><link name="c"/><link name="hand"/>
+  <joint name="w1" type="continuous"><parent link="arm"/><child link="a"/>
+    <origin xyz="0 0 0.2" rpy="0.3 -0.2 0.1"/><axis xyz="0 0 1"/></joint>
+  <joint name="w2" type="continuous"><parent link="a"/><child link="b"/><axis xyz="1 0 0"/></joint>
+  <joint name="w3" type="continuous"><parent link="b"/><child link="c"/><axis xyz="{axis3}"/></joint>
+  <joint name="f" type="fixed"><parent link="c"/><child link="hand"/><origin xyz="0 0 0.05" rpy="0 0.4 0"/></joint>
+</robot>"#
+            );
+            let m = Model::from_urdf_str(&urdf, &LoadOptions::default()).unwrap();
+            let w = SphericalWrist::from_names(&m, "arm", "hand", ["w1", "w2", "w3"], &[]).unwrap();
+            assert!(w.euler.is_none() && w.tait.is_some(), "a Z-X-Y wrist takes the Tait-Bryan path");
+            assert_eq!(w.tait.unwrap().s3, flip);
+            let mut general = w.clone();
+            general.tait = None;
+            let mut x = 0.377f64;
+            let mut next = || {
+                x = (x * 997.0 + 0.311).fract();
+                x * 6.2 - 3.1
+            };
+            for i in 0..2000 {
+                let half_pi = std::f64::consts::FRAC_PI_2;
+                let t2 = match i % 10 {
+                    0 => half_pi + next() * 1e-7,
+                    1 => -half_pi + next() * 1e-7,
+                    2 => half_pi,
+                    _ => next(),
+                };
+                let t = [next(), t2, next()];
+                let lower = DMat3::from_euler(glam::EulerRot::ZYX, next(), next() / 2.0, next());
+                let hand = lower * w.forward(t);
+                let a = w.solve(&lower, &hand, 0.1);
+                let b = general.solve(&lower, &hand, 0.1);
+                assert!(!a.is_empty(), "{t:?}");
+                assert_eq!(a.len(), b.len(), "{t:?}");
+                for s in a.as_slice() {
+                    let err = crate::math::log3(&(w.forward(*s).transpose() * w.forward(t))).length();
+                    assert!(err < 1e-9, "{t:?} -> {s:?}: {err:e}");
+                    if !a.singular {
+                        assert!(
+                            b.as_slice().iter().any(|g| (0..3).all(|k| wrap(g[k] - s[k]).abs() < 1e-6)),
+                            "{s:?} not among {:?}",
+                            b.as_slice()
+                        );
+                    }
+                }
+            }
+        }
     }
 
     /// The Euler closed form and the general subproblem solver give the same solutions.
