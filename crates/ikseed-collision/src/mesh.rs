@@ -10,6 +10,7 @@ use glam::DVec3;
 use parry3d_f64::shape::ConvexPolyhedron;
 
 use crate::error::CollisionError;
+use crate::hull::Hull;
 
 /// Finds and loads mesh files and keeps their convex hulls, so that a mesh used by several links
 /// (or by the robot and the environment) is read and hulled once.
@@ -43,6 +44,8 @@ pub struct MeshLoader {
     search_paths: Vec<PathBuf>,
     ros_roots: Vec<PathBuf>,
     cache: HashMap<(PathBuf, [u64; 3]), Arc<ConvexPolyhedron>>,
+    /// The support-map hulls of the polyhedra in `cache`, shared by every shape that uses one.
+    hulls: HashMap<(PathBuf, [u64; 3]), Arc<Hull>>,
     points: HashMap<PathBuf, Arc<Vec<DVec3>>>,
     files_read: usize,
     packages: Arc<Mutex<PackageIndex>>,
@@ -275,6 +278,83 @@ impl MeshLoader {
         }
     }
 
+    /// The cache key of a resolved mesh file and a scale.
+    fn key(path: &Path, scale: DVec3) -> (PathBuf, [u64; 3]) {
+        let key_path = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+        (key_path, [scale.x.to_bits(), scale.y.to_bits(), scale.z.to_bits()])
+    }
+
+    /// Reads and hulls, in parallel on the current rayon pool, the meshes of `requests` (`(uri,
+    /// scale, base_dir)` each) that are not cached yet, so that the [`hull`](Self::hull) calls
+    /// that follow find them cached: the same hulls as computing them one by one (each is a
+    /// function of its file and scale alone). A mesh that cannot be found, read or hulled is
+    /// skipped here; its own `hull` call reports it with its owner.
+    pub fn prefetch_hulls<'a>(&mut self, requests: impl IntoIterator<Item = (&'a str, DVec3, Option<&'a Path>)>) {
+        use rayon::prelude::*;
+        let mut todo: Vec<(PathBuf, (PathBuf, [u64; 3]), DVec3)> = Vec::new();
+        for (uri, scale, base_dir) in requests {
+            // Scales that `CollisionShape::compile` refuses are left to it.
+            let max = crate::shape::MAX_SIZE;
+            if !scale.is_finite() || scale.cmpeq(DVec3::ZERO).any() || scale.abs().max_element() > max {
+                continue;
+            }
+            let Ok(path) = self.resolve("", uri, base_dir) else { continue };
+            let key = Self::key(&path, scale);
+            if !self.cache.contains_key(&key) && !todo.iter().any(|t| t.1 == key) {
+                todo.push((path, key, scale));
+            }
+        }
+        if todo.len() < 2 {
+            return;
+        }
+        // Each file read once (whatever its scales), then each hull made, both in parallel.
+        let mut paths: Vec<(&PathBuf, &PathBuf)> = Vec::new();
+        for (path, key, _) in &todo {
+            if !self.points.contains_key(&key.0) && !paths.iter().any(|(k, _)| **k == key.0) {
+                paths.push((&key.0, path));
+            }
+        }
+        let read: Vec<Option<Arc<Vec<DVec3>>>> =
+            paths.par_iter().map(|(_, path)| read_mesh_points(path).ok().map(Arc::new)).collect();
+        for ((key, _), points) in paths.iter().zip(read) {
+            if let Some(points) = points {
+                self.files_read += 1;
+                self.points.insert((*key).clone(), points);
+            }
+        }
+        let known = &self.points;
+        let done: Vec<Option<(Arc<ConvexPolyhedron>, Arc<Hull>)>> = todo
+            .par_iter()
+            .map(|(_, key, scale)| {
+                let scaled: Vec<DVec3> = known.get(&key.0)?.iter().map(|p| *p * *scale).collect();
+                let poly = Arc::new(convex_hull(&scaled).ok()?);
+                let hull = Arc::new(Hull::new(poly.clone()));
+                Some((poly, hull))
+            })
+            .collect();
+        for ((_, key, _), d) in todo.into_iter().zip(done) {
+            if let Some((poly, hull)) = d {
+                self.hulls.insert(key.clone(), hull);
+                self.cache.insert(key, poly);
+            }
+        }
+    }
+
+    /// The support-map hull ([`Hull`]) of [`hull`](Self::hull)'s polyhedron, shared by every
+    /// shape that uses the same file and scale.
+    pub(crate) fn climbing_hull(
+        &mut self,
+        owner: &str,
+        uri: &str,
+        scale: DVec3,
+        base_dir: Option<&Path>,
+    ) -> Result<Arc<Hull>, CollisionError> {
+        let poly = self.hull(owner, uri, scale, base_dir)?;
+        let path = self.resolve(owner, uri, base_dir)?;
+        let key = Self::key(&path, scale);
+        Ok(self.hulls.entry(key).or_insert_with(|| Arc::new(Hull::new(poly))).clone())
+    }
+
     /// The convex hull of a mesh, scaled per axis, from the cache or by reading the file.
     /// `owner` names the link or object in errors (e.g. `link 'panda_link3'`).
     pub fn hull(
@@ -285,8 +365,7 @@ impl MeshLoader {
         base_dir: Option<&Path>,
     ) -> Result<Arc<ConvexPolyhedron>, CollisionError> {
         let path = self.resolve(owner, uri, base_dir)?;
-        let key_path = path.canonicalize().unwrap_or_else(|_| path.clone());
-        let key = (key_path, [scale.x.to_bits(), scale.y.to_bits(), scale.z.to_bits()]);
+        let key = Self::key(&path, scale);
         if let Some(h) = self.cache.get(&key) {
             return Ok(h.clone());
         }

@@ -126,8 +126,7 @@ impl CollisionShape {
                 {
                     return Err(bad(format!("mesh '{filename}' has a zero or non-finite scale {scale}")));
                 }
-                let hull = loader.hull(owner, filename, *scale, base_dir)?;
-                (Core::Convex(Arc::new(Hull::new(hull))), 0.0, origin)
+                (Core::Convex(loader.climbing_hull(owner, filename, *scale, base_dir)?), 0.0, origin)
             }
         };
         let (box_center, box_half) = match &core {

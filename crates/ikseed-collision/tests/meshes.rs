@@ -323,3 +323,41 @@ fn agrees_with_coal_on_the_example_robot_data_panda_when_available() {
     eprintln!("coal cross-check: {} states, {hits} colliding, distance agreement {worst:e} m", states.len() - 1);
     assert!(worst < 1e-6, "{worst}");
 }
+
+/// Hulls read and made in parallel before a checker's shapes are the hulls made one by one,
+/// to the bit; a mesh that is missing is skipped there and reported by its own call.
+#[test]
+fn prefetched_hulls_are_the_hulls_made_one_by_one() {
+    let f = fixture();
+    let base = f.root.join("pkg/urdf");
+    let requests = [
+        ("package://pkg/meshes/binary.stl", 1.0),
+        ("../meshes/cube.dae", 1.0),
+        ("../meshes/cube.obj", 0.5),
+        ("../meshes/cube.obj", 1.0),
+        ("../meshes/ascii.stl", 0.0),
+        ("../meshes/missing.stl", 1.0),
+    ];
+    let mut one = MeshLoader::without_ros_package_path().search_path(&f.root);
+    let mut all = one.clone();
+    all.prefetch_hulls(requests.iter().map(|&(u, s)| (u, DVec3::splat(s), Some(base.as_path()))));
+    // cube.obj read once for two scales; the zero scale and the missing file left alone.
+    assert_eq!((all.files_read(), all.hulls_computed()), (3, 4));
+    for (uri, scale) in requests {
+        let a = one.hull("link 'x'", uri, DVec3::splat(scale), Some(&base));
+        let b = all.hull("link 'x'", uri, DVec3::splat(scale), Some(&base));
+        match (a, b) {
+            (Ok(a), Ok(b)) => assert_eq!(format!("{:?}", a.points()), format!("{:?}", b.points()), "{uri}"),
+            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+            (a, b) => panic!("{uri}: {a:?} vs {b:?}"),
+        }
+    }
+    assert!(
+        one.hull("link 'x'", "../meshes/missing.stl", DVec3::ONE, Some(&base))
+            .unwrap_err()
+            .to_string()
+            .contains("link 'x'")
+    );
+    // The zero-scale file was read by the calls (which refuse its flat hull), in both.
+    assert_eq!((all.files_read(), one.files_read()), (4, 4));
+}

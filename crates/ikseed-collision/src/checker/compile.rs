@@ -6,7 +6,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::DAffine3;
-use ikseed_kinematics::{LinkId, Model};
+use ikseed_kinematics::{Geometry, LinkId, Model};
 
 use crate::acm::{AllowedCollisionMatrix, adjacent_links};
 use crate::bvh::{Aabb, Bvh};
@@ -160,6 +160,13 @@ impl CollisionChecker {
         }
         let ids = crate::link_ids(&model);
         let base_dir = model.source().and_then(|p| p.parent()).map(|p| p.to_path_buf());
+        // Every mesh read and hulled at once, in parallel; the shapes then find them cached.
+        let robot_meshes = model.links().iter().flat_map(|l| &l.collisions).map(|s| (&s.geometry, base_dir.as_deref()));
+        let env_meshes = env.objects().iter().map(|o| (&o.geometry, env.base_dir()));
+        loader.prefetch_hulls(robot_meshes.chain(env_meshes).filter_map(|(g, dir)| match g {
+            Geometry::Mesh { filename, scale } => Some((filename.as_str(), *scale, dir)),
+            _ => None,
+        }));
         let mut robot = Vec::new();
         let mut robot_link = Vec::new();
         for (i, link) in model.links().iter().enumerate() {
