@@ -6,11 +6,12 @@
 //! candidates per query; their best fitness is printed beside the 1 cm one; `ikseed seed
 //! --radius` sets it for a user's run).
 
+use std::ops::ControlFlow;
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use ikseed::{GeneratorOptions, Scenario, SeedGenerator};
+use ikseed::{GeneratorOptions, Optimizer, Scenario, SeedGenerator};
 use ikseed_benches::data_dir;
 
 fn options() -> GeneratorOptions {
@@ -96,5 +97,233 @@ fn your_robots(c: &mut Criterion) {
     let _ = std::fs::remove_dir_all(&tmp);
 }
 
-criterion_group!(seed, benches, your_robots);
+criterion_group!(seed, benches, your_robots, time_to_quality);
 criterion_main!(seed);
+
+/// The GA seeds of the time-to-quality comparison.
+const TTQ_SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
+
+/// The share of the paper-setting GA's final fitness a method must reach.
+const QUALITY: f64 = 0.995;
+
+/// One run's best fitness against wall time (after setup): `(seconds, best, evaluations)` at
+/// every generation or iteration, and whether a stop at `stop_at` cut it.
+fn trace(generator: &SeedGenerator, stop_at: Option<f64>) -> Trace {
+    let t0 = Instant::now();
+    let mut points = Vec::new();
+    generator
+        .run_with_reports(&mut |r| {
+            points.push((t0.elapsed().as_secs_f64(), r.best_fitness, r.evaluations));
+            if stop_at.is_some_and(|t| r.best_fitness >= t) {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        })
+        .expect("run");
+    points
+}
+
+/// The generator of `scenario` with GA seed `seed`, the optimiser and the warm start given.
+fn generator_for(scenario: &Scenario, seed: u64, optimizer: Optimizer, warm: Option<Vec<f64>>) -> SeedGenerator {
+    let options = GeneratorOptions { rng_seed: Some(seed), optimizer: Some(optimizer), ..options() };
+    let mut g = SeedGenerator::new(scenario.clone(), &options, &|_| {}).expect("generator");
+    g.set_warm_start(warm).expect("warm start");
+    g
+}
+
+/// Benchmarks `run(seed)` once per sample, the samples taking the seeds in turn (ten samples:
+/// each seed twice, so the median is the median seed's).
+fn bench_over_seeds(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    id: &str,
+    run: &dyn Fn(u64),
+) {
+    let turn = std::cell::Cell::new(0usize);
+    g.bench_function(id, |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            for _ in 0..iters {
+                let seed = TTQ_SEEDS[turn.get() % TTQ_SEEDS.len()];
+                turn.set(turn.get() + 1);
+                let t0 = Instant::now();
+                run(seed);
+                total += t0.elapsed();
+            }
+            total
+        })
+    });
+}
+
+/// Time to quality (issue #28): for the bundled front grasp and pouring and the held-out robots'
+/// front grasps, the wall time (setup excluded) at which CMA-ES first reaches 99.5% of the
+/// paper-setting GA's final fitness of the same seed, beside that GA's whole run, over GA seeds
+/// 1-5; and a warm start after the front grasp's targets moved 2 cm sideways, from the original
+/// scenario's best genes, beside the GA's whole run on the moved scenario. Writes the best
+/// fitness against wall time of seed 1 to `docs/pictures/time-to-quality.svg`.
+fn time_to_quality(c: &mut Criterion) {
+    let mut g = c.benchmark_group("optimizer");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(1))
+        .measurement_time(Duration::from_millis(10))
+        .sampling_mode(criterion::SamplingMode::Flat);
+    let tmp = std::env::temp_dir().join(format!("ikseed-bench-ttq-{}", std::process::id()));
+    let mut cases: Vec<(String, Scenario)> =
+        vec![("front_grasp".into(), scenario("front-grasp.toml")), ("pouring".into(), scenario("pouring.toml"))];
+    match ikseed_benches::your_robot_dir(&tmp) {
+        Some(dir) => {
+            for robot in ["pr2", "talos", "tiago"] {
+                let s = Scenario::load(dir.join(robot).join("front-grasp.toml")).expect("scenario");
+                cases.push((format!("{robot}_front_grasp"), s));
+            }
+        }
+        None => eprintln!("skipped the held-out robots: example-robot-data not installed (docs/your-robot.md)"),
+    }
+    let cmaes = || Optimizer::Cmaes(ikseed::CmaesSpec::default());
+    let mut plots = Vec::new();
+    for (id, sc) in &cases {
+        // The references: the GA's final fitness per seed, and both methods' traces.
+        let mut finals = Vec::new();
+        for &seed in &TTQ_SEEDS {
+            let ga = trace(&generator_for(sc, seed, Optimizer::Ga, None), None);
+            let cm = trace(&generator_for(sc, seed, cmaes(), None), None);
+            let target = QUALITY * ga.last().expect("a report").1;
+            let reached = cm.iter().find(|p| p.1 >= target);
+            eprintln!(
+                "{id} seed {seed}: GA {:.4e} in {:.2} s; CMA-ES {:.4e} in {:.2} s ({} evaluations), {}",
+                ga.last().unwrap().1,
+                ga.last().unwrap().0,
+                cm.last().unwrap().1,
+                cm.last().unwrap().0,
+                cm.last().unwrap().2,
+                match reached {
+                    Some(p) => format!("99.5% at {:.3} s ({} evaluations)", p.0, p.2),
+                    None => "never reached 99.5%".into(),
+                }
+            );
+            finals.push(ga.last().unwrap().1);
+            if seed == 1 && (id == "front_grasp" || id == "pouring") {
+                plots.push((id.replace('_', " "), ga, cm));
+            }
+        }
+        let gens = |seed: u64| generator_for(sc, seed, Optimizer::Ga, None);
+        bench_over_seeds(&mut g, &format!("{id}_ga_whole_run"), &|seed| {
+            trace(&gens(seed), None);
+        });
+        let finals = &finals;
+        bench_over_seeds(&mut g, &format!("{id}_cmaes_to_99.5"), &|seed| {
+            let i = TTQ_SEEDS.iter().position(|&s| s == seed).unwrap();
+            trace(&generator_for(sc, seed, cmaes(), None), Some(QUALITY * finals[i]));
+        });
+    }
+    // The warm start: every front-grasp target 2 cm to the left.
+    let original = &cases[0].1;
+    let mut moved = original.clone();
+    for step in &mut moved.steps {
+        for t in &mut step.targets {
+            t.xyz[1] += 0.02;
+        }
+    }
+    let mut warm = Vec::new();
+    for &seed in &TTQ_SEEDS {
+        let best = generator_for(original, seed, Optimizer::Ga, None).run(&mut |_, _| {}).expect("run").best.genes;
+        let fin = trace(&generator_for(&moved, seed, Optimizer::Ga, None), None).last().unwrap().1;
+        let w = trace(&generator_for(&moved, seed, cmaes(), Some(best.clone())), None);
+        let reached = w.iter().find(|p| p.1 >= QUALITY * fin);
+        eprintln!(
+            "front_grasp moved 2 cm, seed {seed}: GA {fin:.4e}; warm CMA-ES {:.4e} ({} evaluations), {}",
+            w.last().unwrap().1,
+            w.last().unwrap().2,
+            match reached {
+                Some(p) => format!("99.5% at {:.3} s ({} evaluations)", p.0, p.2),
+                None => "never reached 99.5%".into(),
+            }
+        );
+        warm.push((best, fin));
+    }
+    bench_over_seeds(&mut g, "front_grasp_moved_2cm_ga_whole_run", &|seed| {
+        trace(&generator_for(&moved, seed, Optimizer::Ga, None), None);
+    });
+    let warm = &warm;
+    bench_over_seeds(&mut g, "front_grasp_moved_2cm_warm_cmaes_to_99.5", &|seed| {
+        let i = TTQ_SEEDS.iter().position(|&s| s == seed).unwrap();
+        trace(&generator_for(&moved, seed, cmaes(), Some(warm[i].0.clone())), Some(QUALITY * warm[i].1));
+    });
+    g.finish();
+    let _ = std::fs::remove_dir_all(&tmp);
+    let svg = ttq_svg(&plots);
+    let out = data_dir().join("../docs/pictures/time-to-quality.svg");
+    std::fs::write(&out, svg).expect("write the plot");
+    eprintln!("wrote {}", out.display());
+}
+
+/// Best fitness against wall time, one panel per scenario, the GA and CMA-ES in each.
+/// `(seconds, best fitness, evaluations)` at every report of a run.
+type Trace = Vec<(f64, f64, usize)>;
+
+fn ttq_svg(plots: &[(String, Trace, Trace)]) -> String {
+    use std::fmt::Write;
+    let (w, h, pad) = (420.0, 260.0, 48.0);
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"11\">\n",
+        w * plots.len() as f64
+    );
+    for (k, (name, ga, cm)) in plots.iter().enumerate() {
+        let x0 = k as f64 * w;
+        let tmax = ga.iter().chain(cm).map(|p| p.0).fold(0.0f64, f64::max).max(1e-3);
+        let fmax = ga.iter().chain(cm).map(|p| p.1).fold(f64::MIN_POSITIVE, f64::max);
+        // The upper half of the fitness range, where the methods differ.
+        let fmin = 0.5 * fmax;
+        let px = |t: f64| x0 + pad + (w - 1.5 * pad) * t / tmax;
+        let py = |f: f64| h - pad - (h - 1.6 * pad) * ((f.max(fmin) - fmin) / (fmax - fmin));
+        let _ = writeln!(s, "<text x=\"{}\" y=\"16\" font-weight=\"bold\">{name}, GA seed 1</text>", x0 + pad);
+        let _ = writeln!(
+            s,
+            "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#999\"/>",
+            x0 + pad,
+            py(fmax),
+            w - 1.5 * pad,
+            py(fmin) - py(fmax)
+        );
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">wall time (s), setup excluded; 0 to {tmax:.2}</text>",
+            x0 + w / 2.0,
+            h - 12.0
+        );
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{fmax:.3e}</text>",
+            x0 + pad - 2.0,
+            py(fmax) + 4.0
+        );
+        let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{fmin:.3e}</text>", x0 + pad - 2.0, py(fmin));
+        let y995 = py(0.995 * ga.last().map_or(0.0, |p| p.1));
+        let _ = writeln!(
+            s,
+            "<line x1=\"{}\" x2=\"{}\" y1=\"{y995:.1}\" y2=\"{y995:.1}\" stroke=\"#888\" stroke-dasharray=\"4 3\"/><text x=\"{}\" y=\"{}\" fill=\"#555\">99.5% of the GA's final</text>",
+            x0 + pad,
+            x0 + w - 0.5 * pad,
+            x0 + pad + 4.0,
+            y995 - 3.0
+        );
+        for (trace, color, label, dy) in [(ga, "#d62728", "GA (paper setting)", 0.0), (cm, "#1f77b4", "CMA-ES", 14.0)] {
+            let pts: Vec<String> = trace.iter().map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1))).collect();
+            let _ = writeln!(
+                s,
+                "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"1.5\" points=\"{}\"/>",
+                pts.join(" ")
+            );
+            let _ = writeln!(
+                s,
+                "<text x=\"{}\" y=\"{}\" fill=\"{color}\">{label}: {} evaluations, {:.2} s</text>",
+                x0 + w - 0.5 * pad - 4.0 - 190.0,
+                py(fmin) - 22.0 + dy,
+                trace.last().map_or(0, |p| p.2),
+                trace.last().map_or(0.0, |p| p.0)
+            );
+        }
+    }
+    s.push_str("</svg>\n");
+    s
+}

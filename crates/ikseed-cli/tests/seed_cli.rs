@@ -261,3 +261,47 @@ fn view_draws_a_seeds_file_and_refuses_another_scenario() {
     let (ok, _, stderr) = ikseed(&["view", out.path().join("history.csv").to_str().unwrap()]);
     assert!(!ok && stderr.contains("history.csv") && stderr.contains("not JSON"), "{stderr}");
 }
+
+/// `--optimizer cmaes` runs CMA-ES and says so in `seeds.json` and the summary; `--warm-start`
+/// starts from a seeds file's genes (its best is never lost) and refuses a file of another
+/// robot or with a gene missing, naming the file and the gene.
+#[test]
+fn cmaes_and_a_warm_start_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let first = dir.path().join("first");
+    let (ok, stdout, stderr) = seed("front-grasp.toml", &first, "10", &["--optimizer", "cmaes"]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("found in CMA-ES iteration"), "{stdout}");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(first.join("seeds.json")).unwrap()).unwrap();
+    assert_eq!(doc["ga"]["method"], "cmaes");
+    assert!(["converged", "budget"].contains(&doc["ga"]["stop"].as_str().unwrap()), "{}", doc["ga"]);
+    let best = doc["best"]["fitness"].as_f64().unwrap();
+    let seeds = first.join("seeds.json");
+    let second = dir.path().join("second");
+    let (ok, _, stderr) =
+        seed("front-grasp.toml", &second, "10", &["--optimizer", "cmaes", "--warm-start", seeds.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    let again: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(second.join("seeds.json")).unwrap()).unwrap();
+    assert!(again["best"]["fitness"].as_f64().unwrap() >= best);
+    // The GA takes a warm start too.
+    let (ok, _, stderr) =
+        seed("front-grasp.toml", &dir.path().join("ga"), "2", &["--warm-start", seeds.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    // A gene missing, and another robot.
+    let mut broken = doc.clone();
+    broken["best"]["genes"].as_array_mut().unwrap().remove(0);
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, broken.to_string()).unwrap();
+    let (ok, _, stderr) =
+        seed("front-grasp.toml", &dir.path().join("x"), "2", &["--warm-start", bad.to_str().unwrap()]);
+    assert!(!ok && stderr.contains("bad.json") && stderr.contains("gene 'base_y_joint' is missing"), "{stderr}");
+    let mut other = doc.clone();
+    other["robot"] = "pr2".into();
+    std::fs::write(&bad, other.to_string()).unwrap();
+    let (ok, _, stderr) =
+        seed("front-grasp.toml", &dir.path().join("x"), "2", &["--warm-start", bad.to_str().unwrap()]);
+    assert!(!ok && stderr.contains("made for robot \"pr2\""), "{stderr}");
+    assert!(!dir.path().join("x").join("seeds.json").exists());
+}

@@ -54,6 +54,9 @@ pub enum StopReason {
     Stalled,
     /// The per-generation callback returned [`ControlFlow::Break`].
     Callback,
+    /// A CMA-ES run converged and no restart was left within the budget
+    /// ([`Cmaes`](crate::Cmaes)).
+    Converged,
 }
 
 /// The outcome of a run.
@@ -369,7 +372,7 @@ fn individual(genes: &[f64], n: usize, i: usize) -> &[f64] {
 /// cutoffs are weaker and cut less), and no thread waits at the generation's end for another's
 /// whole chunk. `cut` (as long as `out`) is scratch.
 #[allow(clippy::too_many_arguments)]
-fn evaluate<S, I, F>(
+pub(crate) fn evaluate<S, I, F>(
     slots: &mut [Option<S>],
     init: &I,
     fitness: &F,
@@ -444,22 +447,22 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 /// higher guess cuts more evaluations short, and more often has to evaluate them again. On the
 /// bundled seed-generator scenarios the generation's k-th best falls more than 10% below the
 /// last one's in about 7% of the generations of front grasp and 25% of pouring.
-const GUESS_MARGIN: f64 = 0.1;
+pub(crate) const GUESS_MARGIN: f64 = 0.1;
 
 /// The best `k` fitness values known so far in a generation, worst last, shared by the
 /// evaluating threads.
-struct Best {
+pub(crate) struct Best {
     k: usize,
     values: Mutex<Vec<f64>>,
 }
 
 impl Best {
-    fn new(k: usize) -> Self {
+    pub(crate) fn new(k: usize) -> Self {
         Best { k, values: Mutex::new(Vec::with_capacity(k + 1)) }
     }
 
     /// Starts a generation whose `known` values (the elites') are already known.
-    fn reset(&self, known: &[f64]) -> &Self {
+    pub(crate) fn reset(&self, known: &[f64]) -> &Self {
         lock(&self.values).clear();
         for &f in known {
             self.insert(f);

@@ -10,6 +10,9 @@ pub enum GaError {
     /// The configuration has no genes: the list of bounds is empty.
     #[error("there are no genes: the list of gene bounds is empty")]
     NoGenes,
+    /// A setting of an optimiser other than the GA is out of its range (the message names it).
+    #[error("{0}")]
+    InvalidSetting(String),
     /// A bound of a gene is NaN or infinite, or its range `hi - lo` overflows.
     #[error("gene {gene} has a non-finite bound or range: [{lo}, {hi}]")]
     NonFiniteBounds {

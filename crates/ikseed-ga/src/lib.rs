@@ -1,11 +1,13 @@
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
+mod cmaes;
 mod config;
 mod engine;
 mod error;
 mod operators;
 
+pub use cmaes::{Cmaes, CmaesConfig};
 pub use config::{Crossover, GaConfig, Mutation, MutationGenes, Selection};
 pub use engine::{Ga, GaResult, GenerationReport, StopReason};
 pub use error::GaError;

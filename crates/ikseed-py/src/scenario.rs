@@ -205,7 +205,8 @@ fn with_radius(scenario: &Scenario, radius: Option<f64>) -> PyResult<Scenario> {
 /// The text of `seeds.json` for a run of the seed generator on `scenario`.
 #[pyfunction]
 #[pyo3(signature = (scenario, rng_seed=None, threads=None, generations=None, radius=None, cache_dir=None,
-                    candidate_cache_mib=None, progress=None))]
+                    candidate_cache_mib=None, progress=None, optimizer=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn generate_seeds_json(
     py: Python<'_>,
     scenario: &PyScenario,
@@ -216,9 +217,31 @@ pub fn generate_seeds_json(
     cache_dir: Option<PathBuf>,
     candidate_cache_mib: Option<usize>,
     progress: Option<Py<PyAny>>,
+    optimizer: Option<&str>,
 ) -> PyResult<String> {
     let sc = with_radius(&scenario.scenario, radius)?;
-    let options = GeneratorOptions { cache_dir, rng_seed, generations, snapshots: None, candidate_cache_mib };
+    let optimizer = match optimizer {
+        None => None,
+        Some("ga") => Some(ikseed::Optimizer::Ga),
+        Some("cmaes") => Some(match &sc.optimizer {
+            ikseed::Optimizer::Cmaes(spec) => ikseed::Optimizer::Cmaes(spec.clone()),
+            _ => ikseed::Optimizer::Cmaes(ikseed::CmaesSpec::default()),
+        }),
+        Some(other) => {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "optimizer '{other}' is not one of \"ga\", \"cmaes\""
+            )));
+        }
+    };
+    let options = GeneratorOptions {
+        cache_dir,
+        rng_seed,
+        generations,
+        snapshots: None,
+        candidate_cache_mib,
+        optimizer,
+        warm_start: None,
+    };
     let warnings = Mutex::new(Vec::new());
     let text = long::run(py, threads, |stop| -> PyResult<String> {
         let generator = compile(sc, &options, &warnings)?;

@@ -461,7 +461,7 @@ impl EvalPlan {
             rng_seed: Some(rng_seed),
             generations: (!self.best).then(|| self.snapshots.iter().copied().max().unwrap_or(0)),
             snapshots: Some(self.snapshots.clone()),
-            candidate_cache_mib: None,
+            ..GeneratorOptions::default()
         }
     }
 

@@ -8,7 +8,9 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::eval::{EvalReport, Tally, spearman};
-use crate::generator::{SeedGenerator, SeedRun, Seeds, StepOutcome};
+use crate::generator::{SeedError, SeedGenerator, SeedRun, Seeds, StepOutcome};
+use crate::scenario::Optimizer;
+use ikseed_ga::StopReason;
 
 /// The `format` of `seeds.json`.
 pub const SEEDS_FORMAT: &str = "ikseed-seeds-1";
@@ -82,19 +84,26 @@ pub struct StepEntry {
     pub step: usize,
 }
 
-/// The GA's setting of a run.
+/// The optimiser's setting of a run (the GA's, or CMA-ES's with `method`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct GaEntry {
     /// Fitness evaluations made.
     pub evaluations: usize,
-    /// Generations run.
+    /// Generations (CMA-ES: iterations) run.
     pub generations: usize,
-    /// Parents mating.
+    /// `"cmaes"` for CMA-ES; absent for the paper's GA.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub method: Option<String>,
+    /// Parents mating (CMA-ES: the samples it learns from per iteration, of the first run).
     pub parents: usize,
-    /// Population.
+    /// Population (CMA-ES: samples per iteration of the first run).
     pub population: usize,
     /// The random seed.
     pub seed: u64,
+    /// Why a CMA-ES run ended: `"converged"` (every restart converged) or `"budget"`
+    /// (`max_evaluations`); absent for the GA.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stop: Option<String>,
 }
 
 /// The reachability maps' grid and the provider's radius.
@@ -117,12 +126,32 @@ impl SeedsDocument {
             best: SeedsEntry::new(generator, &names, &run.best, None),
             best_generation: run.best_generation,
             format: SEEDS_FORMAT.into(),
-            ga: GaEntry {
-                evaluations: run.evaluations,
-                generations: run.ga.generations,
-                parents: sc.parents,
-                population: sc.population,
-                seed: generator.ga_config().seed,
+            ga: match &sc.optimizer {
+                Optimizer::Ga => GaEntry {
+                    evaluations: run.evaluations,
+                    generations: run.ga.generations,
+                    method: None,
+                    parents: sc.parents,
+                    population: sc.population,
+                    seed: generator.ga_config().seed,
+                    stop: None,
+                },
+                Optimizer::Cmaes(spec) => GaEntry {
+                    evaluations: run.evaluations,
+                    generations: run.ga.generations,
+                    method: Some("cmaes".into()),
+                    parents: spec.population / 2,
+                    population: spec.population,
+                    seed: generator.ga_config().seed,
+                    stop: Some(
+                        match run.ga.stop {
+                            StopReason::Converged => "converged",
+                            StopReason::Callback => "stopped",
+                            _ => "budget",
+                        }
+                        .into(),
+                    ),
+                },
             },
             history: run.history.clone(),
             map: MapEntry { cell: sc.map_cell, radius: sc.radius, step_deg: sc.map_step.to_degrees() },
@@ -275,4 +304,44 @@ pub fn correlation(r: &EvalReport) -> Option<Correlation> {
     let (x, y): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
     let (spearman, p_one_sided) = spearman(&x, &y);
     Some(Correlation { n: x.len(), p_one_sided, spearman })
+}
+
+/// The genes of a `seeds.json`'s best seeds, in the order of `genes` (matched by name), for a
+/// warm start ([`SeedGenerator::set_warm_start`]): the robot must be the generator's and every
+/// gene must be there (the scenario may differ, as after a target moved). Errors name `path`
+/// and the field or gene.
+pub fn warm_start_genes(generator: &SeedGenerator, text: &str, path: &std::path::Path) -> Result<Vec<f64>, SeedError> {
+    let invalid =
+        |field: &str, message: String| SeedError::Invalid { path: path.to_path_buf(), field: field.into(), message };
+    let doc: serde_json::Value = serde_json::from_str(text).map_err(|e| invalid("", format!("not JSON: {e}")))?;
+    if doc["format"] != SEEDS_FORMAT {
+        return Err(invalid("format", format!("{} is not \"{SEEDS_FORMAT}\"", doc["format"])));
+    }
+    let robot = generator.model().name();
+    if doc["robot"] != robot {
+        return Err(invalid("robot", format!("the seeds were made for robot {}, not '{robot}'", doc["robot"])));
+    }
+    let given =
+        doc["best"]["genes"].as_array().ok_or_else(|| invalid("best.genes", "missing, or not a list".into()))?;
+    let mut by_name = BTreeMap::new();
+    for (i, g) in given.iter().enumerate() {
+        let (Some(name), Some(value)) = (g["name"].as_str(), g["value"].as_f64()) else {
+            return Err(invalid(&format!("best.genes[{i}]"), "needs a name and a numeric value".into()));
+        };
+        if !value.is_finite() {
+            return Err(invalid(&format!("best.genes[{i}]"), format!("gene '{name}' is not finite")));
+        }
+        by_name.insert(name.to_string(), value);
+    }
+    let names: Vec<String> = generator.genes().iter().map(|g| g.name.clone()).collect();
+    if let Some(extra) = by_name.keys().find(|k| !names.contains(k)) {
+        return Err(invalid(
+            "best.genes",
+            format!("gene '{extra}' is not a gene of scenario '{}'", generator.scenario().name),
+        ));
+    }
+    names
+        .iter()
+        .map(|n| by_name.get(n).copied().ok_or_else(|| invalid("best.genes", format!("gene '{n}' is missing"))))
+        .collect()
 }

@@ -269,6 +269,8 @@ pub struct Scenario {
     pub rng_seed: u64,
     /// Generations whose best state is kept as a snapshot (for the evaluation).
     pub snapshots: Vec<usize>,
+    /// The optimiser over the genes (`[optimizer]`; the paper's GA by default).
+    pub optimizer: Optimizer,
     /// Variables held at fixed values.
     pub fixed: BTreeMap<String, f64>,
     /// The lifter's knee coupling.
@@ -292,6 +294,152 @@ pub struct Scenario {
     pub perturbation: Option<PerturbationSpec>,
 }
 
+/// The optimiser of a scenario's genes (`[optimizer] method`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Optimizer {
+    /// The paper's genetic algorithm, set by the `[ga]` table (`method = "ga"`).
+    Ga,
+    /// CMA-ES with restarts (`method = "cmaes"`), from the `[optimizer]` table's settings; the
+    /// `[ga]` table's `seed` seeds it and its `snapshots` name iterations.
+    Cmaes(CmaesSpec),
+}
+
+/// The CMA-ES settings of `[optimizer]` (see `ikseed_ga::CmaesConfig`, whose defaults they
+/// take).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CmaesSpec {
+    /// Samples per iteration of the first run (`population`).
+    pub population: usize,
+    /// The samples each iteration learns from, the best ones (`parents`; `None`: half).
+    pub parents: Option<usize>,
+    /// The initial step size, as a share of each gene's range (`sigma`).
+    pub sigma: f64,
+    /// Uniform draws whose best starts the search (`initial_samples`).
+    pub initial_samples: usize,
+    /// The evaluation budget (`max_evaluations`).
+    pub max_evaluations: usize,
+    /// Restarts after convergence, each with twice the population (`restarts`).
+    pub restarts: usize,
+    /// Converged below this step, as a share of the ranges (`tol_x`).
+    pub tol_x: f64,
+    /// Converged when the best rose by no more than this share for `stall_iterations`
+    /// iterations (`tol_fun`).
+    pub tol_fun: f64,
+    /// See `tol_fun` (`stall_iterations`).
+    pub stall_iterations: usize,
+}
+
+impl Default for CmaesSpec {
+    fn default() -> Self {
+        let c = ikseed_ga::CmaesConfig::new(Vec::new());
+        CmaesSpec {
+            population: c.population,
+            parents: c.parents,
+            sigma: c.sigma0,
+            initial_samples: c.initial_samples,
+            max_evaluations: c.max_evaluations,
+            restarts: c.restarts,
+            tol_x: c.tol_x,
+            tol_fun: c.tol_fun,
+            stall_iterations: c.stall_iterations,
+        }
+    }
+}
+
+impl CmaesSpec {
+    /// The optimiser's configuration over genes bounded by `bounds`, seeded by `seed`.
+    pub fn config(&self, bounds: Vec<(f64, f64)>, seed: u64) -> ikseed_ga::CmaesConfig {
+        let mut c = ikseed_ga::CmaesConfig::new(bounds);
+        c.population = self.population;
+        c.parents = self.parents;
+        c.sigma0 = self.sigma;
+        c.initial_samples = self.initial_samples;
+        c.max_evaluations = self.max_evaluations;
+        c.restarts = self.restarts;
+        c.tol_x = self.tol_x;
+        c.tol_fun = self.tol_fun;
+        c.stall_iterations = self.stall_iterations;
+        c.seed = seed;
+        c
+    }
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawOptimizer {
+    method: Option<String>,
+    population: Option<usize>,
+    parents: Option<usize>,
+    sigma: Option<f64>,
+    initial_samples: Option<usize>,
+    max_evaluations: Option<usize>,
+    restarts: Option<usize>,
+    tol_x: Option<f64>,
+    tol_fun: Option<f64>,
+    stall_iterations: Option<usize>,
+}
+
+/// The largest evaluation budget a scenario may give CMA-ES.
+pub const MAX_EVALUATIONS: usize = 10_000_000;
+
+impl RawOptimizer {
+    fn compile(&self) -> Result<Optimizer, (String, String)> {
+        let method = self.method.as_deref().unwrap_or("ga");
+        let given: Vec<&str> = [
+            ("population", self.population.is_some()),
+            ("parents", self.parents.is_some()),
+            ("sigma", self.sigma.is_some()),
+            ("initial_samples", self.initial_samples.is_some()),
+            ("max_evaluations", self.max_evaluations.is_some()),
+            ("restarts", self.restarts.is_some()),
+            ("tol_x", self.tol_x.is_some()),
+            ("tol_fun", self.tol_fun.is_some()),
+            ("stall_iterations", self.stall_iterations.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(k, g)| g.then_some(k))
+        .collect();
+        match method {
+            "ga" => match given.first() {
+                Some(k) => Err((
+                    format!("optimizer.{k}"),
+                    "is a CMA-ES setting: with method = \"ga\" the [ga] table sets the GA".into(),
+                )),
+                None => Ok(Optimizer::Ga),
+            },
+            "cmaes" => {
+                let d = CmaesSpec::default();
+                let spec = CmaesSpec {
+                    population: self.population.unwrap_or(d.population),
+                    parents: self.parents.or(d.parents),
+                    sigma: self.sigma.unwrap_or(d.sigma),
+                    initial_samples: self.initial_samples.unwrap_or(d.initial_samples),
+                    max_evaluations: self.max_evaluations.unwrap_or(d.max_evaluations),
+                    restarts: self.restarts.unwrap_or(d.restarts),
+                    tol_x: self.tol_x.unwrap_or(d.tol_x),
+                    tol_fun: self.tol_fun.unwrap_or(d.tol_fun),
+                    stall_iterations: self.stall_iterations.unwrap_or(d.stall_iterations),
+                };
+                if spec.max_evaluations > MAX_EVALUATIONS {
+                    return Err((
+                        "optimizer.max_evaluations".into(),
+                        format!("{} is beyond the largest budget, {MAX_EVALUATIONS}", spec.max_evaluations),
+                    ));
+                }
+                if spec.population > MAX_POPULATION {
+                    return Err((
+                        "optimizer.population".into(),
+                        format!("{} is beyond the largest population, {MAX_POPULATION}", spec.population),
+                    ));
+                }
+                spec.config(vec![(0.0, 1.0)], 0).validate().map_err(|e| ("optimizer".to_string(), e.to_string()))?;
+                Ok(Optimizer::Cmaes(spec))
+            }
+            other => Err(("optimizer.method".into(), format!("'{other}' is not one of \"ga\", \"cmaes\""))),
+        }
+    }
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawScenario {
@@ -305,6 +453,8 @@ struct RawScenario {
     goodness: RawGoodness,
     #[serde(default)]
     ga: RawGa,
+    #[serde(default)]
+    optimizer: RawOptimizer,
     #[serde(default)]
     trunk: RawTrunk,
     #[serde(default, rename = "gene")]
@@ -751,6 +901,7 @@ impl Scenario {
                 format!("{} is beyond the largest population, {MAX_POPULATION}", raw.ga.population),
             ));
         }
+        let optimizer = raw.optimizer.compile().map_err(|(field, message)| invalid(field, message))?;
         if raw.ga.stall_generations == Some(0) {
             return Err(invalid(
                 "ga.stall_generations".into(),
@@ -867,6 +1018,7 @@ impl Scenario {
             stall_generations: raw.ga.stall_generations,
             rng_seed: raw.ga.seed,
             snapshots: raw.ga.snapshots,
+            optimizer,
             fixed,
             lifter: raw.trunk.lifter,
             genes,

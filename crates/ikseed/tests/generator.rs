@@ -528,3 +528,74 @@ fn scenario_meshes_resolve_from_the_scenario_folder() {
     let g = SeedGenerator::new(Scenario::load(&path).unwrap(), &opts, &|_| {}).unwrap_or_else(|e| panic!("{e}"));
     assert!(g.checker().is_some());
 }
+
+/// CMA-ES on a bundled scenario: the same run, to the bit, on one and two threads; its seeds are
+/// those of its best genes ([`SeedGenerator::seeds`]); it stops when converged or at its budget;
+/// and a warm start from its best genes begins there (its first report is at least as good).
+#[test]
+fn cmaes_runs_are_deterministic_and_start_warm() {
+    use ikseed::{CmaesSpec, Optimizer};
+    let scenario = Scenario::load(data().join("scenarios").join("front-grasp.toml")).unwrap();
+    let spec = CmaesSpec { max_evaluations: 600, ..CmaesSpec::default() };
+    let opts = GeneratorOptions { optimizer: Some(Optimizer::Cmaes(spec)), ..options() };
+    let g = SeedGenerator::new(scenario.clone(), &opts, &|_| {}).unwrap();
+    let on = |threads: usize| {
+        let pool = ikseed::ga::rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| g.run(&mut |_, _| {}).unwrap())
+    };
+    let (a, b) = (on(1), on(2));
+    assert_eq!(a.best, b.best);
+    assert_eq!(
+        a.history.iter().map(|f| f.to_bits()).collect::<Vec<_>>(),
+        b.history.iter().map(|f| f.to_bits()).collect::<Vec<_>>()
+    );
+    assert!(a.evaluations <= 600, "{}", a.evaluations);
+    assert!(a.best.fitness > 0.0, "feasible seeds within 600 evaluations: {}", a.best.fitness);
+    assert_eq!(a.best, g.seeds(&a.best.genes, &mut g.scratch()));
+    // The warm start: its first point is the given genes.
+    let mut warm = SeedGenerator::new(scenario, &opts, &|_| {}).unwrap();
+    warm.set_warm_start(Some(a.best.genes.clone())).unwrap();
+    let mut first = None;
+    let w = warm
+        .run_with_reports(&mut |r| {
+            first.get_or_insert((r.generation, r.evaluations, r.best_fitness));
+            std::ops::ControlFlow::Continue(())
+        })
+        .unwrap();
+    assert_eq!(first, Some((0, 1, a.best.fitness)));
+    assert!(w.best.fitness >= a.best.fitness);
+    assert!(warm.set_warm_start(Some(vec![0.0])).unwrap_err().to_string().contains("warm start has 1 genes"));
+}
+
+/// `[optimizer]` tables: CMA-ES settings are read and checked, and refused with the GA.
+#[test]
+fn optimizer_tables_are_checked() {
+    use ikseed::Optimizer;
+    let text = std::fs::read_to_string(data().join("scenarios/front-grasp.toml")).unwrap();
+    let dir = data().join("scenarios");
+    let with = |table: &str| {
+        let t = text.replace("[ga]", &format!("[optimizer]\n{table}\n\n[ga]"));
+        let p = std::env::temp_dir().join(format!("ikseed-optimizer-{}.toml", std::process::id()));
+        std::fs::write(&p, t.replace("../robots/", &format!("{}/../robots/", dir.display()))).unwrap();
+        let r = Scenario::load(&p);
+        let _ = std::fs::remove_file(&p);
+        r
+    };
+    match with("method = \"cmaes\"\npopulation = 16\nparents = 4\nsigma = 0.3").unwrap().optimizer {
+        Optimizer::Cmaes(s) => assert_eq!((s.population, s.parents, s.sigma), (16, Some(4), 0.3)),
+        o => panic!("{o:?}"),
+    }
+    assert_eq!(with("method = \"ga\"").unwrap().optimizer, Optimizer::Ga);
+    for (table, expect) in [
+        ("method = \"nelder-mead\"", "optimizer.method"),
+        ("population = 16", "optimizer.population: is a CMA-ES setting"),
+        ("method = \"cmaes\"\npopulation = 2", "population must be at least 4"),
+        ("method = \"cmaes\"\nparents = 12", "parents must be at least 1 and below the population 12"),
+        ("method = \"cmaes\"\nsigma = 2.0", "sigma0 must be in (0, 1]"),
+        ("method = \"cmaes\"\nmax_evaluations = 100000000000", "optimizer.max_evaluations"),
+        ("method = \"cmaes\"\npopsize = 3", "popsize"),
+    ] {
+        let e = with(table).unwrap_err().to_string();
+        assert!(e.contains(expect), "{table}: {e}");
+    }
+}

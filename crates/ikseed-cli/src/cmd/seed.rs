@@ -38,7 +38,8 @@ pub struct SeedArgs {
     /// Worker threads for the fitness evaluations [default: all cores]. Results do not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// The number of generations (overrides the scenario's `ga.generations`).
+    /// The number of generations (overrides the scenario's `ga.generations`; the GA only: CMA-ES
+    /// stops when converged or at `[optimizer] max_evaluations`).
     #[arg(long, value_name = "N")]
     pub generations: Option<usize>,
     /// The provider's candidate radius in metres (overrides the scenario's `map.radius`; the
@@ -54,12 +55,42 @@ pub struct SeedArgs {
     /// Results do not depend on it.
     #[arg(long, value_name = "MIB")]
     pub candidate_cache_mib: Option<usize>,
+    /// The optimiser (overrides the scenario's `[optimizer] method`): `ga`, the paper's GA
+    /// (the `[ga]` table), or `cmaes`, CMA-ES with restarts that stops when converged (the
+    /// `[optimizer]` table's settings, or their defaults; docs/scenarios.md).
+    #[arg(long, value_enum, value_name = "METHOD")]
+    pub optimizer: Option<OptimizerArg>,
+    /// Start from the best genes of an earlier run's seeds.json (same robot and genes; the
+    /// scenario may differ, e.g. a target moved): CMA-ES searches near them (a step of 0.05 of
+    /// the ranges, no restarts), the GA puts them in its first population.
+    #[arg(long, value_name = "SEEDS")]
+    pub warm_start: Option<PathBuf>,
     /// The robot options that override the scenario's `[robot]` table.
     #[command(flatten)]
     pub robot: ScenarioRobotArgs,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// The values of `--optimizer`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OptimizerArg {
+    /// The paper's genetic algorithm.
+    Ga,
+    /// CMA-ES with restarts.
+    Cmaes,
+}
+
+impl OptimizerArg {
+    /// The optimiser, keeping the scenario's CMA-ES settings when it names CMA-ES.
+    pub fn optimizer(self, scenario: &Scenario) -> ikseed::Optimizer {
+        match (self, &scenario.optimizer) {
+            (OptimizerArg::Ga, _) => ikseed::Optimizer::Ga,
+            (OptimizerArg::Cmaes, ikseed::Optimizer::Cmaes(spec)) => ikseed::Optimizer::Cmaes(spec.clone()),
+            (OptimizerArg::Cmaes, _) => ikseed::Optimizer::Cmaes(ikseed::CmaesSpec::default()),
+        }
+    }
 }
 
 /// Flags of `seed` and `eval` that override a scenario's `[robot]` table.
@@ -174,24 +205,43 @@ fn run_in_pool(args: &SeedArgs) -> Result<()> {
         generations: args.generations,
         snapshots: None,
         candidate_cache_mib: args.candidate_cache_mib,
+        optimizer: args.optimizer.map(|o| o.optimizer(&scenario)),
+        warm_start: None,
+    };
+    // The warm start's file is read before the work.
+    let warm = match &args.warm_start {
+        Some(p) => Some((p, std::fs::read_to_string(p).with_context(|| format!("--warm-start {}", p.display()))?)),
+        None => None,
     };
     let t0 = Instant::now();
-    let generator = compile(scenario, &options, args.quiet)?;
+    let mut generator = compile(scenario, &options, args.quiet)?;
+    if let Some((path, text)) = warm {
+        let genes = ikseed::output::warm_start_genes(&generator, &text, path)?;
+        generator.set_warm_start(Some(genes))?;
+    }
     // The robot's geometry for the pictures, before the GA: a mesh that cannot be read is found
     // now, not after the work.
     let view = ikseed::view::SeedView::new(generator.scenario(), generator.model().clone())?;
     let setup = t0.elapsed();
-    let generations = generator.ga_config().generations;
-    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(generations as u64) };
-    bar.set_style(
-        ProgressStyle::with_template("GA {bar:40} {pos}/{len} generations, best fitness {msg} ({elapsed_precise})")
-            .expect("template")
-            .progress_chars("=> "),
-    );
+    let cmaes = matches!(generator.scenario().optimizer, ikseed::Optimizer::Cmaes(_));
+    let (len, template) = if cmaes {
+        (
+            generator.cmaes_config().max_evaluations,
+            "CMA-ES {bar:40} {pos}/{len} evaluations (stops when converged), best fitness {msg} ({elapsed_precise})",
+        )
+    } else {
+        (
+            generator.ga_config().generations,
+            "GA {bar:40} {pos}/{len} generations, best fitness {msg} ({elapsed_precise})",
+        )
+    };
+    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(len as u64) };
+    bar.set_style(ProgressStyle::with_template(template).expect("template").progress_chars("=> "));
     let t1 = Instant::now();
-    let run = generator.run(&mut |g, best| {
-        bar.set_position(g as u64);
-        bar.set_message(format!("{best:.4e}"));
+    let run = generator.run_with_reports(&mut |r| {
+        bar.set_position(if cmaes { r.evaluations } else { r.generation } as u64);
+        bar.set_message(format!("{:.4e}", r.best_fitness));
+        std::ops::ControlFlow::Continue(())
     })?;
     bar.finish_and_clear();
     let ga_time = t1.elapsed();
@@ -288,9 +338,14 @@ pub fn diagnosis_text(diagnoses: &[ikseed::generator::TargetDiagnosis]) -> Strin
 fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, out: &Path) -> String {
     let mut s = String::new();
     let sc = generator.scenario();
+    let (unit, how) = match (&sc.optimizer, run.ga.stop) {
+        (ikseed::Optimizer::Ga, _) => ("generation", ""),
+        (_, ikseed::ga::StopReason::Converged) => ("CMA-ES iteration", ", converged"),
+        _ => ("CMA-ES iteration", ", budget used"),
+    };
     let _ = writeln!(
         s,
-        "scenario '{}': best fitness {:.4e} found in generation {} of {} ({} evaluations, {:.2} s; setup {:.2} s)",
+        "scenario '{}': best fitness {:.4e} found in {unit} {} of {} ({} evaluations{how}, {:.2} s; setup {:.2} s)",
         sc.name, run.best.fitness, run.best_generation, run.ga.generations, run.evaluations, ga_s, setup_s
     );
     for snap in &run.snapshots {

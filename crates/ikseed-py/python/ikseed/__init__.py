@@ -210,8 +210,13 @@ def generate_seeds(
     cache_dir: Optional[PathLike] = None,
     candidate_cache_mib: Optional[int] = None,
     progress: Optional[Callable[[int, float], Any]] = None,
+    optimizer: Optional[str] = None,
 ) -> Seeds:
     """Runs the seed generator on `scenario`, as `ikseed seed` does, and returns its seeds.
+
+    `optimizer` overrides the scenario's `[optimizer] method`: `"ga"` (the paper's GA) or
+    `"cmaes"` (CMA-ES with restarts, stopping when converged; `progress` then counts
+    iterations).
 
     `rng_seed`, `generations` and `radius` override the scenario's `ga.seed`, `ga.generations`
     and `map.radius`; `threads` is the number of worker threads (default: all cores; results do
@@ -231,6 +236,7 @@ def generate_seeds(
         cache_dir=cache_dir,
         candidate_cache_mib=candidate_cache_mib,
         progress=progress,
+        optimizer=optimizer,
     )
     return Seeds(text)
 

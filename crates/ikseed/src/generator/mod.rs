@@ -33,7 +33,7 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use ikseed_collision::CollisionChecker;
-use ikseed_ga::{Ga, GaConfig, GaResult};
+use ikseed_ga::{Cmaes, CmaesConfig, Ga, GaConfig, GaResult, GenerationReport};
 use ikseed_kinematics::{Lifter, Model, VarId};
 use ikseed_reach::MapError;
 
@@ -46,7 +46,7 @@ use search::SearchScratch;
 pub use verifier::VerifierConfig;
 use verifier::{CandidateVerifier, VerifierScratch};
 
-use crate::scenario::Scenario;
+use crate::scenario::{Optimizer, Scenario};
 
 /// Errors of setting up or running the seed generator; each names the scenario field, joint,
 /// link or file at fault.
@@ -114,6 +114,13 @@ pub struct GeneratorOptions {
     /// The memory of the candidate-list cache, in MiB (`None`: 32 MiB; `Some(0)` turns it off).
     /// The cache only saves work: results are the same to the bit with any size.
     pub candidate_cache_mib: Option<usize>,
+    /// Overrides the scenario's optimiser (`[optimizer]`).
+    pub optimizer: Option<Optimizer>,
+    /// Genes to start from (one per gene, in [`SeedGenerator::genes`] order; moved into their
+    /// ranges), e.g. an earlier run's best after a target moved a little: the GA puts them in
+    /// its initial population; CMA-ES starts its search there with a step of at most 0.05 of
+    /// the ranges and no uniform draws or restarts.
+    pub warm_start: Option<Vec<f64>>,
 }
 
 /// What the generator reports while it sets up (map builds can take a while).
@@ -275,6 +282,9 @@ pub struct Scratch {
     verify: VerifierScratch,
 }
 
+/// The largest CMA-ES step, as a share of the gene ranges, of a warm start.
+pub const WARM_SIGMA: f64 = 0.05;
+
 /// The weight of the goodness estimate against the candidate count in the order of the steps
 /// (see [`SeedGenerator::fitness_above`]).
 const ORDER_GAMMA: f64 = 8.0;
@@ -292,6 +302,7 @@ pub struct SeedGenerator {
     steps: Vec<StepPlan>,
     generations: usize,
     rng_seed: u64,
+    warm_start: Option<Vec<f64>>,
     lists: Mutex<ListCache>,
     /// The first map error a query met (a block damaged behind a valid checksum): the target
     /// counted as unreached, and [`run`](Self::run) reports it.
@@ -352,7 +363,57 @@ impl SeedGenerator {
         c.generations = self.generations;
         c.seed = self.rng_seed;
         c.stall_generations = self.scenario.stall_generations;
+        c.initial = self.warm_start_genes().into_iter().collect();
         c
+    }
+
+    /// The CMA-ES configuration of this scenario (`[optimizer] method = "cmaes"`, or the
+    /// defaults), seeded by the GA seed; with a warm start, its search starts there.
+    pub fn cmaes_config(&self) -> CmaesConfig {
+        let spec = match &self.scenario.optimizer {
+            Optimizer::Cmaes(spec) => spec.clone(),
+            Optimizer::Ga => crate::scenario::CmaesSpec::default(),
+        };
+        let mut c = spec.config(self.genes.iter().map(|g| g.range).collect(), self.rng_seed);
+        // Infeasible genes have fitness -(share of targets without a candidate): plateaus.
+        c.start_above = Some(0.0);
+        if let Some(w) = self.warm_start_genes() {
+            c.initial = vec![w];
+            c.initial_samples = 0;
+            c.sigma0 = c.sigma0.min(WARM_SIGMA);
+            c.restarts = 0;
+        }
+        c
+    }
+
+    /// Sets (or clears) the genes the run starts from ([`GeneratorOptions::warm_start`]).
+    ///
+    /// # Errors
+    ///
+    /// [`SeedError::Invalid`] when their number is not the scenario's number of genes.
+    pub fn set_warm_start(&mut self, genes: Option<Vec<f64>>) -> Result<(), SeedError> {
+        if let Some(w) = &genes
+            && w.len() != self.genes.len()
+        {
+            return Err(SeedError::Invalid {
+                path: self.scenario.path.clone(),
+                field: "gene".into(),
+                message: format!("the warm start has {} genes, the scenario {}", w.len(), self.genes.len()),
+            });
+        }
+        self.warm_start = genes;
+        Ok(())
+    }
+
+    /// The warm start's genes, each moved into its range.
+    fn warm_start_genes(&self) -> Option<Vec<f64>> {
+        let w = self.warm_start.as_ref()?;
+        Some(
+            w.iter()
+                .zip(&self.genes)
+                .map(|(&x, g)| if x.is_nan() { g.range.0 } else { x.clamp(g.range.0, g.range.1) })
+                .collect(),
+        )
     }
 
     /// Fresh per-thread scratch space.
@@ -497,23 +558,37 @@ impl SeedGenerator {
     /// Runs the GA. `progress` is called after every generation with the generation and the best
     /// fitness so far.
     pub fn run(&self, progress: &mut dyn FnMut(usize, f64)) -> Result<SeedRun, SeedError> {
-        let ga = Ga::new(self.ga_config())?;
+        self.run_with_reports(&mut |r| {
+            progress(r.generation, r.best_fitness);
+            std::ops::ControlFlow::Continue(())
+        })
+    }
+
+    /// Runs the scenario's optimiser (the GA, or CMA-ES: [`Optimizer`]), calling `report` after
+    /// every generation or iteration with the optimiser's report (its evaluations and best
+    /// genes too); [`ControlFlow::Break`](std::ops::ControlFlow::Break) stops the run there,
+    /// with the best found so far.
+    pub fn run_with_reports(
+        &self,
+        report: &mut dyn FnMut(&GenerationReport<'_>) -> std::ops::ControlFlow<()>,
+    ) -> Result<SeedRun, SeedError> {
         let wanted: Vec<usize> = self.scenario.snapshots.clone();
         let mut snapshot_genes: Vec<(usize, Vec<f64>)> = Vec::new();
-        let result = ga.run_with_cutoff(
-            || self.scratch(),
-            |s: &mut Scratch, genes: &[f64], cutoff| self.fitness_above(genes, s, cutoff),
-            |report| {
-                if wanted.contains(&report.generation) {
-                    snapshot_genes.push((report.generation, report.best_genes.to_vec()));
-                }
-                progress(report.generation, report.best_fitness);
-                if self.map_error.lock().unwrap_or_else(std::sync::PoisonError::into_inner).is_some() {
-                    return std::ops::ControlFlow::Break(());
-                }
-                std::ops::ControlFlow::Continue(())
-            },
-        );
+        let mut callback = |r: &GenerationReport<'_>| {
+            if wanted.contains(&r.generation) {
+                snapshot_genes.push((r.generation, r.best_genes.to_vec()));
+            }
+            if self.map_error.lock().unwrap_or_else(std::sync::PoisonError::into_inner).is_some() {
+                return std::ops::ControlFlow::Break(());
+            }
+            report(r)
+        };
+        let init = || self.scratch();
+        let fitness = |s: &mut Scratch, genes: &[f64], cutoff| self.fitness_above(genes, s, cutoff);
+        let result = match &self.scenario.optimizer {
+            Optimizer::Ga => Ga::new(self.ga_config())?.run_with_cutoff(init, fitness, &mut callback),
+            Optimizer::Cmaes(_) => Cmaes::new(self.cmaes_config())?.run_with_cutoff(init, fitness, &mut callback),
+        };
         let mut s = self.scratch();
         let best = self.seeds(&result.best_genes, &mut s);
         let snapshots = snapshot_genes

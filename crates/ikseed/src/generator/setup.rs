@@ -135,6 +135,18 @@ impl SeedGenerator {
         if let Some(snaps) = &options.snapshots {
             scenario.snapshots = snaps.clone();
         }
+        if let Some(optimizer) = &options.optimizer {
+            scenario.optimizer = optimizer.clone();
+        }
+        if let Some(w) = &options.warm_start
+            && w.len() != genes.len()
+        {
+            return Err(SeedError::Invalid {
+                path: scenario.path.clone(),
+                field: "gene".into(),
+                message: format!("the warm start has {} genes, the scenario {}", w.len(), genes.len()),
+            });
+        }
         let generator = SeedGenerator {
             generations: options.generations.unwrap_or(scenario.generations),
             rng_seed: options.rng_seed.unwrap_or(scenario.rng_seed),
@@ -146,6 +158,7 @@ impl SeedGenerator {
             genes,
             lifter,
             steps,
+            warm_start: options.warm_start.clone(),
             lists: Mutex::new(ListCache::with_mib(options.candidate_cache_mib.unwrap_or(LIST_CACHE_MIB))),
             map_error: Mutex::new(None),
         };
