@@ -132,12 +132,13 @@ fn generator_for(scenario: &Scenario, seed: u64, optimizer: Optimizer, warm: Opt
     g
 }
 
-/// Benchmarks `run(seed)` once per sample, the samples taking the seeds in turn (ten samples:
-/// each seed twice, so the median is the median seed's).
+/// Benchmarks `run(seed)` once per sample (it returns the time it measured: the run, not the
+/// setup before it), the samples taking the seeds in turn (ten samples: each seed twice, so the
+/// median is the median seed's).
 fn bench_over_seeds(
     g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
     id: &str,
-    run: &dyn Fn(u64),
+    run: &dyn Fn(u64) -> Duration,
 ) {
     let turn = std::cell::Cell::new(0usize);
     g.bench_function(id, |b| {
@@ -146,13 +147,18 @@ fn bench_over_seeds(
             for _ in 0..iters {
                 let seed = TTQ_SEEDS[turn.get() % TTQ_SEEDS.len()];
                 turn.set(turn.get() + 1);
-                let t0 = Instant::now();
-                run(seed);
-                total += t0.elapsed();
+                total += run(seed);
             }
             total
         })
     });
+}
+
+/// The wall time of a run of `generator` (stopped at `stop_at`), its setup done before.
+fn timed(generator: SeedGenerator, stop_at: Option<f64>) -> Duration {
+    let t0 = Instant::now();
+    trace(&generator, stop_at);
+    t0.elapsed()
 }
 
 /// Time to quality (issue #28): for the bundled front grasp and pouring and the held-out robots'
@@ -162,7 +168,7 @@ fn bench_over_seeds(
 /// scenario's best genes, beside the GA's whole run on the moved scenario. Writes the best
 /// fitness against wall time of seed 1 to `docs/pictures/time-to-quality.svg`.
 fn time_to_quality(c: &mut Criterion) {
-    let mut g = c.benchmark_group("optimizer");
+    let mut g = c.benchmark_group("seed");
     g.sample_size(10)
         .warm_up_time(Duration::from_millis(1))
         .measurement_time(Duration::from_millis(10))
@@ -206,14 +212,13 @@ fn time_to_quality(c: &mut Criterion) {
                 plots.push((id.replace('_', " "), ga, cm));
             }
         }
-        let gens = |seed: u64| generator_for(sc, seed, Optimizer::Ga, None);
-        bench_over_seeds(&mut g, &format!("{id}_ga_whole_run"), &|seed| {
-            trace(&gens(seed), None);
+        bench_over_seeds(&mut g, &format!("ttq_{id}_ga_whole_run"), &|seed| {
+            timed(generator_for(sc, seed, Optimizer::Ga, None), None)
         });
         let finals = &finals;
-        bench_over_seeds(&mut g, &format!("{id}_cmaes_to_99.5"), &|seed| {
+        bench_over_seeds(&mut g, &format!("ttq_{id}_cmaes_to_99.5"), &|seed| {
             let i = TTQ_SEEDS.iter().position(|&s| s == seed).unwrap();
-            trace(&generator_for(sc, seed, cmaes(), None), Some(QUALITY * finals[i]));
+            timed(generator_for(sc, seed, cmaes(), None), Some(QUALITY * finals[i]))
         });
     }
     // The warm start: every front-grasp target 2 cm to the left.
@@ -241,13 +246,13 @@ fn time_to_quality(c: &mut Criterion) {
         );
         warm.push((best, fin));
     }
-    bench_over_seeds(&mut g, "front_grasp_moved_2cm_ga_whole_run", &|seed| {
-        trace(&generator_for(&moved, seed, Optimizer::Ga, None), None);
+    bench_over_seeds(&mut g, "ttq_front_grasp_moved_2cm_ga_whole_run", &|seed| {
+        timed(generator_for(&moved, seed, Optimizer::Ga, None), None)
     });
     let warm = &warm;
-    bench_over_seeds(&mut g, "front_grasp_moved_2cm_warm_cmaes_to_99.5", &|seed| {
+    bench_over_seeds(&mut g, "ttq_front_grasp_moved_2cm_warm_cmaes_to_99.5", &|seed| {
         let i = TTQ_SEEDS.iter().position(|&s| s == seed).unwrap();
-        trace(&generator_for(&moved, seed, cmaes(), Some(warm[i].0.clone())), Some(QUALITY * warm[i].1));
+        timed(generator_for(&moved, seed, cmaes(), Some(warm[i].0.clone())), Some(QUALITY * warm[i].1))
     });
     g.finish();
     let _ = std::fs::remove_dir_all(&tmp);
@@ -272,8 +277,8 @@ fn ttq_svg(plots: &[(String, Trace, Trace)]) -> String {
         let x0 = k as f64 * w;
         let tmax = ga.iter().chain(cm).map(|p| p.0).fold(0.0f64, f64::max).max(1e-3);
         let fmax = ga.iter().chain(cm).map(|p| p.1).fold(f64::MIN_POSITIVE, f64::max);
-        // The upper half of the fitness range, where the methods differ.
-        let fmin = 0.5 * fmax;
+        // The top tenth of the fitness range, where the methods differ.
+        let fmin = 0.9 * fmax;
         let px = |t: f64| x0 + pad + (w - 1.5 * pad) * t / tmax;
         let py = |f: f64| h - pad - (h - 1.6 * pad) * ((f.max(fmin) - fmin) / (fmax - fmin));
         let _ = writeln!(s, "<text x=\"{}\" y=\"16\" font-weight=\"bold\">{name}, GA seed 1</text>", x0 + pad);
@@ -305,7 +310,7 @@ fn ttq_svg(plots: &[(String, Trace, Trace)]) -> String {
             x0 + pad,
             x0 + w - 0.5 * pad,
             x0 + pad + 4.0,
-            y995 - 3.0
+            y995 + 13.0
         );
         for (trace, color, label, dy) in [(ga, "#d62728", "GA (paper setting)", 0.0), (cm, "#1f77b4", "CMA-ES", 14.0)] {
             let pts: Vec<String> = trace.iter().map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1))).collect();
@@ -317,7 +322,7 @@ fn ttq_svg(plots: &[(String, Trace, Trace)]) -> String {
             let _ = writeln!(
                 s,
                 "<text x=\"{}\" y=\"{}\" fill=\"{color}\">{label}: {} evaluations, {:.2} s</text>",
-                x0 + w - 0.5 * pad - 4.0 - 190.0,
+                x0 + pad + 90.0,
                 py(fmin) - 22.0 + dy,
                 trace.last().map_or(0, |p| p.2),
                 trace.last().map_or(0.0, |p| p.0)

@@ -99,14 +99,7 @@ impl CmaesConfig {
         if self.bounds.is_empty() {
             return Err(GaError::NoGenes);
         }
-        for (gene, &(lo, hi)) in self.bounds.iter().enumerate() {
-            if !lo.is_finite() || !hi.is_finite() || !(hi - lo).is_finite() {
-                return Err(GaError::NonFiniteBounds { gene, lo, hi });
-            }
-            if lo > hi {
-                return Err(GaError::InvertedBounds { gene, lo, hi });
-            }
-        }
+        crate::config::validate_bounds(&self.bounds)?;
         let genes = self.bounds.len();
         if self.population < 4
             || self.population.checked_mul(genes << self.restarts.min(32)).is_none_or(|n| n > 1 << 28)
@@ -141,17 +134,7 @@ impl CmaesConfig {
             self.initial_samples + self.initial.len() >= 1,
             "there must be at least one initial point (initial_samples or initial)",
         )?;
-        for (individual, genes_of) in self.initial.iter().enumerate() {
-            if genes_of.len() != genes {
-                return Err(GaError::InitialIndividualLength { individual, len: genes_of.len(), expected: genes });
-            }
-            for (gene, (&value, &(lo, hi))) in genes_of.iter().zip(&self.bounds).enumerate() {
-                if !(lo <= value && value <= hi) {
-                    return Err(GaError::InitialGeneOutOfBounds { individual, gene, value, lo, hi });
-                }
-            }
-        }
-        Ok(())
+        crate::config::validate_initial(&self.initial, &self.bounds)
     }
 }
 

@@ -190,14 +190,7 @@ impl GaConfig {
         if genes == 0 {
             return Err(GaError::NoGenes);
         }
-        for (gene, &(lo, hi)) in self.bounds.iter().enumerate() {
-            if !lo.is_finite() || !hi.is_finite() || !(hi - lo).is_finite() {
-                return Err(GaError::NonFiniteBounds { gene, lo, hi });
-            }
-            if lo > hi {
-                return Err(GaError::InvertedBounds { gene, lo, hi });
-            }
-        }
+        validate_bounds(&self.bounds)?;
         let population = self.population;
         if population < 2 {
             return Err(GaError::PopulationTooSmall { population });
@@ -253,17 +246,36 @@ impl GaConfig {
         if self.initial.len() > population {
             return Err(GaError::TooManyInitialIndividuals { given: self.initial.len(), population });
         }
-        for (individual, genes_of) in self.initial.iter().enumerate() {
-            if genes_of.len() != genes {
-                return Err(GaError::InitialIndividualLength { individual, len: genes_of.len(), expected: genes });
-            }
-            for (gene, (&value, &(lo, hi))) in genes_of.iter().zip(&self.bounds).enumerate() {
-                // `!(lo <= value)` also rejects NaN.
-                if !(lo <= value && value <= hi) {
-                    return Err(GaError::InitialGeneOutOfBounds { individual, gene, value, lo, hi });
-                }
+        validate_initial(&self.initial, &self.bounds)
+    }
+}
+
+/// Every gene's bounds finite, with a finite range, and not inverted.
+pub(crate) fn validate_bounds(bounds: &[(f64, f64)]) -> Result<(), GaError> {
+    for (gene, &(lo, hi)) in bounds.iter().enumerate() {
+        if !lo.is_finite() || !hi.is_finite() || !(hi - lo).is_finite() {
+            return Err(GaError::NonFiniteBounds { gene, lo, hi });
+        }
+        if lo > hi {
+            return Err(GaError::InvertedBounds { gene, lo, hi });
+        }
+    }
+    Ok(())
+}
+
+/// Every given individual with one value per gene, inside the bounds.
+pub(crate) fn validate_initial(initial: &[Vec<f64>], bounds: &[(f64, f64)]) -> Result<(), GaError> {
+    let genes = bounds.len();
+    for (individual, genes_of) in initial.iter().enumerate() {
+        if genes_of.len() != genes {
+            return Err(GaError::InitialIndividualLength { individual, len: genes_of.len(), expected: genes });
+        }
+        for (gene, (&value, &(lo, hi))) in genes_of.iter().zip(bounds).enumerate() {
+            // `!(lo <= value)` also rejects NaN.
+            if !(lo <= value && value <= hi) {
+                return Err(GaError::InitialGeneOutOfBounds { individual, gene, value, lo, hi });
             }
         }
-        Ok(())
     }
+    Ok(())
 }

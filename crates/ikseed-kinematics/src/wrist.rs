@@ -651,11 +651,7 @@ impl SphericalWrist {
         }
         let singular = sb < 1e-12;
         let t1 = if singular { hint1 } else { m13.atan2(-m23) };
-        let pi = std::f64::consts::PI;
-        let w1 = [
-            w2[0].and_then(|_| angle_within(wrap(t1), lim[0].0, lim[0].1)),
-            w2[1].and_then(|_| angle_within(wrap(t1 + pi), lim[0].0, lim[0].1)),
-        ];
+        let w1 = first_angles(&w2, t1, lim[0]);
         if w1 == [None, None] {
             return none;
         }
@@ -667,14 +663,7 @@ impl SphericalWrist {
         let n11 = c1 * m11 + s1 * m21;
         let n12 = c1 * m12 + s1 * m22;
         let t3 = e.s3 * (-n12).atan2(n11);
-        let mut out = WristSolutions { sols: [[0.0; 3]; 2], len: 0, singular };
-        for (b, t3b) in [wrap(t3), wrap(t3 + pi)].into_iter().enumerate() {
-            if let (Some(a), Some(m), Some(c)) = (w1[b], w2[b], angle_within(t3b, lim[2].0, lim[2].1)) {
-                out.sols[out.len as usize] = [a, m, c];
-                out.len += 1;
-            }
-        }
-        out
+        branches(&w1, &w2, t3, lim[2], singular)
     }
 }
 
@@ -714,11 +703,7 @@ impl SphericalWrist {
         }
         let singular = cb < 1e-12;
         let t1 = if singular { hint1 } else { (-m12).atan2(m22) };
-        let pi = std::f64::consts::PI;
-        let w1 = [
-            w2[0].and_then(|_| angle_within(wrap(t1), lim[0].0, lim[0].1)),
-            w2[1].and_then(|_| angle_within(wrap(t1 + pi), lim[0].0, lim[0].1)),
-        ];
+        let w1 = first_angles(&w2, t1, lim[0]);
         if w1 == [None, None] {
             return none;
         }
@@ -730,15 +715,34 @@ impl SphericalWrist {
         let n11 = c1 * m11 + s1 * m21;
         let n13 = c1 * m13 + s1 * m23;
         let t3 = e.s3 * n13.atan2(n11);
-        let mut out = WristSolutions { sols: [[0.0; 3]; 2], len: 0, singular };
-        for (b, t3b) in [wrap(t3), wrap(t3 + pi)].into_iter().enumerate() {
-            if let (Some(a), Some(m), Some(c)) = (w1[b], w2[b], angle_within(t3b, lim[2].0, lim[2].1)) {
-                out.sols[out.len as usize] = [a, m, c];
-                out.len += 1;
-            }
-        }
-        out
+        branches(&w1, &w2, t3, lim[2], singular)
     }
+}
+
+/// The first angle of a closed form's two branches (`t1`, `t1 + pi`) moved into its limits, for
+/// the branches whose middle angle `w2` is within its own.
+#[inline(always)]
+fn first_angles(w2: &[Option<f64>; 2], t1: f64, lim: (f64, f64)) -> [Option<f64>; 2] {
+    let pi = std::f64::consts::PI;
+    [
+        w2[0].and_then(|_| angle_within(wrap(t1), lim.0, lim.1)),
+        w2[1].and_then(|_| angle_within(wrap(t1 + pi), lim.0, lim.1)),
+    ]
+}
+
+/// A closed form's solutions: the branches (last angle `t3`, `t3 + pi`) whose three angles are
+/// within their limits, in branch order.
+#[inline(always)]
+fn branches(w1: &[Option<f64>; 2], w2: &[Option<f64>; 2], t3: f64, lim: (f64, f64), singular: bool) -> WristSolutions {
+    let pi = std::f64::consts::PI;
+    let mut out = WristSolutions { sols: [[0.0; 3]; 2], len: 0, singular };
+    for (b, t3b) in [wrap(t3), wrap(t3 + pi)].into_iter().enumerate() {
+        if let (Some(a), Some(m), Some(c)) = (w1[b], w2[b], angle_within(t3b, lim.0, lim.1)) {
+            out.sols[out.len as usize] = [a, m, c];
+            out.len += 1;
+        }
+    }
+    out
 }
 
 fn rot(a: DVec3, t: f64) -> DMat3 {

@@ -57,6 +57,16 @@ def test_generate_seeds_equals_the_cli(in_repo, cli_seeds, cache_dir):
     assert one == two
 
 
+def test_cmaes_equals_the_cli(in_repo, cli, cache_dir, tmp_path):
+    run_cli(cli, "seed", "--scenario", FRONT, "--out", tmp_path, "--map-cache", cache_dir, "--quiet",
+            "--optimizer", "cmaes")
+    seeds = ikseed.generate_seeds(ikseed.Scenario.load(FRONT), cache_dir=cache_dir, optimizer="cmaes")
+    assert seeds.to_json() == (tmp_path / "seeds.json").read_text(), "seeds.json, byte for byte"
+    assert json.loads(seeds.to_json())["ga"]["method"] == "cmaes" and seeds.feasible
+    with pytest.raises(ValueError, match="nelder"):
+        ikseed.generate_seeds(ikseed.Scenario.load(FRONT), cache_dir=cache_dir, optimizer="nelder")
+
+
 def test_seed_goodness_equals_the_goodness_function(in_repo, cli_seeds):
     seeds = ikseed.Seeds.load(cli_seeds)
     model = ikseed.Model.from_urdf(REPO / "data/robots/seednoid/seednoid.urdf")
