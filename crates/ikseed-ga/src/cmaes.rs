@@ -131,8 +131,12 @@ impl CmaesConfig {
         check(self.stall_iterations >= 1, "stall_iterations must be at least 1")?;
         check(self.max_evaluations >= 1, "max_evaluations must be at least 1")?;
         check(
-            self.initial_samples + self.initial.len() >= 1,
+            self.initial_samples.saturating_add(self.initial.len()) >= 1,
             "there must be at least one initial point (initial_samples or initial)",
+        )?;
+        check(
+            self.initial_samples.checked_mul(genes).is_some_and(|n| n <= 1 << 28),
+            &format!("{} initial samples of {genes} genes do not fit in memory", self.initial_samples),
         )?;
         crate::config::validate_initial(&self.initial, &self.bounds)
     }

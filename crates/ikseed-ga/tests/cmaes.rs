@@ -201,6 +201,7 @@ fn bad_settings_are_refused() {
         (&|c| c.stall_iterations = 0, "stall_iterations"),
         (&|c| c.max_evaluations = 0, "max_evaluations"),
         (&|c| c.initial_samples = 0, "initial point"),
+        (&|c| c.initial_samples = usize::MAX, "initial samples"),
         (&|c| c.restarts = 40, "population"),
     ] {
         let e = err(f).to_string();

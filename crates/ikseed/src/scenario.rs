@@ -432,6 +432,12 @@ impl RawOptimizer {
                         format!("{} is beyond the largest population, {MAX_POPULATION}", spec.population),
                     ));
                 }
+                if spec.initial_samples > MAX_POPULATION {
+                    return Err((
+                        "optimizer.initial_samples".into(),
+                        format!("{} is beyond the most draws, {MAX_POPULATION}", spec.initial_samples),
+                    ));
+                }
                 spec.config(vec![(0.0, 1.0)], 0).validate().map_err(|e| ("optimizer".to_string(), e.to_string()))?;
                 Ok(Optimizer::Cmaes(spec))
             }

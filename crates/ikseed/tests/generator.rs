@@ -594,6 +594,8 @@ fn optimizer_tables_are_checked() {
         ("method = \"cmaes\"\nsigma = 2.0", "sigma0 must be in (0, 1]"),
         ("method = \"cmaes\"\nmax_evaluations = 100000000000", "optimizer.max_evaluations"),
         ("method = \"cmaes\"\npopsize = 3", "popsize"),
+        ("method = \"cmaes\"\ninitial_samples = 2000000", "optimizer.initial_samples"),
+        ("method = \"cmaes\"\ntol_x = -1.0", "tol_x"),
     ] {
         let e = with(table).unwrap_err().to_string();
         assert!(e.contains(expect), "{table}: {e}");
