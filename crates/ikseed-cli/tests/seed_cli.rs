@@ -305,3 +305,77 @@ fn cmaes_and_a_warm_start_from_the_command_line() {
     assert!(!ok && stderr.contains("made for robot \"pr2\""), "{stderr}");
     assert!(!dir.path().join("x").join("seeds.json").exists());
 }
+
+/// `--fitness robust` on `seed` records the kind and the paper's fitness beside; `eval
+/// --ga-seeds` runs the generator once per seed, names each run's seeds, gives every generated
+/// seed its fitness of both kinds and the rank correlation of each kind pooled over the runs.
+#[test]
+fn robust_fitness_and_several_ga_runs_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("robust");
+    let (ok, stdout, stderr) = seed("front-grasp.toml", &out, "6", &["--fitness", "robust"]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("robust fitness: the paper's and the goodness after local IK"), "{stdout}");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("seeds.json")).unwrap()).unwrap();
+    assert_eq!(doc["fitness"]["kind"], "robust");
+    assert_eq!(doc["fitness"]["copies"], "faces");
+    assert_eq!(doc["fitness"]["scale"], 1.5);
+    let (f, paper) = (doc["best"]["fitness"].as_f64().unwrap(), doc["best"]["paper_fitness"].as_f64().unwrap());
+    assert!(f <= paper && paper > 0.0, "robust {f}, paper {paper}");
+    // The paper's fitness writes neither key (its seeds.json is as before).
+    let (ok, _, stderr) = seed("front-grasp.toml", &dir.path().join("paper"), "2", &[]);
+    assert!(ok, "{stderr}");
+    let plain = std::fs::read_to_string(dir.path().join("paper/seeds.json")).unwrap();
+    assert!(!plain.contains("paper_fitness") && !plain.contains("\"kind\""), "{plain}");
+    // A bad kind is named.
+    let (ok, _, stderr) = seed("front-grasp.toml", &dir.path().join("x"), "2", &["--fitness", "sturdy"]);
+    assert!(!ok && stderr.contains("sturdy"), "{stderr}");
+
+    let eval_out = dir.path().join("eval");
+    let sc = scenario("front-grasp.toml");
+    let cache = cache();
+    let (ok, stdout, stderr) = ikseed(&[
+        "eval",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--out",
+        eval_out.to_str().unwrap(),
+        "--map-cache",
+        cache.to_str().unwrap(),
+        "--trials",
+        "10",
+        "--generations",
+        "2,4",
+        "--ga-seeds",
+        "1,2",
+        "--baselines",
+        "mid",
+        "--mode",
+        "local",
+        "--fitness",
+        "robust",
+        "--quiet",
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("--fitness robust --ga-seeds 1,2"), "the command that reproduces it: {stdout}");
+    assert!(stdout.contains("| GA 1: gen 2 |") || stdout.contains("GA 1: gen 2"), "{stdout}");
+    assert!(stdout.contains("robust fitness") && stdout.contains("paper fitness"), "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(eval_out.join("results.json")).unwrap()).unwrap();
+    let seeds = json[0]["seeds"].as_array().unwrap();
+    let names: Vec<&str> = seeds.iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["GA 1: gen 2", "GA 1: gen 4", "GA 2: gen 2", "GA 2: gen 4", "mid"]);
+    for s in &seeds[..4] {
+        let (p, r) =
+            (s["fitness_by_kind"]["paper"].as_f64().unwrap(), s["fitness_by_kind"]["robust"].as_f64().unwrap());
+        assert!(r <= p, "{s}");
+        assert_eq!(s["fitness"].as_f64().unwrap(), r, "the run maximised the robust fitness");
+    }
+    assert!(seeds[4]["fitness_by_kind"].as_object().unwrap().is_empty(), "a baseline has no fitness");
+    // With four generated seeds the correlations are computed when they reach every target.
+    let by_kind = json[0]["correlation_by_kind"].as_object().unwrap();
+    for (kind, c) in by_kind {
+        assert!(["paper", "robust"].contains(&kind.as_str()) && c["n"].as_u64().unwrap() >= 3, "{kind}: {c}");
+    }
+}

@@ -205,7 +205,7 @@ fn with_radius(scenario: &Scenario, radius: Option<f64>) -> PyResult<Scenario> {
 /// The text of `seeds.json` for a run of the seed generator on `scenario`.
 #[pyfunction]
 #[pyo3(signature = (scenario, rng_seed=None, threads=None, generations=None, radius=None, cache_dir=None,
-                    candidate_cache_mib=None, progress=None, optimizer=None))]
+                    candidate_cache_mib=None, progress=None, optimizer=None, fitness=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_seeds_json(
     py: Python<'_>,
@@ -218,7 +218,18 @@ pub fn generate_seeds_json(
     candidate_cache_mib: Option<usize>,
     progress: Option<Py<PyAny>>,
     optimizer: Option<&str>,
+    fitness: Option<&str>,
 ) -> PyResult<String> {
+    let fitness = match fitness {
+        None => None,
+        Some("paper") => Some(ikseed::FitnessKind::Paper),
+        Some("robust") => Some(ikseed::FitnessKind::Robust),
+        Some(other) => {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "fitness '{other}' is not one of \"paper\", \"robust\""
+            )));
+        }
+    };
     let sc = with_radius(&scenario.scenario, radius)?;
     let optimizer = match optimizer {
         None => None,
@@ -241,6 +252,8 @@ pub fn generate_seeds_json(
         candidate_cache_mib,
         optimizer,
         warm_start: None,
+        fitness,
+        robust_copies: false,
     };
     let warnings = Mutex::new(Vec::new());
     let text = long::run(py, threads, |stop| -> PyResult<String> {

@@ -67,6 +67,18 @@ def test_cmaes_equals_the_cli(in_repo, cli, cache_dir, tmp_path):
         ikseed.generate_seeds(ikseed.Scenario.load(FRONT), cache_dir=cache_dir, optimizer="nelder")
 
 
+def test_robust_fitness_equals_the_cli(in_repo, cli, cache_dir, tmp_path):
+    run_cli(cli, "seed", "--scenario", FRONT, "--out", tmp_path, "--map-cache", cache_dir, "--quiet",
+            "--fitness", "robust", "--generations", 20)
+    seeds = ikseed.generate_seeds(ikseed.Scenario.load(FRONT), cache_dir=cache_dir, fitness="robust", generations=20)
+    assert seeds.to_json() == (tmp_path / "seeds.json").read_text(), "seeds.json, byte for byte"
+    doc = json.loads(seeds.to_json())
+    assert doc["fitness"] == {"copies": "faces", "kind": "robust", "scale": 1.5}
+    assert seeds.fitness <= seeds.paper_fitness and seeds.feasible
+    with pytest.raises(ValueError, match="sturdy"):
+        ikseed.generate_seeds(ikseed.Scenario.load(FRONT), cache_dir=cache_dir, fitness="sturdy")
+
+
 def test_seed_goodness_equals_the_goodness_function(in_repo, cli_seeds):
     seeds = ikseed.Seeds.load(cli_seeds)
     model = ikseed.Model.from_urdf(REPO / "data/robots/seednoid/seednoid.urdf")

@@ -16,7 +16,7 @@ use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 
 use crate::generator::{GeneratorOptions, SeedError, SeedGenerator, SeedRun, Seeds};
-use crate::scenario::{PerturbationMode, PerturbationSpec, Scenario, TargetFrame};
+use crate::scenario::{FitnessKind, PerturbationMode, PerturbationSpec, Scenario, TargetFrame};
 
 /// How IK is run in the evaluation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,6 +53,19 @@ pub struct SeedSet {
     pub fitness: Option<f64>,
     /// One full state per scenario step that has a seed (`None` for the others).
     pub states: Vec<Option<Vec<f64>>>,
+    /// The fitness of each kind of the seed's genes ([`fitness_by_kind`]; empty for a
+    /// baseline).
+    pub by_kind: Vec<(FitnessKind, f64)>,
+}
+
+/// The fitness of each kind of `genes`: the paper's, and the robust one when the generator
+/// compiled its copies ([`GeneratorOptions::robust_copies`], which the evaluation's plan sets).
+pub fn fitness_by_kind(generator: &SeedGenerator, genes: &[f64]) -> Vec<(FitnessKind, f64)> {
+    let mut s = generator.scratch();
+    [FitnessKind::Paper, FitnessKind::Robust]
+        .into_iter()
+        .filter_map(|k| generator.fitness_of(k, genes, &mut s).map(|f| (k, f)))
+        .collect()
 }
 
 /// Successes and attempts, with the Wilson interval.
@@ -99,6 +112,8 @@ pub struct SeedResult {
     pub name: String,
     /// Its fitness, if any.
     pub fitness: Option<f64>,
+    /// Its fitness of each kind (as [`SeedSet::by_kind`]).
+    pub by_kind: Vec<(FitnessKind, f64)>,
     /// Per step.
     pub steps: Vec<Tally>,
     /// All steps together.
@@ -307,7 +322,14 @@ impl<'a> Evaluator<'a> {
                     trajectories.attempts += 1;
                     trajectories.successes += *whole as u64;
                 }
-                SeedResult { name: seed.name.clone(), fitness: seed.fitness, steps, total, trajectories }
+                SeedResult {
+                    name: seed.name.clone(),
+                    fitness: seed.fitness,
+                    by_kind: seed.by_kind.clone(),
+                    steps,
+                    total,
+                    trajectories,
+                }
             })
             .collect();
         Ok(EvalReport {
@@ -461,6 +483,7 @@ impl EvalPlan {
             rng_seed: Some(rng_seed),
             generations: (!self.best).then(|| self.snapshots.iter().copied().max().unwrap_or(0)),
             snapshots: Some(self.snapshots.clone()),
+            robust_copies: true,
             ..GeneratorOptions::default()
         }
     }
@@ -497,7 +520,12 @@ pub fn seed_set(generator: &SeedGenerator, name: &str, seeds: &Seeds) -> SeedSet
     for s in &seeds.steps {
         states[s.step] = s.state.clone();
     }
-    SeedSet { name: name.to_string(), fitness: Some(seeds.fitness), states }
+    SeedSet {
+        name: name.to_string(),
+        fitness: Some(seeds.fitness),
+        states,
+        by_kind: fitness_by_kind(generator, &seeds.genes),
+    }
 }
 
 /// The seed sets of a `seeds.json` written by `ikseed seed` (format `ikseed-seeds-1`): its
@@ -510,7 +538,27 @@ pub fn seeds_from_json(
     text: &str,
     path: &std::path::Path,
 ) -> Result<Vec<SeedSet>, SeedError> {
-    seed_sets_from_json(generator.scenario(), generator.model(), text, path)
+    let mut sets = seed_sets_from_json(generator.scenario(), generator.model(), text, path)?;
+    // The fitness of each kind, from the genes when the file has every one of them.
+    let doc: serde_json::Value = serde_json::from_str(text).unwrap_or_default();
+    let entries = doc["snapshots"].as_array().into_iter().flatten().chain(std::iter::once(&doc["best"]));
+    for (set, entry) in sets.iter_mut().zip(entries) {
+        let given: Vec<(&str, f64)> = entry["genes"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|g| Some((g["name"].as_str()?, g["value"].as_f64().filter(|x| x.is_finite())?)))
+            .collect();
+        let genes: Option<Vec<f64>> = generator
+            .genes()
+            .iter()
+            .map(|slot| given.iter().find(|(n, _)| *n == slot.name).map(|&(_, v)| v.clamp(slot.range.0, slot.range.1)))
+            .collect();
+        if let Some(genes) = genes {
+            set.by_kind = fitness_by_kind(generator, &genes);
+        }
+    }
+    Ok(sets)
 }
 
 /// [`seeds_from_json`] for a scenario and its robot model (loaded with the scenario's virtual
@@ -586,7 +634,7 @@ pub fn seed_sets_from_json(
             }
             states[k] = Some(q);
         }
-        Ok(SeedSet { name, fitness: Some(fitness), states })
+        Ok(SeedSet { name, fitness: Some(fitness), states, by_kind: Vec::new() })
     };
     let mut out = Vec::new();
     for (i, snap) in doc["snapshots"].as_array().into_iter().flatten().enumerate() {
@@ -651,11 +699,16 @@ pub fn baseline(generator: &SeedGenerator, kind: &str, rng_seed: u64) -> Result<
         }
         states[k] = Some(q);
     }
-    Ok(SeedSet { name: kind.to_string(), fitness: None, states })
+    Ok(SeedSet { name: kind.to_string(), fitness: None, states, by_kind: Vec::new() })
 }
 
-/// Spearman's rank correlation of `x` and `y` (average ranks for ties) and the exact one-sided
-/// permutation p-value of a correlation at least this large (for up to 8 points; `None` beyond).
+/// The shuffles of the permutation test of [`spearman`] beyond 8 points.
+pub const PERMUTATIONS: u64 = 100_000;
+
+/// Spearman's rank correlation of `x` and `y` (average ranks for ties) and the one-sided
+/// permutation p-value of a correlation at least this large: exact for up to 8 points, beyond
+/// that estimated from [`PERMUTATIONS`] seeded shuffles as `(k + 1) / (n + 1)` (the same for
+/// the same data); `None` for fewer than 2 points.
 pub fn spearman(x: &[f64], y: &[f64]) -> (f64, Option<f64>) {
     fn ranks(v: &[f64]) -> Vec<f64> {
         let mut idx: Vec<usize> = (0..v.len()).collect();
@@ -685,8 +738,20 @@ pub fn spearman(x: &[f64], y: &[f64]) -> (f64, Option<f64>) {
     }
     let (rx, ry) = (ranks(x), ranks(y));
     let rho = pearson(&rx, &ry);
-    if x.len() < 2 || x.len() > 8 {
+    if x.len() < 2 {
         return (rho, None);
+    }
+    if x.len() > 8 {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5ea7_7a11);
+        let mut shuffled = ry.clone();
+        let mut count = 0u64;
+        for _ in 0..PERMUTATIONS {
+            for i in (1..shuffled.len()).rev() {
+                shuffled.swap(i, rng.random_range(0..=i));
+            }
+            count += u64::from(pearson(&rx, &shuffled) >= rho - 1e-12);
+        }
+        return (rho, Some((count + 1) as f64 / (PERMUTATIONS + 1) as f64));
     }
     // Every permutation of y's ranks: the share at least as correlated.
     let mut perm: Vec<usize> = (0..ry.len()).collect();
@@ -757,5 +822,43 @@ mod tests {
         assert!((rho + 1.0).abs() < 1e-12 && p.unwrap() == 1.0);
         let (rho, _) = spearman(&[1.0, 2.0, 3.0], &[1.0, 1.0, 2.0]);
         assert!((rho - 0.8660254).abs() < 1e-6, "{rho}");
+        // Beyond 8 points the p-value is estimated from seeded shuffles: the same every time, at
+        // its floor (1 / (shuffles + 1)) for a perfect order of 12 points, whose exact p is
+        // 1 / 12!, near 1 for the reverse, and near the exact share for a mixed order.
+        let x: Vec<f64> = (0..12).map(f64::from).collect();
+        let (rho, p) = spearman(&x, &x);
+        assert!((rho - 1.0).abs() < 1e-12 && p.unwrap() <= 2.0 / (PERMUTATIONS + 1) as f64, "{p:?}");
+        assert_eq!(spearman(&x, &x), (rho, p));
+        let rev: Vec<f64> = x.iter().rev().copied().collect();
+        assert!(spearman(&x, &rev).1.unwrap() > 0.999);
+        // 9 points whose y ranks are x's with the first two and last two swapped: rho = 1 - 6 *
+        // 4 / (9 * 80) = 0.9667; a permutation of 9 ranks correlates this well with a
+        // probability of a few in 10 000 (counted below over the 9! permutations).
+        let x9: Vec<f64> = (0..9).map(f64::from).collect();
+        let y9 = [1.0, 0.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 7.0];
+        let (rho9, p9) = spearman(&x9, &y9);
+        assert!((rho9 - (1.0 - 24.0 / 720.0)).abs() < 1e-12, "{rho9}");
+        let exact = exact_share(&y9);
+        let p9 = p9.unwrap();
+        assert!((p9 - exact).abs() < 3.0 * (exact / PERMUTATIONS as f64).sqrt() + 2e-5, "{p9} vs {exact}");
+    }
+
+    /// The share of the permutations of 0..n whose rank correlation with 0..n is at least that
+    /// of `y` (a permutation of 0..n), by enumeration.
+    fn exact_share(y: &[f64]) -> f64 {
+        let n = y.len();
+        let d2 = |p: &[usize]| p.iter().enumerate().map(|(i, &v)| (i as f64 - v as f64).powi(2)).sum::<f64>();
+        let target = y.iter().enumerate().map(|(i, &v)| (i as f64 - v).powi(2)).sum::<f64>();
+        let mut perm: Vec<usize> = (0..n).collect();
+        let (mut count, mut total) = (0u64, 0u64);
+        loop {
+            total += 1;
+            count += u64::from(d2(&perm) <= target + 1e-9);
+            let Some(i) = (0..n - 1).rev().find(|&i| perm[i] < perm[i + 1]) else { break };
+            let j = (i + 1..n).rev().find(|&j| perm[j] > perm[i]).unwrap();
+            perm.swap(i, j);
+            perm[i + 1..].reverse();
+        }
+        count as f64 / total as f64
     }
 }

@@ -26,4 +26,4 @@ pub mod scenario;
 pub mod view;
 
 pub use generator::{GeneratorOptions, SeedError, SeedGenerator, SeedRun, Seeds};
-pub use scenario::{CmaesSpec, Optimizer, Scenario, ScenarioError};
+pub use scenario::{CmaesSpec, CopySet, FitnessKind, FitnessSpec, Optimizer, Scenario, ScenarioError};

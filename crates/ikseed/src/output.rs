@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use crate::eval::{EvalReport, Tally, spearman};
 use crate::generator::{SeedError, SeedGenerator, SeedRun, Seeds, StepOutcome};
-use crate::scenario::Optimizer;
+use crate::scenario::{FitnessKind, Optimizer};
 use ikseed_ga::StopReason;
 
 /// The `format` of `seeds.json`.
@@ -22,6 +22,10 @@ pub struct SeedsDocument {
     pub best: SeedsEntry,
     /// The generation that found them.
     pub best_generation: usize,
+    /// The fitness the run maximised, with its copies (`{"kind": "robust", "copies": "faces",
+    /// "scale": 1}`); absent for the paper's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fitness: Option<FitnessEntry>,
     /// [`SEEDS_FORMAT`].
     pub format: String,
     /// The GA's setting.
@@ -44,16 +48,30 @@ pub struct SeedsDocument {
     pub variables: Vec<String>,
 }
 
+/// A robust run's fitness (`[fitness]`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FitnessEntry {
+    /// The copy set.
+    pub copies: String,
+    /// `"robust"`.
+    pub kind: String,
+    /// The copies' share of the perturbation box.
+    pub scale: f64,
+}
+
 /// The seeds of one gene.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SeedsEntry {
-    /// The fitness.
+    /// The fitness the run maximised.
     pub fitness: f64,
     /// The generation (snapshots only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub generation: Option<usize>,
     /// The genes, in gene order.
     pub genes: Vec<GeneEntry>,
+    /// The paper's fitness of the genes, when the run maximised another.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub paper_fitness: Option<f64>,
     /// One entry per seeded step.
     pub steps: Vec<StepEntry>,
 }
@@ -125,6 +143,11 @@ impl SeedsDocument {
         SeedsDocument {
             best: SeedsEntry::new(generator, &names, &run.best, None),
             best_generation: run.best_generation,
+            fitness: (generator.fitness_kind() == FitnessKind::Robust).then(|| FitnessEntry {
+                copies: sc.fitness.copies.name().into(),
+                kind: "robust".into(),
+                scale: sc.fitness.scale,
+            }),
             format: SEEDS_FORMAT.into(),
             ga: match &sc.optimizer {
                 Optimizer::Ga => GaEntry {
@@ -181,6 +204,7 @@ impl SeedsEntry {
                 .zip(&seeds.genes)
                 .map(|(g, &value)| GeneEntry { name: g.name.clone(), value })
                 .collect(),
+            paper_fitness: (generator.fitness_kind() == FitnessKind::Robust).then_some(seeds.paper_fitness),
             steps: seeds.steps.iter().map(|s| StepEntry::new(generator, names, s)).collect(),
         }
     }
@@ -208,6 +232,9 @@ pub struct EvalEntry {
     /// The rank correlation of fitness and whole-trajectory success over the seeds with a
     /// positive fitness (`null` for fewer than three).
     pub correlation: Option<Correlation>,
+    /// The same for the fitness of each kind (`paper`, `robust`), over the seeds whose paper
+    /// fitness is positive (every target reached), pooled over every generator run evaluated.
+    pub correlation_by_kind: BTreeMap<String, Correlation>,
     /// The IK mode.
     pub mode: String,
     /// The provider's candidate radius the seeds were generated with (m).
@@ -238,6 +265,8 @@ pub struct Correlation {
 pub struct SeedEvalEntry {
     /// Its fitness (`null` for a baseline without one).
     pub fitness: Option<f64>,
+    /// Its fitness of each kind (`paper`, and `robust` when computed; empty for a baseline).
+    pub fitness_by_kind: BTreeMap<String, f64>,
     /// The seed's name.
     pub name: String,
     /// Per step.
@@ -273,6 +302,10 @@ impl EvalEntry {
     pub fn new(r: &EvalReport, radius: f64) -> EvalEntry {
         EvalEntry {
             correlation: correlation(r),
+            correlation_by_kind: [FitnessKind::Paper, FitnessKind::Robust]
+                .into_iter()
+                .filter_map(|k| Some((kind_name(k).to_string(), correlation_of_kind(r, k)?)))
+                .collect(),
             mode: r.mode.name().to_string(),
             radius,
             scenario: r.scenario.clone(),
@@ -281,6 +314,7 @@ impl EvalEntry {
                 .iter()
                 .map(|s| SeedEvalEntry {
                     fitness: s.fitness,
+                    fitness_by_kind: s.by_kind.iter().map(|&(k, f)| (kind_name(k).to_string(), f)).collect(),
                     name: s.name.clone(),
                     steps: s.steps.iter().map(TallyEntry::from).collect(),
                     total: (&s.total).into(),
@@ -298,6 +332,34 @@ impl EvalEntry {
 pub fn correlation(r: &EvalReport) -> Option<Correlation> {
     let pts: Vec<(f64, f64)> =
         r.seeds.iter().filter_map(|s| s.fitness.filter(|f| *f > 0.0).map(|f| (f, s.trajectories.rate()))).collect();
+    if pts.len() < 3 {
+        return None;
+    }
+    let (x, y): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
+    let (spearman, p_one_sided) = spearman(&x, &y);
+    Some(Correlation { n: x.len(), p_one_sided, spearman })
+}
+
+/// The name of a fitness kind in documents (`paper`, `robust`).
+pub fn kind_name(kind: FitnessKind) -> &'static str {
+    match kind {
+        FitnessKind::Paper => "paper",
+        FitnessKind::Robust => "robust",
+    }
+}
+
+/// Spearman's rho of the fitness of `kind` against whole-trajectory success over a report's
+/// seeds whose paper fitness is positive (every target reached: the robust fitness of such a
+/// seed may be negative when a copy is out of reach, and counts), with its p-value; `None` for
+/// fewer than three such seeds.
+pub fn correlation_of_kind(r: &EvalReport, kind: FitnessKind) -> Option<Correlation> {
+    let of = |s: &crate::eval::SeedResult, k: FitnessKind| s.by_kind.iter().find(|e| e.0 == k).map(|e| e.1);
+    let pts: Vec<(f64, f64)> = r
+        .seeds
+        .iter()
+        .filter(|s| of(s, FitnessKind::Paper).is_some_and(|f| f > 0.0))
+        .filter_map(|s| Some((of(s, kind)?, s.trajectories.rate())))
+        .collect();
     if pts.len() < 3 {
         return None;
     }

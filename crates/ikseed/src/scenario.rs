@@ -115,6 +115,9 @@ pub struct TargetSpec {
     pub xyz: [f64; 3],
     /// Orientation in the world frame as a unit quaternion `[x, y, z, w]`.
     pub quat: [f64; 4],
+    /// The target's weight in the fitness (`weight`, default 1): the fitness is the minimum over
+    /// targets of weight times goodness, so a weight below 1 asks more goodness of this target.
+    pub weight: f64,
 }
 
 /// One time step.
@@ -292,6 +295,160 @@ pub struct Scenario {
     pub steps: Vec<StepSpec>,
     /// The evaluation's perturbation.
     pub perturbation: Option<PerturbationSpec>,
+    /// What the optimiser maximises (`[fitness]`; the paper's by default).
+    pub fitness: FitnessSpec,
+}
+
+/// The largest target weight a scenario may give.
+pub const MAX_WEIGHT: f64 = 1e6;
+
+/// The largest multiple of the perturbation's bounds the robust fitness's copies may reach.
+pub const MAX_COPY_SCALE: f64 = 4.0;
+
+/// What the optimiser maximises (`[fitness] kind`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum FitnessKind {
+    /// The paper's: the minimum over the targets of the best collision-free goodness.
+    #[default]
+    Paper,
+    /// The paper's fitness, and for each seeded step and each perturbed copy of its targets
+    /// (`copies`, drawn from `[perturbation]` as one trial of the evaluation moves them) the local
+    /// IK of the evaluation from the step's seed: the minimum of the paper's fitness and of the
+    /// weighted goodness at every copy's solution; a copy whose IK fails makes it negative.
+    Robust,
+}
+
+/// The perturbed copies of the robust fitness (`[fitness] copies`), each an offset of every
+/// perturbed target as one trial of the evaluation applies it (in `ramp` mode scaled along the
+/// steps): `p` the perturbation's position bound and `r` its rotation bound, both times `scale`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum CopySet {
+    /// Six copies: the position moved by `+-p` along x, y and z in turn, the orientation kept.
+    #[default]
+    Faces,
+    /// Eight copies: the box's corners, the position moved by `(sx p, sy p, sz p)` and the
+    /// orientation turned by `(sx r, sy r, sz r)` in roll, pitch and yaw, for every sign triple.
+    Corners,
+}
+
+impl CopySet {
+    /// The copies' offsets `(position, roll-pitch-yaw)` for a perturbation of bounds `p` (m)
+    /// and `r` (rad).
+    pub fn offsets(self, p: f64, r: f64) -> Vec<([f64; 3], [f64; 3])> {
+        match self {
+            CopySet::Faces => (0..6)
+                .map(|i| {
+                    let mut d = [0.0; 3];
+                    d[i / 2] = if i % 2 == 0 { p } else { -p };
+                    (d, [0.0; 3])
+                })
+                .collect(),
+            CopySet::Corners => (0..8)
+                .map(|i| {
+                    let s = [0, 1, 2].map(|a| if i >> a & 1 == 0 { 1.0 } else { -1.0 });
+                    ([s[0] * p, s[1] * p, s[2] * p], [s[0] * r, s[1] * r, s[2] * r])
+                })
+                .collect(),
+        }
+    }
+
+    /// Its name in scenarios.
+    pub fn name(self) -> &'static str {
+        match self {
+            CopySet::Faces => "faces",
+            CopySet::Corners => "corners",
+        }
+    }
+}
+
+/// The fitness of a scenario (`[fitness]`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FitnessSpec {
+    /// The kind.
+    pub kind: FitnessKind,
+    /// The robust fitness's copies.
+    pub copies: CopySet,
+    /// The copies' offsets as a multiple of the perturbation's bounds (`scale`, default 1.5: a
+    /// face copy at the bound itself says nothing of the box's edges and corners, up to 1.7
+    /// times farther, where the evaluation's failures are; docs/results.md compares).
+    pub scale: f64,
+    /// The iteration budget of a copy's local IK (`iterations`, default 100: the evaluation's
+    /// local mode).
+    pub iterations: u32,
+}
+
+impl Default for FitnessSpec {
+    fn default() -> Self {
+        FitnessSpec { kind: FitnessKind::Paper, copies: CopySet::Faces, scale: 1.5, iterations: 100 }
+    }
+}
+
+impl FitnessSpec {
+    /// The copies' offsets for `perturbation` (none without one).
+    pub fn copy_offsets(&self, perturbation: Option<&PerturbationSpec>) -> Vec<([f64; 3], [f64; 3])> {
+        match perturbation {
+            Some(p) => self.copies.offsets(p.position * self.scale, p.rotation * self.scale),
+            None => Vec::new(),
+        }
+    }
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawFitness {
+    kind: Option<String>,
+    copies: Option<String>,
+    scale: Option<f64>,
+    iterations: Option<u32>,
+}
+
+impl RawFitness {
+    fn compile(&self, perturbation: Option<&PerturbationSpec>) -> Result<FitnessSpec, (String, String)> {
+        let kind = match self.kind.as_deref().unwrap_or("paper") {
+            "paper" => FitnessKind::Paper,
+            "robust" => FitnessKind::Robust,
+            other => return Err(("fitness.kind".into(), format!("'{other}' is not one of \"paper\", \"robust\""))),
+        };
+        let copies = match self.copies.as_deref().unwrap_or("faces") {
+            "faces" => CopySet::Faces,
+            "corners" => CopySet::Corners,
+            other => {
+                return Err(("fitness.copies".into(), format!("'{other}' is not one of \"faces\", \"corners\"")));
+            }
+        };
+        let scale = self.scale.unwrap_or(FitnessSpec::default().scale);
+        if !(scale.is_finite() && scale > 0.0 && scale <= MAX_COPY_SCALE) {
+            return Err((
+                "fitness.scale".into(),
+                format!("{scale} is not a share of the perturbation above 0 and at most {MAX_COPY_SCALE}"),
+            ));
+        }
+        let iterations = self.iterations.unwrap_or(FitnessSpec::default().iterations);
+        if !(1..=MAX_VERIFY_ITERATIONS).contains(&iterations) {
+            return Err((
+                "fitness.iterations".into(),
+                format!("{iterations} is not an iteration budget from 1 to {MAX_VERIFY_ITERATIONS}"),
+            ));
+        }
+        if kind == FitnessKind::Robust {
+            match perturbation {
+                None => {
+                    return Err((
+                        "fitness.kind".into(),
+                        "\"robust\" perturbs the targets as [perturbation] says: add a [perturbation] table".into(),
+                    ));
+                }
+                Some(p) if p.position == 0.0 && p.rotation == 0.0 => {
+                    return Err((
+                        "fitness.kind".into(),
+                        "\"robust\" needs a [perturbation] with a position or rotation above 0".into(),
+                    ));
+                }
+                _ => {}
+            }
+        }
+        Ok(FitnessSpec { kind, copies, scale, iterations })
+    }
 }
 
 /// The optimiser of a scenario's genes (`[optimizer] method`).
@@ -461,6 +618,8 @@ struct RawScenario {
     ga: RawGa,
     #[serde(default)]
     optimizer: RawOptimizer,
+    #[serde(default)]
+    fitness: RawFitness,
     #[serde(default)]
     trunk: RawTrunk,
     #[serde(default, rename = "gene")]
@@ -688,6 +847,7 @@ struct RawTarget {
     rpy_deg: Option<[f64; 3]>,
     #[serde(default, deserialize_with = "exact_opt")]
     quat: Option<[f64; 4]>,
+    weight: Option<f64>,
 }
 
 fn default_frame() -> TargetFrame {
@@ -857,7 +1017,14 @@ impl Scenario {
                         format!("arm '{}' has two targets in this step", t.arm),
                     ));
                 }
-                targets.push(TargetSpec { arm: t.arm.clone(), frame: t.frame, xyz: t.xyz, quat });
+                let weight = t.weight.unwrap_or(1.0);
+                if !(weight.is_finite() && weight > 0.0 && weight <= MAX_WEIGHT) {
+                    return Err(invalid(
+                        format!("{field}.weight"),
+                        format!("{weight} is not a weight above 0 and at most {MAX_WEIGHT}"),
+                    ));
+                }
+                targets.push(TargetSpec { arm: t.arm.clone(), frame: t.frame, xyz: t.xyz, quat, weight });
             }
             if s.online.is_empty() {
                 return Err(invalid(format!("step[{i}].online"), "name the variables IK may move online".into()));
@@ -943,6 +1110,7 @@ impl Scenario {
                 })
             }
         };
+        let fitness = raw.fitness.compile(perturbation.as_ref()).map_err(|(field, message)| invalid(field, message))?;
         let mut environment_toml = String::new();
         // Each object checked here, where its place in the file is known.
         let mut names: Vec<String> = Vec::new();
@@ -1035,6 +1203,7 @@ impl Scenario {
             environment_toml,
             steps,
             perturbation,
+            fitness,
         })
     }
 
@@ -1175,6 +1344,25 @@ rpy_deg = [0.0, 90.0, 0.0]
                 "step[1].name",
             ),
             (format!("{MINIMAL}[perturbation]\nposition = 0.01\narms = [\"lefty\"]\n"), "perturbation.arms[0]"),
+            (
+                MINIMAL.replace("xyz = [0.5, 0.0, 0.8]", "xyz = [0.5, 0.0, 0.8]\nweight = 0.0"),
+                "step[0].target[0].weight",
+            ),
+            (
+                MINIMAL.replace("xyz = [0.5, 0.0, 0.8]", "xyz = [0.5, 0.0, 0.8]\nweight = inf"),
+                "step[0].target[0].weight",
+            ),
+            (before_step("[fitness]\nkind = \"robust\"\n"), "fitness.kind: \"robust\" perturbs the targets"),
+            (
+                format!("{}[perturbation]\nposition = 0.0\n", before_step("[fitness]\nkind = \"robust\"\n")),
+                "a position or rotation above 0",
+            ),
+            (before_step("[fitness]\nkind = \"sturdy\"\n"), "fitness.kind: 'sturdy' is not one of"),
+            (before_step("[fitness]\ncopies = \"edges\"\n"), "fitness.copies: 'edges'"),
+            (before_step("[fitness]\nscale = 0.0\n"), "fitness.scale"),
+            (before_step("[fitness]\nscale = 5.0\n"), "fitness.scale"),
+            (before_step("[fitness]\niterations = 0\n"), "fitness.iterations"),
+            (before_step("[fitness]\nquantile = 0.1\n"), "unknown field `quantile`"),
             // Collision objects are checked where they are written.
             (
                 before_step("[[collision.object]]\nname = \"t\"\nshape = \"box\"\nsize = [-1.0, 1.0, 1.0]\n"),
@@ -1199,6 +1387,41 @@ rpy_deg = [0.0, 90.0, 0.0]
         }
         let e = Scenario::load("/no/such/scenario.toml").unwrap_err().to_string();
         assert!(e.contains("/no/such/scenario.toml"), "{e}");
+    }
+
+    #[test]
+    fn the_fitness_table_and_weights() {
+        let s = parse(MINIMAL).unwrap();
+        assert_eq!(s.fitness, FitnessSpec::default());
+        assert_eq!((s.fitness.kind, s.fitness.scale, s.steps[0].targets[0].weight), (FitnessKind::Paper, 1.5, 1.0));
+        let text = MINIMAL.replace("xyz = [0.5, 0.0, 0.8]", "xyz = [0.5, 0.0, 0.8]\nweight = 0.5").replace(
+            "[[step]]",
+            "[fitness]\nkind = \"robust\"\ncopies = \"corners\"\nscale = 0.5\niterations = 40\n[[step]]",
+        ) + "[perturbation]\nposition = 0.02\nrotation_deg = 4.0\n";
+        let s = parse(&text).unwrap();
+        let f = s.fitness;
+        assert_eq!((f.kind, f.copies, f.scale, f.iterations), (FitnessKind::Robust, CopySet::Corners, 0.5, 40));
+        assert_eq!(s.steps[0].targets[0].weight, 0.5);
+        // The copies: the box's corners at half the bounds, the rotation's signs the position's.
+        let offsets = f.copy_offsets(s.perturbation.as_ref());
+        assert_eq!(offsets.len(), 8);
+        let r = 2.0f64.to_radians();
+        assert!(offsets.iter().all(|(d, a)| {
+            d.iter().zip(a).all(|(x, y)| x.abs() == 0.01 && (y.abs() - r).abs() < 1e-15 && x.signum() == y.signum())
+        }));
+        let mut signs: Vec<[bool; 3]> = offsets.iter().map(|(d, _)| d.map(|x| x > 0.0)).collect();
+        signs.sort();
+        signs.dedup();
+        assert_eq!(signs.len(), 8, "every corner once");
+        // The faces: one axis at a time, both signs, no rotation.
+        let faces = CopySet::Faces.offsets(0.1, 0.2);
+        assert_eq!(faces.len(), 6);
+        for (i, (d, a)) in faces.iter().enumerate() {
+            assert_eq!(*a, [0.0; 3]);
+            assert_eq!(d[i / 2], if i % 2 == 0 { 0.1 } else { -0.1 });
+            assert_eq!(d.iter().filter(|x| **x != 0.0).count(), 1);
+        }
+        assert!(FitnessSpec::default().copy_offsets(None).is_empty());
     }
 
     #[test]

@@ -204,7 +204,7 @@ impl SeedView {
                     step_lines(&self.scenario, st.step, run.best.fitness, &st.goodness, st.state.is_some());
             }
         }
-        let set = SeedSet { name: "best".into(), fitness: Some(run.best.fitness), states };
+        let set = SeedSet { name: "best".into(), fitness: Some(run.best.fitness), states, by_kind: Vec::new() };
         self.scene(&self.title(run.best.fitness, Some(run.best_generation)), &set, &lines)
     }
 

@@ -33,7 +33,7 @@ fn random_set(view: &SeedView, sc: &Scenario, seed: u64) -> SeedSet {
             })
         })
         .collect();
-    SeedSet { name: "random".into(), fitness: Some(1.0), states }
+    SeedSet { name: "random".into(), fitness: Some(1.0), states, by_kind: Vec::new() }
 }
 
 fn attr<'a>(n: &roxmltree::Node<'a, 'a>, name: &str) -> &'a str {

@@ -6,9 +6,9 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use ikseed::Scenario;
 use ikseed::eval::{EvalPlan, EvalReport, Evaluator, SeedSet, Tally};
 use ikseed::plot::{Plot, Series};
+use ikseed::{FitnessKind, Scenario};
 use indicatif::ProgressBar;
 
 use crate::cmd::rayon_pool;
@@ -72,6 +72,15 @@ pub struct EvalArgs {
     /// robot: its snapshots and best) instead of running the GA; `--generations` does not apply.
     #[arg(long, value_name = "FILE", conflicts_with = "generations")]
     pub seeds: Option<PathBuf>,
+    /// Run the generator once per GA seed given (comma-separated) and evaluate the snapshots
+    /// and best of every run, with the rank correlation of each fitness kind and success pooled
+    /// over them; the perturbations still come from `--rng-seed`.
+    #[arg(long, value_delimiter = ',', value_name = "S1,S2,...", conflicts_with = "seeds")]
+    pub ga_seeds: Vec<u64>,
+    /// What the generator maximises (overrides the scenario's `[fitness] kind`, as for `ikseed
+    /// seed`). Both kinds are reported for every generated seed whatever it is.
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub fitness: Option<crate::cmd::seed::FitnessArg>,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
@@ -133,25 +142,45 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         Some(g) => g.clone(),
         None => scenario.snapshots.iter().map(|g| g.to_string()).chain(["best".to_string()]).collect(),
     };
-    let options = plan.generator_options(args.rng_seed, args.map_cache.clone());
+    let mut options = plan.generator_options(args.rng_seed, args.map_cache.clone());
+    options.fitness = args.fitness.map(Into::into);
     // Before the work: an unwritable folder is found now, not after the GA and the trials.
     crate::io::check_out_dir(&out)?;
     let seeds_text = match &args.seeds {
         Some(p) => Some(ikseed::fs::read_text(p).with_context(|| format!("--seeds: cannot read {}", p.display()))?),
         None => None,
     };
-    let generator = compile(scenario, &options, args.quiet)?;
+    let mut generator = compile(scenario, &options, args.quiet)?;
     let mut ga_s = 0.0;
     let mut seeds: Vec<SeedSet> = if let (Some(text), Some(p)) = (&seeds_text, &args.seeds) {
         ikseed::eval::seeds_from_json(&generator, text, p).context("--seeds")?
     } else {
-        if !args.quiet {
-            crate::out::note!("running the seed generator ({} generations)", generator.ga_config().generations);
+        let runs: Vec<Option<u64>> =
+            if args.ga_seeds.is_empty() { vec![None] } else { args.ga_seeds.iter().copied().map(Some).collect() };
+        let mut sets = Vec::new();
+        for ga_seed in runs {
+            if let Some(g) = ga_seed {
+                generator.set_rng_seed(g);
+            }
+            if !args.quiet {
+                crate::out::note!(
+                    "running the seed generator ({} generations{})",
+                    generator.ga_config().generations,
+                    ga_seed.map(|g| format!(", GA seed {g}")).unwrap_or_default()
+                );
+            }
+            let t0 = Instant::now();
+            let run = generator.run(&mut |_, _| {})?;
+            ga_s += t0.elapsed().as_secs_f64();
+            let mut run_sets = plan.run_sets(&generator, &run);
+            if let Some(g) = ga_seed {
+                for set in &mut run_sets {
+                    set.name = format!("GA {g}: {}", set.name);
+                }
+            }
+            sets.extend(run_sets);
         }
-        let t0 = Instant::now();
-        let run = generator.run(&mut |_, _| {})?;
-        ga_s = t0.elapsed().as_secs_f64();
-        plan.run_sets(&generator, &run)
+        sets
     };
     for why in plan.add_baselines(&generator, args.rng_seed, &mut seeds) {
         crate::out::note!("{why}");
@@ -204,9 +233,20 @@ fn markdown(reports: &[EvalReport], ga_s: f64, args: &EvalArgs, generations: &[S
     // The command that reproduces these tables (the threads, folders and progress do not change them).
     let _ = writeln!(
         s,
-        "`ikseed eval --scenario {}{} --trials {} --rng-seed {} --generations {} --baselines {} --mode {} --local-iters {} --full-iters {}`; GA {:.2} s; {perturbation}. Cells: success % (successes/attempts) [95% Wilson interval].\n",
+        "`ikseed eval --scenario {}{}{}{} --trials {} --rng-seed {} --generations {} --baselines {} --mode {} --local-iters {} --full-iters {}`; GA {:.2} s; {perturbation}. Cells: success % (successes/attempts) [95% Wilson interval].\n",
         args.scenario.display(),
         args.radius.map(|r| format!(" --radius {r}")).unwrap_or_default(),
+        args.fitness
+            .map(|f| format!(
+                " --fitness {}",
+                if f == crate::cmd::seed::FitnessArg::Robust { "robust" } else { "paper" }
+            ))
+            .unwrap_or_default(),
+        if args.ga_seeds.is_empty() {
+            String::new()
+        } else {
+            format!(" --ga-seeds {}", args.ga_seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(","))
+        },
         first.trials,
         args.rng_seed,
         generations.join(","),
@@ -218,54 +258,127 @@ fn markdown(reports: &[EvalReport], ga_s: f64, args: &EvalArgs, generations: &[S
     );
     for r in reports {
         let _ = writeln!(s, "## IK mode: {} ({:?})\n", r.mode.name(), r.mode);
-        let _ = write!(s, "| time step |");
-        for seed in &r.seeds {
-            let _ = write!(s, " {} |", seed.name);
-        }
-        let _ = writeln!(s);
-        let _ = writeln!(s, "|---|{}", "---|".repeat(r.seeds.len()));
-        let _ = write!(s, "| fitness |");
-        for seed in &r.seeds {
-            let _ = write!(s, " {} |", seed.fitness.map_or("-".into(), |f| format!("{f:.3e}")));
-        }
-        let _ = writeln!(s);
-        for (k, name) in r.step_names.iter().enumerate() {
-            let _ = write!(s, "| {name} |");
+        let kinds: Vec<FitnessKind> = [FitnessKind::Paper, FitnessKind::Robust]
+            .into_iter()
+            .filter(|k| r.seeds.iter().any(|seed| seed.by_kind.iter().any(|e| e.0 == *k)))
+            .collect();
+        let of = |seed: &ikseed::eval::SeedResult, k: FitnessKind| {
+            seed.by_kind.iter().find(|e| e.0 == k).map_or("-".to_string(), |e| format!("{:.3e}", e.1))
+        };
+        if r.seeds.len() > 8 {
+            // Many seeds (several GA runs): a row per seed.
+            let _ = write!(s, "| seed | fitness |");
+            for k in &kinds {
+                let _ = write!(s, " {} fitness |", ikseed::output::kind_name(*k));
+            }
+            for name in &r.step_names {
+                let _ = write!(s, " {name} |");
+            }
+            let _ = writeln!(s, " **IK in total** | **whole trajectory** |");
+            let _ = writeln!(s, "|---|---|{}", "---|".repeat(kinds.len() + r.step_names.len() + 2));
             for seed in &r.seeds {
-                let _ = write!(s, " {} |", cell(&seed.steps[k]));
+                let _ = write!(s, "| {} | {} |", seed.name, seed.fitness.map_or("-".into(), |f| format!("{f:.3e}")));
+                for k in &kinds {
+                    let _ = write!(s, " {} |", of(seed, *k));
+                }
+                for t in &seed.steps {
+                    let _ = write!(s, " {} |", cell(t));
+                }
+                let _ = writeln!(s, " {} | {} |", cell(&seed.total), cell(&seed.trajectories));
             }
             let _ = writeln!(s);
-        }
-        let _ = write!(s, "| **IK in total** |");
-        for seed in &r.seeds {
-            let _ = write!(s, " {} |", cell(&seed.total));
-        }
-        let _ = writeln!(s);
-        let _ = write!(s, "| **whole trajectory** |");
-        for seed in &r.seeds {
-            let _ = write!(s, " {} |", cell(&seed.trajectories));
-        }
-        let _ = writeln!(s, "\n");
-        match ikseed::output::correlation(r) {
-            Some(ikseed::output::Correlation { n, p_one_sided: p, spearman: rho }) => {
-                let _ = writeln!(
-                    s,
-                    "Spearman's rank correlation of fitness and whole-trajectory success over the {n} generator seeds: rho = {rho:.3}{}.\n",
-                    match p {
-                        Some(p) => format!(
-                            ", exact one-sided permutation p = {p:.3} ({})",
-                            if p < 0.05 { "the positive sign is significant at 5%" } else { "not significant at 5%" }
-                        ),
-                        None => String::new(),
-                    }
-                );
+        } else {
+            let _ = write!(s, "| time step |");
+            for seed in &r.seeds {
+                let _ = write!(s, " {} |", seed.name);
             }
-            None => {
-                let _ = writeln!(s, "(Fewer than three feasible generator seeds: no rank correlation.)\n");
+            let _ = writeln!(s);
+            let _ = writeln!(s, "|---|{}", "---|".repeat(r.seeds.len()));
+            let _ = write!(s, "| fitness |");
+            for seed in &r.seeds {
+                let _ = write!(s, " {} |", seed.fitness.map_or("-".into(), |f| format!("{f:.3e}")));
+            }
+            let _ = writeln!(s);
+            for k in &kinds {
+                let _ = write!(s, "| {} fitness |", ikseed::output::kind_name(*k));
+                for seed in &r.seeds {
+                    let _ = write!(s, " {} |", of(seed, *k));
+                }
+                let _ = writeln!(s);
+            }
+            for (k, name) in r.step_names.iter().enumerate() {
+                let _ = write!(s, "| {name} |");
+                for seed in &r.seeds {
+                    let _ = write!(s, " {} |", cell(&seed.steps[k]));
+                }
+                let _ = writeln!(s);
+            }
+            let _ = write!(s, "| **IK in total** |");
+            for seed in &r.seeds {
+                let _ = write!(s, " {} |", cell(&seed.total));
+            }
+            let _ = writeln!(s);
+            let _ = write!(s, "| **whole trajectory** |");
+            for seed in &r.seeds {
+                let _ = write!(s, " {} |", cell(&seed.trajectories));
+            }
+            let _ = writeln!(s, "\n");
+        }
+        for k in &kinds {
+            match ikseed::output::correlation_of_kind(r, *k) {
+                Some(c) => {
+                    let _ = writeln!(
+                        s,
+                        "Spearman's rank correlation of the {} fitness and whole-trajectory success over the {} generator seeds that reach every target{}: rho = {:.3}{}.\n",
+                        ikseed::output::kind_name(*k),
+                        c.n,
+                        if args.ga_seeds.len() > 1 {
+                            format!(" (pooled over {} GA runs)", args.ga_seeds.len())
+                        } else {
+                            String::new()
+                        },
+                        c.spearman,
+                        p_text(c.p_one_sided, c.n)
+                    );
+                }
+                None => {
+                    let _ = writeln!(
+                        s,
+                        "(Fewer than three generator seeds reach every target: no rank correlation of the {} fitness.)\n",
+                        ikseed::output::kind_name(*k)
+                    );
+                }
+            }
+        }
+        if kinds.is_empty() {
+            match ikseed::output::correlation(r) {
+                Some(ikseed::output::Correlation { n, p_one_sided: p, spearman: rho }) => {
+                    let _ = writeln!(
+                        s,
+                        "Spearman's rank correlation of fitness and whole-trajectory success over the {n} generator seeds: rho = {rho:.3}{}.\n",
+                        p_text(p, n)
+                    );
+                }
+                None => {
+                    let _ = writeln!(s, "(Fewer than three feasible generator seeds: no rank correlation.)\n");
+                }
             }
         }
     }
     s
+}
+
+/// The p-value's words: exact for up to 8 seeds, a permutation estimate beyond.
+fn p_text(p: Option<f64>, n: usize) -> String {
+    match p {
+        Some(p) => format!(
+            ", {} one-sided permutation p = {} ({})",
+            if n <= 8 { "exact" } else { "estimated (100 000 shuffles)" },
+            if p < 1e-3 { format!("{p:.1e}") } else { format!("{p:.3}") },
+            if p < 0.05 { "the positive sign is significant at 5%" } else { "not significant at 5%" }
+        ),
+        None => String::new(),
+    }
 }
 
 /// `results.json`: the reports, each with the provider's candidate radius (m) the seeds were

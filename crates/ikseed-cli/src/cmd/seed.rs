@@ -65,12 +65,36 @@ pub struct SeedArgs {
     /// the ranges, no restarts), the GA puts them in its first population.
     #[arg(long, value_name = "SEEDS")]
     pub warm_start: Option<PathBuf>,
+    /// What the optimiser maximises (overrides the scenario's `[fitness] kind`): `paper`, the
+    /// minimum goodness over the targets, or `robust`, the same minimum over the targets and
+    /// perturbed copies of them drawn from `[perturbation]` (`[fitness] copies` and `scale`;
+    /// docs/scenarios.md).
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub fitness: Option<FitnessArg>,
     /// The robot options that override the scenario's `[robot]` table.
     #[command(flatten)]
     pub robot: ScenarioRobotArgs,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// The values of `--fitness`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FitnessArg {
+    /// The paper's fitness.
+    Paper,
+    /// The robust fitness, over perturbed copies of the targets.
+    Robust,
+}
+
+impl From<FitnessArg> for ikseed::FitnessKind {
+    fn from(f: FitnessArg) -> Self {
+        match f {
+            FitnessArg::Paper => ikseed::FitnessKind::Paper,
+            FitnessArg::Robust => ikseed::FitnessKind::Robust,
+        }
+    }
 }
 
 /// The values of `--optimizer`.
@@ -207,6 +231,8 @@ fn run_in_pool(args: &SeedArgs) -> Result<()> {
         candidate_cache_mib: args.candidate_cache_mib,
         optimizer: args.optimizer.map(|o| o.optimizer(&scenario)),
         warm_start: None,
+        fitness: args.fitness.map(Into::into),
+        robust_copies: false,
     };
     // The warm start's file is read before the work.
     let warm = match &args.warm_start {
@@ -247,7 +273,7 @@ fn run_in_pool(args: &SeedArgs) -> Result<()> {
     let ga_time = t1.elapsed();
     write_outputs(&generator, &view, &run, &out)?;
     crate::out::print(&summary(&generator, &run, setup.as_secs_f64(), ga_time.as_secs_f64(), &out))?;
-    if run.best.fitness <= 0.0 {
+    if run.best.paper_fitness <= 0.0 {
         // The outputs are written (they hold the diagnosis), but no seed is feasible: a script
         // must not take this run for a success.
         return Err(anyhow::Error::new(crate::out::NoFeasibleSeed { fitness: run.best.fitness }));
@@ -348,6 +374,23 @@ fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, ou
         "scenario '{}': best fitness {:.4e} found in {unit} {} of {} ({} evaluations{how}, {:.2} s; setup {:.2} s)",
         sc.name, run.best.fitness, run.best_generation, run.ga.generations, run.evaluations, ga_s, setup_s
     );
+    if generator.fitness_kind() == ikseed::FitnessKind::Robust {
+        let _ = writeln!(
+            s,
+            "  robust fitness: the paper's and the goodness after local IK from each step's seed to {} perturbed copies of its targets ({} at {} x [perturbation]); the paper's fitness of the best: {:.4e}",
+            generator.num_copies(),
+            sc.fitness.copies.name(),
+            sc.fitness.scale,
+            run.best.paper_fitness
+        );
+        if run.best.fitness <= 0.0 && run.best.paper_fitness > 0.0 {
+            let _ = writeln!(
+                s,
+                "  warning: the best seeds reach every target, but local IK from them fails for some perturbed copies (robust fitness {:.4e}): IK may fail where the perturbation reaches that far; a smaller [fitness] scale, wider gene ranges or more online joints may help",
+                run.best.fitness
+            );
+        }
+    }
     for snap in &run.snapshots {
         let _ = writeln!(s, "  generation {:>4}: fitness {:.4e}", snap.generation, snap.seeds.fitness);
     }
@@ -375,7 +418,7 @@ fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, ou
     let genes: Vec<String> =
         generator.genes().iter().zip(&run.best.genes).map(|(g, x)| format!("{} = {x:.4}", g.name)).collect();
     let _ = writeln!(s, "  genes: {}", genes.join(", "));
-    if run.best.fitness <= 0.0 || run.best.steps.iter().any(|st| st.state.is_none()) {
+    if run.best.paper_fitness <= 0.0 || run.best.steps.iter().any(|st| st.state.is_none()) {
         let _ = writeln!(
             s,
             "no gene reached every target without collision. How often 2000 random genes reach each target, and why candidates were rejected:"

@@ -123,13 +123,20 @@ class Seeds:
 
     @property
     def fitness(self) -> float:
-        """The best fitness: the minimum goodness over all targets (negative when infeasible)."""
+        """The best fitness the run maximised: the minimum weighted goodness over all targets
+        (and, with the robust fitness, over their perturbed copies); negative when infeasible."""
         return float(self.document["best"]["fitness"])
+
+    @property
+    def paper_fitness(self) -> float:
+        """The paper's fitness of the best seeds (the same as `fitness` unless the run
+        maximised the robust one)."""
+        return float(self.document["best"].get("paper_fitness", self.document["best"]["fitness"]))
 
     @property
     def feasible(self) -> bool:
         """Whether every target of every seeded step has a collision-free seed."""
-        return self.fitness > 0 and all(s["state"] is not None for s in self.document["best"]["steps"])
+        return self.paper_fitness > 0 and all(s["state"] is not None for s in self.document["best"]["steps"])
 
     @property
     def best_generation(self) -> int:
@@ -211,12 +218,14 @@ def generate_seeds(
     candidate_cache_mib: Optional[int] = None,
     progress: Optional[Callable[[int, float], Any]] = None,
     optimizer: Optional[str] = None,
+    fitness: Optional[str] = None,
 ) -> Seeds:
     """Runs the seed generator on `scenario`, as `ikseed seed` does, and returns its seeds.
 
     `optimizer` overrides the scenario's `[optimizer] method`: `"ga"` (the paper's GA) or
     `"cmaes"` (CMA-ES with restarts, stopping when converged; `progress` then counts
-    iterations).
+    iterations). `fitness` overrides its `[fitness] kind`: `"paper"` or `"robust"` (the
+    minimum over the targets and perturbed copies of them, docs/scenarios.md).
 
     `rng_seed`, `generations` and `radius` override the scenario's `ga.seed`, `ga.generations`
     and `map.radius`; `threads` is the number of worker threads (default: all cores; results do
@@ -237,6 +246,7 @@ def generate_seeds(
         candidate_cache_mib=candidate_cache_mib,
         progress=progress,
         optimizer=optimizer,
+        fitness=fitness,
     )
     return Seeds(text)
 

@@ -36,6 +36,7 @@ impl SeedGenerator {
             scored.clear();
             // The trunk is walked once for the target's candidates.
             let _ = target.goodness.hold(q, &target.arm_vars, &mut search.goodness);
+            let weight = target.weight;
             if let Some(list) = cached {
                 // The same candidates in the same order, with their goodness (those of skipped
                 // samples solved again where their bound reaches the cutoff).
@@ -45,11 +46,11 @@ impl SeedGenerator {
                     &list,
                     target,
                     hand,
-                    cutoff,
+                    cutoff / weight,
                     &mut search.lanes,
                     &mut search.goodness,
                     |_, values, g| {
-                        if g > 0.0 && g >= cutoff {
+                        if g > 0.0 && weight * g >= cutoff {
                             scored.push((g, (flat.len() / width) as u32));
                         }
                         flat.extend_from_slice(values);
@@ -64,7 +65,7 @@ impl SeedGenerator {
                 for (c, values) in flat.chunks_exact(width).enumerate() {
                     apply(q, &target.arm_vars, values);
                     let g = target.goodness.evaluate(q, &mut search.goodness).unwrap_or(0.0);
-                    if g > 0.0 && g >= cutoff {
+                    if g > 0.0 && weight * g >= cutoff {
                         scored.push((g, c as u32));
                     }
                 }
@@ -97,25 +98,28 @@ impl SeedGenerator {
         let v = &self.verifier;
         let (search, ws) = (&s.search, &mut s.verify);
         let mut chosen: Vec<(f64, u32)> = Vec::with_capacity(n);
+        // Weighted goodness: the target's weight times its goodness (the lists' order is the
+        // same in both).
+        let weighted = |t: usize, g: f64| plan.targets[t].weight * g;
         let value = if v.checker().is_none() {
             chosen.extend((0..n).map(|t| search.scored[first + t][0]));
-            chosen.iter().map(|x| x.0).fold(f64::INFINITY, f64::min)
+            chosen.iter().enumerate().map(|(t, x)| weighted(t, x.0)).fold(f64::INFINITY, f64::min)
         } else if n == 2 {
             let (ta, tb) = (&plan.targets[0], &plan.targets[1]);
             let mut best = 0.0;
             let mut pair: Option<((f64, u32), (f64, u32))> = None;
             'outer: for &(ga, ca) in search.scored[first].iter().take(MAX_COLLISION_TRIES) {
-                if ga <= best {
+                if weighted(0, ga) <= best {
                     break;
                 }
                 apply(q, &ta.arm_vars, row(&search.states[first], ta.arm_vars.len(), ca));
                 for &(gb, cb) in search.scored[first + 1].iter().take(MAX_COLLISION_TRIES) {
-                    if gb <= best {
+                    if weighted(1, gb) <= best {
                         break;
                     }
                     apply(q, &tb.arm_vars, row(&search.states[first + 1], tb.arm_vars.len(), cb));
                     if v.collision_free(q, ws) && v.reaches(first, q, ws) && v.reaches(first + 1, q, ws) {
-                        best = ga.min(gb);
+                        best = weighted(0, ga).min(weighted(1, gb));
                         pair = Some(((ga, ca), (gb, cb)));
                         if best >= floor {
                             break 'outer;
@@ -138,7 +142,7 @@ impl SeedGenerator {
                 });
                 match found {
                     Some(&x) => {
-                        value = value.min(x.0);
+                        value = value.min(weighted(t, x.0));
                         chosen.push(x);
                     }
                     None => {
@@ -150,14 +154,17 @@ impl SeedGenerator {
             }
             value
         };
-        if let Some(r) = record
-            && chosen.len() == n
-        {
-            for (t, (target, &(g, c))) in plan.targets.iter().zip(&chosen).enumerate() {
+        if chosen.len() == n {
+            // The chosen state (for the outcome, and for the robust fitness's copies).
+            for (t, (target, &(_, c))) in plan.targets.iter().zip(&chosen).enumerate() {
                 apply(q, &target.arm_vars, row(&search.states[first + t], target.arm_vars.len(), c));
-                r.goodness[t] = g;
             }
-            r.state = Some(q.to_vec());
+            if let Some(r) = record {
+                for (g, &(x, _)) in r.goodness.iter_mut().zip(&chosen) {
+                    *g = x;
+                }
+                r.state = Some(q.to_vec());
+            }
         }
         value
     }

@@ -41,12 +41,12 @@ pub use cache_files::scenario_mesh_loader;
 pub use diagnose::DIAGNOSIS_CANDIDATES;
 use list_cache::ListCache;
 use listing::ListingScratch;
-use plan::{ArmSlot, StepPlan, infeasible};
+use plan::{ArmSlot, COPY_FAILURE_SCALE, RobustStep, StepPlan, copies_failed, infeasible};
 use search::SearchScratch;
 pub use verifier::VerifierConfig;
 use verifier::{CandidateVerifier, VerifierScratch};
 
-use crate::scenario::{Optimizer, Scenario};
+use crate::scenario::{FitnessKind, Optimizer, Scenario};
 
 /// Errors of setting up or running the seed generator; each names the scenario field, joint,
 /// link or file at fault.
@@ -121,6 +121,12 @@ pub struct GeneratorOptions {
     /// its initial population; CMA-ES starts its search there with a step of at most 0.05 of
     /// the ranges and no uniform draws or restarts.
     pub warm_start: Option<Vec<f64>>,
+    /// Overrides the scenario's fitness kind (`[fitness] kind`).
+    pub fitness: Option<FitnessKind>,
+    /// Compiles the robust fitness's checks even when the run maximises the paper's fitness, so
+    /// that [`SeedGenerator::fitness_of`] can score a gene both ways (the evaluation's report);
+    /// the run is the same.
+    pub robust_copies: bool,
 }
 
 /// What the generator reports while it sets up (map builds can take a while).
@@ -209,10 +215,15 @@ pub struct StepOutcome {
 pub struct Seeds {
     /// The genes.
     pub genes: Vec<f64>,
-    /// The fitness: the minimum goodness over all targets when every target has a
-    /// collision-free candidate; otherwise minus the share of targets that have none (in
-    /// [-1, 0)), so that the GA climbs toward feasible genes.
+    /// The fitness the run maximised: with the paper's fitness, the minimum over all targets of
+    /// the weighted goodness when every target has a collision-free candidate, otherwise minus
+    /// the share of targets that have none (in [-1, 0)), so that the GA climbs toward feasible
+    /// genes; with the robust fitness, the same minimum over the targets and their perturbed
+    /// copies (in [-1e-3, 0) when every target but not every copy has one, below -1e-3 when a
+    /// target has none).
     pub fitness: f64,
+    /// The paper's fitness of the same genes (equal to `fitness` when the run maximised it).
+    pub paper_fitness: f64,
     /// One outcome per seeded step, in scenario order.
     pub steps: Vec<StepOutcome>,
 }
@@ -280,6 +291,13 @@ pub struct Scratch {
     listing: ListingScratch,
     search: SearchScratch,
     verify: VerifierScratch,
+    /// Per seeded step, the state of its chosen candidates (kept when the robust fitness's checks
+    /// are compiled: its copies' IK starts there).
+    step_states: Vec<Vec<f64>>,
+    /// The robust fitness's IK workspaces (per seeded step), solution and goodness workspace.
+    ik: Vec<ikseed_ik::IkWorkspace>,
+    ik_out: Vec<f64>,
+    ik_goodness: ikseed_goodness::GoodnessWorkspace,
 }
 
 /// The largest CMA-ES step, as a share of the gene ranges, of a warm start.
@@ -300,6 +318,8 @@ pub struct SeedGenerator {
     genes: Vec<GeneSlot>,
     lifter: Option<(Lifter, f64)>,
     steps: Vec<StepPlan>,
+    /// The robust fitness's checks, one per seeded step (empty when not compiled).
+    robust: Vec<RobustStep>,
     generations: usize,
     rng_seed: u64,
     warm_start: Option<Vec<f64>>,
@@ -386,6 +406,12 @@ impl SeedGenerator {
         c
     }
 
+    /// Sets the random seed of the next runs (overrides the scenario's `ga.seed` and
+    /// [`GeneratorOptions::rng_seed`]), e.g. for several runs of one compiled scenario.
+    pub fn set_rng_seed(&mut self, seed: u64) {
+        self.rng_seed = seed;
+    }
+
     /// Sets (or clears) the genes the run starts from ([`GeneratorOptions::warm_start`]).
     ///
     /// # Errors
@@ -426,6 +452,10 @@ impl SeedGenerator {
             listing: ListingScratch::new(targets),
             search: SearchScratch::new(targets, self.steps[0].targets[0].goodness.workspace()),
             verify: self.verifier.scratch(&self.rest),
+            step_states: vec![Vec::new(); self.steps.len()],
+            ik: self.robust.iter().map(|r| r.solver.workspace()).collect(),
+            ik_out: Vec::new(),
+            ik_goodness: self.steps[0].targets[0].goodness.workspace(),
         }
     }
 
@@ -458,6 +488,87 @@ impl SeedGenerator {
     /// whenever the fitness is at least `cutoff` the same candidates are chosen and the value is
     /// the same, to the bit. A cutoff of 0 or below changes nothing.
     pub fn fitness_above(&self, genes: &[f64], s: &mut Scratch, cutoff: f64) -> f64 {
+        self.fitness_of_kind(self.scenario.fitness.kind == FitnessKind::Robust, genes, s, cutoff)
+    }
+
+    /// The fitness of a gene of either kind, whatever the run maximises: `None` for the robust
+    /// fitness when its checks were not compiled (a paper-fitness scenario without
+    /// [`GeneratorOptions::robust_copies`]).
+    pub fn fitness_of(&self, kind: FitnessKind, genes: &[f64], s: &mut Scratch) -> Option<f64> {
+        match kind {
+            FitnessKind::Paper => Some(self.fitness_of_kind(false, genes, s, f64::NEG_INFINITY)),
+            FitnessKind::Robust if !self.robust.is_empty() => {
+                Some(self.fitness_of_kind(true, genes, s, f64::NEG_INFINITY))
+            }
+            FitnessKind::Robust => None,
+        }
+    }
+
+    /// The fitness kind the run maximises.
+    pub fn fitness_kind(&self) -> FitnessKind {
+        self.scenario.fitness.kind
+    }
+
+    /// The number of perturbed copies the robust fitness solves IK for, over all seeded steps
+    /// (0 when its checks were not compiled).
+    pub fn num_copies(&self) -> usize {
+        self.robust.iter().map(|r| r.copies.len()).sum()
+    }
+
+    /// The paper's fitness (`robust` false) or the robust one, exact when at least `cutoff`.
+    fn fitness_of_kind(&self, robust: bool, genes: &[f64], s: &mut Scratch, cutoff: f64) -> f64 {
+        if !robust {
+            return self.paper_fitness(genes, s, cutoff, false);
+        }
+        let cutoff_or_none = if cutoff > 0.0 { cutoff } else { f64::NEG_INFINITY };
+        let paper = self.paper_fitness(genes, s, cutoff, true);
+        if paper <= 0.0 {
+            // A target without a candidate: below every gene that reaches them all.
+            return paper - COPY_FAILURE_SCALE;
+        }
+        if paper < cutoff_or_none {
+            return paper;
+        }
+        self.copies_fitness(paper, s, cutoff_or_none)
+    }
+
+    /// The robust fitness of a gene whose paper fitness `paper` is positive and whose steps'
+    /// chosen states are in the scratch: the minimum of `paper` and of the weighted goodness at
+    /// each copy's IK solution; negative when a copy's IK fails. Exact when at least `cutoff`.
+    fn copies_fitness(&self, paper: f64, s: &mut Scratch, cutoff: f64) -> f64 {
+        let mut fitness = paper;
+        let mut failed = 0;
+        for (k, (plan, check)) in self.steps.iter().zip(&self.robust).enumerate() {
+            for (c, targets) in check.copies.iter().enumerate() {
+                let q = &s.step_states[k];
+                s.ik_out.resize(q.len(), 0.0);
+                let solved = check
+                    .solver
+                    .solve_stream(q, targets, c as u64, &mut s.ik[k], &mut s.ik_out)
+                    .is_ok_and(|r| r.converged());
+                if !solved {
+                    failed += 1;
+                    if cutoff > 0.0 {
+                        // Negative: below the cutoff.
+                        return copies_failed(failed, self.num_copies());
+                    }
+                    continue;
+                }
+                for target in &plan.targets {
+                    let g = target.goodness.evaluate(&s.ik_out, &mut s.ik_goodness).unwrap_or(0.0);
+                    fitness = fitness.min(target.weight * g);
+                }
+                if failed == 0 && fitness < cutoff {
+                    return fitness;
+                }
+            }
+        }
+        if failed > 0 { copies_failed(failed, self.num_copies()) } else { fitness }
+    }
+
+    /// The paper's fitness (with `capture`, every step's chosen candidates exhaustively the best,
+    /// as [`seeds`](Self::seeds) chooses them, and the step's state kept in the scratch).
+    fn paper_fitness(&self, genes: &[f64], s: &mut Scratch, cutoff: f64, capture: bool) -> f64 {
         let cutoff = if cutoff > 0.0 { cutoff } else { f64::NEG_INFINITY };
         let unreached = self.list_candidates(genes, s, true, cutoff > 0.0);
         if unreached > 0 && cutoff > 0.0 {
@@ -491,8 +602,15 @@ impl SeedGenerator {
         let mut fitness = f64::INFINITY;
         let mut failed = unreached;
         for &(_, k) in &order {
-            // Once a target has failed only feasibility counts: no goodness floor.
-            let floor = if failed > 0 { 0.0 } else { fitness };
+            // Once a target has failed only feasibility counts: no goodness floor; the robust
+            // fitness needs every step's best candidates (its copies start from them).
+            let floor = if capture {
+                f64::INFINITY
+            } else if failed > 0 {
+                0.0
+            } else {
+                fitness
+            };
             let f = self.score_step(k, genes, s, floor, cutoff, None);
             if f <= 0.0 {
                 failed += 1;
@@ -506,7 +624,8 @@ impl SeedGenerator {
         if failed > 0 { infeasible(failed, self.num_targets()) } else { fitness }
     }
 
-    /// The number of targets of all seeded steps.
+    /// The number of targets of all seeded steps (and of the robust fitness's copies of them,
+    /// when compiled).
     pub fn num_targets(&self) -> usize {
         self.steps.iter().map(|p| p.targets.len()).sum()
     }
@@ -551,8 +670,13 @@ impl SeedGenerator {
             first += plan.targets.len();
         }
         let failed = failed + unreached;
-        let fitness = if failed > 0 { infeasible(failed, self.num_targets()) } else { fitness };
-        Seeds { genes: genes.to_vec(), fitness, steps }
+        let paper = if failed > 0 { infeasible(failed, self.num_targets()) } else { fitness };
+        let fitness = match self.scenario.fitness.kind {
+            FitnessKind::Robust if paper > 0.0 => self.copies_fitness(paper, s, f64::NEG_INFINITY),
+            FitnessKind::Robust => paper - COPY_FAILURE_SCALE,
+            FitnessKind::Paper => paper,
+        };
+        Seeds { genes: genes.to_vec(), fitness, paper_fitness: paper, steps }
     }
 
     /// Runs the GA. `progress` is called after every generation with the generation and the best

@@ -3,7 +3,8 @@
 
 use glam::DAffine3;
 use ikseed_goodness::GoodnessEvaluator;
-use ikseed_kinematics::{Chain, VarId};
+use ikseed_ik::{IkSolver, Target};
+use ikseed_kinematics::{Chain, LinkId, VarId};
 use ikseed_reach::ArmInitialGuessProvider;
 
 use super::SeedGenerator;
@@ -28,6 +29,12 @@ pub(super) struct TargetPlan {
     /// solved (`None` when the measure has no bound or the online variables are not of the kinds
     /// it handles).
     pub(super) bound: Option<BoundPlan>,
+    /// The target's weight: its value in the fitness is the weight times its goodness.
+    pub(super) weight: f64,
+    /// The link IK puts on the target (the hand or grasp link) and the target's pose for it,
+    /// in the world frame.
+    pub(super) tip: LinkId,
+    pub(super) target: DAffine3,
 }
 
 /// A seeded step.
@@ -39,6 +46,16 @@ pub(super) struct StepPlan {
     pub(super) first: usize,
     pub(super) name: String,
     pub(super) targets: Vec<TargetPlan>,
+    /// The variables IK moves online in this step, sorted.
+    pub(super) online: Vec<VarId>,
+}
+
+/// The robust fitness's checks of a seeded step: its local IK and the perturbed copies of its
+/// targets (one target per tip, in target order, for each copy).
+#[derive(Debug)]
+pub(super) struct RobustStep {
+    pub(super) solver: IkSolver,
+    pub(super) copies: Vec<Vec<Target>>,
 }
 
 /// An arm with its provider.
@@ -104,3 +121,14 @@ pub(super) fn apply(q: &mut [f64], vars: &[VarId], values: &[f64]) {
 pub(super) fn infeasible(failed: usize, targets: usize) -> f64 {
     -(failed as f64) / targets as f64
 }
+
+/// The robust fitness of a gene whose `failed` of `copies` copies' IK fails (every target having
+/// a candidate): minus their share times [`COPY_FAILURE_SCALE`], in [-1e-3, 0). A gene with a
+/// target without a candidate has its paper fitness minus [`COPY_FAILURE_SCALE`]: below every
+/// gene that reaches every target.
+pub(super) fn copies_failed(failed: usize, copies: usize) -> f64 {
+    COPY_FAILURE_SCALE * infeasible(failed, copies.max(1))
+}
+
+/// See [`copies_failed`].
+pub(super) const COPY_FAILURE_SCALE: f64 = 1e-3;

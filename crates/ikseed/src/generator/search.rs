@@ -94,7 +94,7 @@ struct Stream<'a> {
     known: Option<(usize, [f64; BATCH])>,
     /// Whether the complete list is recorded for the cache.
     recording: bool,
-    /// Samples whose bound is below it are skipped.
+    /// Samples whose bound is below it are skipped (in goodness, not weighted).
     cutoff: f64,
     lanes: &'a mut [Vec<f64>; BATCH],
     goodness: &'a mut GoodnessWorkspace,
@@ -143,8 +143,9 @@ impl SeedGenerator {
                 r.candidates[t] = count;
                 r.goodness[t] = best;
             }
-            value = value.min(best);
-            if best <= 0.0 || best < cutoff {
+            let weighted = target.weight * best;
+            value = value.min(weighted);
+            if best <= 0.0 || weighted < cutoff {
                 break;
             }
         }
@@ -164,6 +165,10 @@ impl SeedGenerator {
             } else {
                 value = self.score_pairs(plan, s, &mut q, floor, cutoff, record);
             }
+            if !self.robust.is_empty() && value > 0.0 {
+                // The robust fitness's copies start from the chosen state.
+                s.step_states[k].clone_from(&q);
+            }
         }
         s.chosen = chosen;
         // Back to the rest values for the arms, ready for the next step.
@@ -176,7 +181,8 @@ impl SeedGenerator {
 
     /// Searches target `gt` alone from the state `q` (its arm at rest; left at some candidate):
     /// its best collision-free candidate's goodness (0 without one) and the number of candidates
-    /// its list holds; the candidate's arm values go to `chosen`. Candidates are scored in
+    /// its list holds; the candidate's arm values go to `chosen`. `floor` and `cutoff` are in
+    /// weighted goodness (the target's weight times its goodness). Candidates are scored in
     /// provider order; one that reaches `floor` and is free ends the search (the target cannot
     /// lower the minimum). Otherwise the scored candidates are checked best first, which usually
     /// takes one check. `outcome`: the search reports an outcome (no cache, no bound: the
@@ -194,6 +200,9 @@ impl SeedGenerator {
         outcome: bool,
     ) -> (f64, usize) {
         let width = target.arm_vars.len();
+        let weight = target.weight;
+        // The cutoff in goodness, for the bounds (which have a margin far above its rounding).
+        let raw_cutoff = cutoff / weight;
         let cached = if outcome { None } else { self.replay_list(s, gt) };
         let recording = cached.is_none() && !outcome;
         // With a cutoff, the samples whose goodness bound is below it are skipped before their
@@ -251,10 +260,10 @@ impl SeedGenerator {
         let _ = target.goodness.hold(q, &target.arm_vars, &mut search.goodness);
         let mut visit = |i: usize, values: &[f64], g: f64| {
             apply(q, &target.arm_vars, values);
-            if g <= 0.0 || g < cutoff {
+            if g <= 0.0 || weight * g < cutoff {
                 return ControlFlow::Continue(());
             }
-            if g >= floor {
+            if weight * g >= floor {
                 if accept_at(q, i) {
                     early = Some(g);
                     chosen.copy_from_slice(values);
@@ -269,7 +278,8 @@ impl SeedGenerator {
         };
         let (count, complete) = match &cached {
             Some(list) => {
-                let flow = self.replay(list, target, hand, cutoff, &mut search.lanes, &mut search.goodness, &mut visit);
+                let flow =
+                    self.replay(list, target, hand, raw_cutoff, &mut search.lanes, &mut search.goodness, &mut visit);
                 (list.goodness.len(), flow.is_continue())
             }
             None => {
@@ -278,7 +288,7 @@ impl SeedGenerator {
                     bound,
                     known: search.first_batch[gt].take(),
                     recording,
-                    cutoff,
+                    cutoff: raw_cutoff,
                     lanes: &mut search.lanes,
                     goodness: &mut search.goodness,
                     pending: &mut search.pending,
@@ -423,7 +433,7 @@ impl SeedGenerator {
     }
 
     /// An estimate of step `k`'s goodness for a gene whose candidates are listed: the minimum
-    /// over its targets of the best goodness among the first batch of candidates (taken from
+    /// over its targets of the best weighted goodness among the first batch of candidates (taken from
     /// the list found in the cache when the candidates were listed, else computed and kept in
     /// the scratch's `first_batch` for the target's search).
     pub(super) fn first_batch_estimate(&self, k: usize, genes: &[f64], s: &mut Scratch) -> f64 {
@@ -460,7 +470,7 @@ impl SeedGenerator {
                     (m, g)
                 }
             };
-            value = value.min(values.1[..values.0].iter().fold(0.0, |a: f64, &b| a.max(b)));
+            value = value.min(target.weight * values.1[..values.0].iter().fold(0.0, |a: f64, &b| a.max(b)));
         }
         value
     }

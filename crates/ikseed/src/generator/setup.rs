@@ -10,16 +10,18 @@ use std::sync::{Arc, Mutex};
 use glam::{DAffine3, DQuat, DVec3};
 use ikseed_collision::Environment;
 use ikseed_goodness::{GoodnessEvaluator, Measure};
+use ikseed_ik::{IkConfig, IkSolver, IkTip, Target};
 use ikseed_kinematics::{Chain, Lifter, LinkId, LoadOptions, Model, VarId, VarSubset};
 use ikseed_reach::{Arm, ArmInitialGuessProvider, ArmsFile};
 
 use super::cache_files::{build_checker, open_map_file, open_or_build_map};
 use super::list_cache::{LIST_CACHE_MIB, ListCache};
-use super::plan::{ArmSlot, StepPlan, TargetPlan};
+use super::plan::{ArmSlot, RobustStep, StepPlan, TargetPlan};
 use super::verifier::{CandidateVerifier, ReachCheck, ReachCheckError, VerifierConfig};
 use super::{GeneSlot, GeneratorOptions, SeedError, SeedGenerator, SetupEvent, default_cache_dir};
 use crate::bound::BoundPlan;
-use crate::scenario::{GeneScope, LifterMode, MAX_GENERATIONS, Scenario, TargetFrame};
+use crate::eval::{Perturbation, perturb};
+use crate::scenario::{FitnessKind, GeneScope, LifterMode, MAX_GENERATIONS, Scenario, TargetFrame};
 
 /// What the setup steps share: the scenario, its robot and its arms file.
 struct Ctx<'a> {
@@ -112,7 +114,21 @@ impl SeedGenerator {
         let lifter = lifter(&cx)?;
         let mut arms = ArmSet { slots: Vec::new(), cache: &cache, events };
         let config = VerifierConfig::from_scenario(&scenario);
+        let kind = options.fitness.unwrap_or(scenario.fitness.kind);
+        let unperturbed = scenario.perturbation.as_ref().is_none_or(|p| p.position == 0.0 && p.rotation == 0.0);
+        if kind == FitnessKind::Robust && unperturbed {
+            // The scenario's own table is checked when it is read; this is the override.
+            return Err(cx.invalid(
+                "fitness.kind",
+                "the robust fitness perturbs the targets as [perturbation] says: the scenario has no perturbation",
+            ));
+        }
         let (steps, reach) = compile_steps(&cx, &mut arms, &rest, &config)?;
+        let robust = if kind == FitnessKind::Robust || options.robust_copies {
+            compile_robust(&cx, &steps)?
+        } else {
+            Vec::new()
+        };
         let arms = arms.slots;
         check_arm_genes(&cx, &arms)?;
 
@@ -132,6 +148,7 @@ impl SeedGenerator {
         let verifier = CandidateVerifier::new(config, checker, &arm_vars, reach);
 
         let mut scenario = scenario;
+        scenario.fitness.kind = kind;
         if let Some(snaps) = &options.snapshots {
             scenario.snapshots = snaps.clone();
         }
@@ -158,6 +175,7 @@ impl SeedGenerator {
             genes,
             lifter,
             steps,
+            robust,
             warm_start: options.warm_start.clone(),
             lists: Mutex::new(ListCache::with_mib(options.candidate_cache_mib.unwrap_or(LIST_CACHE_MIB))),
             map_error: Mutex::new(None),
@@ -350,12 +368,67 @@ fn compile_steps(
                 ReachCheckError::Model(e) => SeedError::from(e),
                 ReachCheckError::Ik(e) => cx.invalid(field.clone(), e.to_string()),
             })?);
-            targets.push(TargetPlan { arm: a, list_class, hand_world, goodness, arm_vars, name: t.arm.clone(), bound });
+            targets.push(TargetPlan {
+                arm: a,
+                list_class,
+                hand_world,
+                goodness,
+                arm_vars,
+                name: t.arm.clone(),
+                bound,
+                weight: t.weight,
+                tip,
+                target,
+            });
         }
         let first = steps.iter().map(|p| p.targets.len()).sum();
-        steps.push(StepPlan { index: s, first, name: spec.name.clone(), targets });
+        steps.push(StepPlan { index: s, first, name: spec.name.clone(), targets, online });
     }
     Ok((steps, reach))
+}
+
+/// The robust fitness's checks of every seeded step: the local IK of the evaluation (the step's
+/// online variables, [`FitnessSpec`](crate::scenario::FitnessSpec)'s iteration budget, no
+/// restarts) and the step's targets moved by each of the copies' offsets (as one trial of the
+/// evaluation moves them; a copy that moves none of the step's targets is left out).
+fn compile_robust(cx: &Ctx<'_>, steps: &[StepPlan]) -> Result<Vec<RobustStep>, SeedError> {
+    let (scenario, model) = (cx.scenario, cx.model);
+    let Some(spec) = scenario.perturbation.as_ref() else { return Ok(Vec::new()) };
+    let offsets = scenario.fitness.copy_offsets(Some(spec));
+    let config =
+        IkConfig { max_iterations: scenario.fitness.iterations, restarts: false, rng_seed: 0, ..IkConfig::default() };
+    let mut out = Vec::new();
+    for plan in steps {
+        let field = format!("step[{}]", plan.index);
+        let tips = plan
+            .targets
+            .iter()
+            .map(|t| Ok(IkTip::new(Chain::from_root(model, t.tip)?)))
+            .collect::<Result<Vec<_>, SeedError>>()?;
+        let solver = IkSolver::new(model, tips, VarSubset::new(model, &plan.online)?, config.clone())
+            .map_err(|e| cx.invalid(field.clone(), e.to_string()))?;
+        let moved = |arm: &str| spec.arms.is_empty() || spec.arms.iter().any(|a| a == arm);
+        let mut copies = Vec::new();
+        for (d, r) in &offsets {
+            let p = Perturbation { offset: DVec3::from_array(*d), rpy: DVec3::from_array(*r) };
+            let targets: Vec<DAffine3> = plan
+                .targets
+                .iter()
+                .map(|t| {
+                    if moved(&t.name) {
+                        perturb(&t.target, &p, spec.mode, plan.index, scenario.steps.len())
+                    } else {
+                        t.target
+                    }
+                })
+                .collect();
+            if targets.iter().zip(&plan.targets).any(|(a, t)| *a != t.target) {
+                copies.push(targets.into_iter().map(Target::Pose).collect());
+            }
+        }
+        out.push(RobustStep { solver, copies });
+    }
+    Ok(out)
 }
 
 /// An arm's joints come from its provider: a gene or a fixed value on one would be overwritten by
