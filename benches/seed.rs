@@ -4,14 +4,16 @@
 //! before measuring). Two more runs show the trade-off of a smaller map radius: front grasp with
 //! candidates within 7 mm and within 5 mm of the wrist centre instead of the paper's 1 cm (fewer
 //! candidates per query; their best fitness is printed beside the 1 cm one; `ikseed seed
-//! --radius` sets it for a user's run).
+//! --radius` sets it for a user's run). And both scenarios with the robust fitness (`--fitness
+//! robust`: the evaluation's local IK from every step's seed to six perturbed copies of its
+//! targets), beside the paper's fitness in the same run.
 
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use ikseed::{GeneratorOptions, Optimizer, Scenario, SeedGenerator};
+use ikseed::{FitnessKind, GeneratorOptions, Optimizer, Scenario, SeedGenerator};
 use ikseed_benches::data_dir;
 
 fn options() -> GeneratorOptions {
@@ -28,12 +30,16 @@ fn scenario(name: &str) -> Scenario {
 fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("seed");
     g.sample_size(10).warm_up_time(Duration::from_millis(100)).measurement_time(Duration::from_secs(20));
-    for (id, file, radius) in [
-        ("front_grasp_50x300", "front-grasp.toml", None),
-        ("pouring_50x300", "pouring.toml", None),
-        ("front_grasp_50x300_radius_7mm", "front-grasp.toml", Some(0.007)),
-        ("front_grasp_50x300_radius_5mm", "front-grasp.toml", Some(0.005)),
+    let robust = Some(FitnessKind::Robust);
+    for (id, file, radius, fitness) in [
+        ("front_grasp_50x300", "front-grasp.toml", None, None),
+        ("pouring_50x300", "pouring.toml", None, None),
+        ("front_grasp_50x300_radius_7mm", "front-grasp.toml", Some(0.007), None),
+        ("front_grasp_50x300_radius_5mm", "front-grasp.toml", Some(0.005), None),
+        ("front_grasp_50x300_robust", "front-grasp.toml", None, robust),
+        ("pouring_50x300_robust", "pouring.toml", None, robust),
     ] {
+        let options = || GeneratorOptions { fitness, ..options() };
         let scenario = |file: &str| {
             let mut s = scenario(file);
             if let Some(r) = radius {
@@ -45,8 +51,8 @@ fn benches(c: &mut Criterion) {
         let warm = SeedGenerator::new(scenario(file), &options(), &|_| {}).expect("generator");
         let run = warm.run(&mut |_, _| {}).expect("run");
         eprintln!(
-            "{id}: best fitness {:.4e} in generation {} ({} evaluations)",
-            run.best.fitness, run.best_generation, run.evaluations
+            "{id}: best fitness {:.4e} (the paper's {:.4e}) in generation {} ({} evaluations)",
+            run.best.fitness, run.best.paper_fitness, run.best_generation, run.evaluations
         );
         g.bench_function(id, |b| {
             b.iter(|| {

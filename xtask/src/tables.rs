@@ -507,6 +507,18 @@ pub const TABLES: &[Table] = &[
         ],
     },
     Table {
+        key: "robust",
+        target: "seed",
+        rows: &[
+            row("front grasp, 50 x 300, robust fitness (12 copies)", median("seed/front_grasp_50x300_robust"))
+                .vs("the paper's fitness", FRONT_GRASP)
+                .goal(ratio_at_most("<= 3", 3.0)),
+            row("pouring, 50 x 300, robust fitness (18 copies)", median("seed/pouring_50x300_robust"))
+                .vs("the paper's fitness", median("seed/pouring_50x300"))
+                .goal(ratio_at_most("<= 3", 3.0)),
+        ],
+    },
+    Table {
         key: "viz",
         target: "viz",
         rows: &[

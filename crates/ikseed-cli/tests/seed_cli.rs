@@ -373,6 +373,8 @@ fn robust_fitness_and_several_ga_runs_from_the_command_line() {
         assert_eq!(s["fitness"].as_f64().unwrap(), r, "the run maximised the robust fitness");
     }
     assert!(seeds[4]["fitness_by_kind"].as_object().unwrap().is_empty(), "a baseline has no fitness");
+    let (ok, _, stderr) = ikseed(&["eval", "--scenario", sc.to_str().unwrap(), "--ga-seeds", "1,2,1", "--quiet"]);
+    assert!(!ok && stderr.contains("--ga-seeds: 1 is given twice"), "{stderr}");
     // With four generated seeds the correlations are computed when they reach every target.
     let by_kind = json[0]["correlation_by_kind"].as_object().unwrap();
     for (kind, c) in by_kind {

@@ -1,6 +1,7 @@
 //! The robust fitness (`[fitness] kind = "robust"`) and per-target weights: the fitness equals
 //! the exhaustive search and an independent recomputation (the evaluation's local IK from each
-//! step's seed to every perturbed copy, the goodness at the solution), never exceeds the paper's
+//! step's seed to every perturbed copy and fractions of it, the goodness at the solution, the
+//! reach margin), never exceeds the paper's
 //! fitness, stays exact above the GA's cutoffs with and without the candidate-list cache, and
 //! gives the same run on any thread count; a weight scales its target's goodness in the minimum.
 
@@ -53,18 +54,21 @@ fn genes_near(g: &SeedGenerator, best: &[f64], n: usize, seed: u64) -> Vec<Vec<f
 
 /// The robust fitness recomputed from the public API alone: for every seeded step, local IK
 /// over its online variables (100 iterations, no restarts, as the evaluation's local mode) from
-/// the seed to each face copy of its targets at 1.5 times the perturbation, the goodness of
-/// each target at the solution over the online variables; the minimum with the paper's fitness,
-/// or `None` when a copy's IK fails.
-fn reference_robust(g: &SeedGenerator, seeds: &ikseed::Seeds) -> Option<f64> {
+/// the seed to each face copy of its targets at 1.5 times the perturbation, and at 3/4, 1/2 and
+/// 1/4 of that when it fails or a target's goodness at the solution is 0 (a joint at its limit);
+/// the smallest such fraction over the copies is the margin. With the full margin, the minimum of
+/// the paper's fitness and of every weighted goodness at the full copies' solutions; else the
+/// short-margin tier: `-(4 - m) W + W paper / (1 + paper)` with `W = 0.001 / 4`.
+fn reference_robust(g: &SeedGenerator, seeds: &ikseed::Seeds) -> f64 {
     let sc = g.scenario();
     let model = g.model();
     let arms = ikseed::reach::ArmsFile::read(&sc.arms).unwrap();
     let p = sc.perturbation.as_ref().unwrap();
     let mut value = seeds.paper_fitness;
+    let mut margin = 4;
     for outcome in &seeds.steps {
         let spec = &sc.steps[outcome.step];
-        let q = outcome.state.as_ref()?;
+        let q = outcome.state.as_ref().unwrap();
         let mut online = Vec::new();
         for entry in &spec.online {
             match entry.strip_prefix("arm:") {
@@ -104,28 +108,44 @@ fn reference_robust(g: &SeedGenerator, seeds: &ikseed::Seeds) -> Option<f64> {
         let mut out = vec![0.0; q.len()];
         for axis in 0..3 {
             for sign in [1.0, -1.0] {
-                let mut d = DVec3::ZERO;
-                d[axis] = sign * 1.5 * p.position;
-                let targets: Vec<Target> = poses
-                    .iter()
-                    .map(|pose| {
-                        let mut moved = *pose;
-                        moved.translation += d;
-                        Target::Pose(moved)
-                    })
-                    .collect();
-                let report = solver.solve_stream(q, &targets, 0, &mut ws, &mut out).unwrap();
-                if !report.converged() {
-                    return None;
+                let mut reached = 0;
+                for level in (1..=4).rev() {
+                    let mut d = DVec3::ZERO;
+                    d[axis] = sign * 1.5 * p.position * level as f64 / 4.0;
+                    let targets: Vec<Target> = poses
+                        .iter()
+                        .map(|pose| {
+                            let mut moved = *pose;
+                            moved.translation += d;
+                            Target::Pose(moved)
+                        })
+                        .collect();
+                    if !solver.solve_stream(q, &targets, 0, &mut ws, &mut out).unwrap().converged() {
+                        continue;
+                    }
+                    let v = evaluators
+                        .iter()
+                        .map(|(e, w)| w * e.evaluate(&out, &mut e.workspace()).unwrap())
+                        .fold(f64::INFINITY, f64::min);
+                    if v > 0.0 {
+                        reached = level;
+                        if level == 4 {
+                            value = value.min(v);
+                        }
+                        break;
+                    }
                 }
-                for (e, w) in &evaluators {
-                    let mut gws = e.workspace();
-                    value = value.min(w * e.evaluate(&out, &mut gws).unwrap());
-                }
+                margin = margin.min(reached);
             }
         }
     }
-    Some(value)
+    if margin == 4 {
+        value
+    } else {
+        let w = 0.001 / 4.0;
+        let paper = seeds.paper_fitness;
+        -((4 - margin) as f64) * w + w * paper / (1.0 + paper)
+    }
 }
 
 /// Front grasp: the robust fitness equals the exhaustive search, to the bit, and the reference
@@ -150,18 +170,18 @@ fn robust_fitness_is_exact_and_below_the_paper_fitness() {
     )
     .unwrap();
     let paper_only = SeedGenerator::new(scenario("front-grasp.toml"), &options(), &|_| {}).unwrap();
-    let best = SeedGenerator::new(
-        scenario("front-grasp.toml"),
-        &GeneratorOptions { generations: Some(40), ..robust() },
-        &|_| {},
-    )
-    .unwrap()
-    .run(&mut |_, _| {})
-    .unwrap()
-    .best
-    .genes;
+    // The best genes of `ikseed seed --fitness robust --rng-seed 2` (a fixture input): every copy
+    // reached at its full offset.
+    let best = [
+        0.16854272862939101,
+        1.1088119191818242,
+        0.06229417006143256,
+        0.33054662627098497,
+        0.08548529048622201,
+        0.26698681943435026,
+    ];
     let (mut s, mut su, mut sb, mut sp) = (g.scratch(), uncached.scratch(), both.scratch(), paper_only.scratch());
-    let (mut positive, mut copies_failed, mut checked) = (0, 0, 0);
+    let (mut positive, mut short, mut checked) = (0, 0, 0);
     for genes in genes_near(&g, &best, 60, 5) {
         let f = g.fitness(&genes, &mut s);
         let seeds = g.seeds(&genes, &mut s);
@@ -174,18 +194,15 @@ fn robust_fitness_is_exact_and_below_the_paper_fitness() {
         assert_eq!(both.fitness(&genes, &mut sb).to_bits(), paper.to_bits(), "the run's kind stays the paper's");
         assert_eq!(paper_only.fitness_of(FitnessKind::Robust, &genes, &mut sp), None);
         if paper > 0.0 {
-            match reference_robust(&g, &seeds) {
-                Some(r) => {
-                    checked += 1;
-                    assert!((r - f).abs() <= 1e-9 * r.abs().max(1e-12), "robust {f:e}, reference {r:e}: {genes:?}");
-                }
-                None => {
-                    copies_failed += 1;
-                    assert!((-1e-3..0.0).contains(&f), "a copy fails: {f:e} should be in [-1e-3, 0)");
-                }
+            let r = reference_robust(&g, &seeds);
+            checked += 1;
+            assert!((r - f).abs() <= 1e-9 * r.abs().max(1e-9), "robust {f:e}, reference {r:e}: {genes:?}");
+            if f < 0.0 {
+                short += 1;
+                assert!((-1e-3..0.0).contains(&f), "a short margin: {f:e} should be in [-1e-3, 0)");
             }
         } else {
-            assert!(f < -1e-3, "a target without a candidate ranks below every copy failure: {f:e}");
+            assert!(f < -1e-3, "a target without a candidate ranks below every short margin: {f:e}");
         }
         positive += usize::from(f > 0.0);
         let mut cutoffs = [f, 0.5 * f, 1.01 * f + 1e-9, 1e-7, 1e-5, 0.0, -1.0];
@@ -201,8 +218,10 @@ fn robust_fitness_is_exact_and_below_the_paper_fitness() {
             }
         }
     }
-    assert!(positive >= 2 && checked >= 20, "{positive} positive, {checked} recomputed of 60 genes");
-    assert!(copies_failed + checked >= 20, "{copies_failed} with a failed copy, {checked} recomputed");
+    assert!(
+        positive >= 5 && short >= 5 && checked >= 20,
+        "{positive} positive, {short} short, {checked} recomputed of 60"
+    );
 }
 
 /// A robust GA run is the same on 1 and 2 threads, without the candidate-list cache, and as the

@@ -93,6 +93,9 @@ pub struct EvalArgs {
 /// memory).
 const MAX_TRIALS: usize = 1_000_000;
 
+/// The most GA runs `ikseed eval --ga-seeds` makes.
+const MAX_GA_SEEDS: usize = 1000;
+
 /// Runs `ikseed eval`.
 pub fn run(args: EvalArgs) -> Result<()> {
     let pool = rayon_pool(args.threads)?;
@@ -126,6 +129,18 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         if p.arms.is_empty() { String::new() } else { format!(", arms {}", p.arms.join(", ")) }
     )
     .to_lowercase();
+    anyhow::ensure!(
+        args.ga_seeds.len() <= MAX_GA_SEEDS,
+        "--ga-seeds: at most {MAX_GA_SEEDS} runs, got {}",
+        args.ga_seeds.len()
+    );
+    if let Some((i, s)) = args.ga_seeds.iter().enumerate().find(|(i, s)| args.ga_seeds[..*i].contains(s)) {
+        bail!(
+            "--ga-seeds: {s} is given twice (at {} and {}): the runs would be the same",
+            args.ga_seeds.iter().position(|x| x == s).unwrap_or(0) + 1,
+            i + 1
+        );
+    }
     anyhow::ensure!(args.local_iters >= 1, "--local-iters must be at least 1");
     anyhow::ensure!(args.full_iters >= 1, "--full-iters must be at least 1");
     // The generations, baselines and modes, checked before the GA runs.

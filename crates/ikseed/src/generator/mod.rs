@@ -41,7 +41,7 @@ pub use cache_files::scenario_mesh_loader;
 pub use diagnose::DIAGNOSIS_CANDIDATES;
 use list_cache::ListCache;
 use listing::ListingScratch;
-use plan::{ArmSlot, COPY_FAILURE_SCALE, RobustStep, StepPlan, copies_failed, infeasible};
+use plan::{ArmSlot, COPY_FAILURE_SCALE, MARGIN_LEVELS, RobustStep, StepPlan, infeasible, short_margin};
 use search::SearchScratch;
 pub use verifier::VerifierConfig;
 use verifier::{CandidateVerifier, VerifierScratch};
@@ -533,37 +533,55 @@ impl SeedGenerator {
     }
 
     /// The robust fitness of a gene whose paper fitness `paper` is positive and whose steps'
-    /// chosen states are in the scratch: the minimum of `paper` and of the weighted goodness at
-    /// each copy's IK solution; negative when a copy's IK fails. Exact when at least `cutoff`.
+    /// chosen states are in the scratch. Each copy's margin is the largest level `l` of
+    /// [`MARGIN_LEVELS`] at which the evaluation's local IK from the step's state reaches the
+    /// copy's targets moved by `l / L` of its offset with every target's goodness above 0 at the
+    /// solution (no joint at its limit), tried from the full offset down (local IK is not
+    /// monotone in the offset: a copy may be reached at 3/4 and not at 1/2). With every copy at the
+    /// full margin, the fitness is the minimum of `paper` and of each copy's weighted goodness at
+    /// its solution; otherwise [`short_margin`] of the smallest margin. Exact when at least
+    /// `cutoff` (a positive cutoff needs the full margin, so only the full offsets are tried).
     fn copies_fitness(&self, paper: f64, s: &mut Scratch, cutoff: f64) -> f64 {
         let mut fitness = paper;
-        let mut failed = 0;
+        let mut margin = MARGIN_LEVELS;
         for (k, (plan, check)) in self.steps.iter().zip(&self.robust).enumerate() {
-            for (c, targets) in check.copies.iter().enumerate() {
-                let q = &s.step_states[k];
-                s.ik_out.resize(q.len(), 0.0);
-                let solved = check
-                    .solver
-                    .solve_stream(q, targets, c as u64, &mut s.ik[k], &mut s.ik_out)
-                    .is_ok_and(|r| r.converged());
-                if !solved {
-                    failed += 1;
-                    if cutoff > 0.0 {
-                        // Negative: below the cutoff.
-                        return copies_failed(failed, self.num_copies());
+            for (c, levels) in check.copies.iter().enumerate() {
+                // From the full offset down to the first level reached (a copy's margin is the
+                // largest level reached: local IK is not monotone in the offset); under a positive
+                // cutoff only the full margin counts.
+                let lowest = if cutoff > 0.0 { MARGIN_LEVELS } else { 1 };
+                let mut reached = 0;
+                for level in (lowest..=MARGIN_LEVELS).rev() {
+                    let q = &s.step_states[k];
+                    s.ik_out.resize(q.len(), 0.0);
+                    let solved = check
+                        .solver
+                        .solve_stream(q, &levels[level - 1], c as u64, &mut s.ik[k], &mut s.ik_out)
+                        .is_ok_and(|r| r.converged());
+                    if !solved {
+                        continue;
                     }
-                    continue;
+                    let mut value = f64::INFINITY;
+                    for target in &plan.targets {
+                        let g = target.goodness.evaluate(&s.ik_out, &mut s.ik_goodness).unwrap_or(0.0);
+                        value = value.min(target.weight * g);
+                    }
+                    if value > 0.0 {
+                        reached = level;
+                        if level == MARGIN_LEVELS {
+                            fitness = fitness.min(value);
+                        }
+                        break;
+                    }
                 }
-                for target in &plan.targets {
-                    let g = target.goodness.evaluate(&s.ik_out, &mut s.ik_goodness).unwrap_or(0.0);
-                    fitness = fitness.min(target.weight * g);
-                }
-                if failed == 0 && fitness < cutoff {
-                    return fitness;
+                margin = margin.min(reached);
+                if cutoff > 0.0 && (margin < MARGIN_LEVELS || fitness < cutoff) {
+                    // Below the cutoff: a short margin is negative.
+                    return if margin < MARGIN_LEVELS { short_margin(margin, paper) } else { fitness };
                 }
             }
         }
-        if failed > 0 { copies_failed(failed, self.num_copies()) } else { fitness }
+        if margin < MARGIN_LEVELS { short_margin(margin, paper) } else { fitness }
     }
 
     /// The paper's fitness (with `capture`, every step's chosen candidates exhaustively the best,

@@ -51,12 +51,17 @@ pub(super) struct StepPlan {
 }
 
 /// The robust fitness's checks of a seeded step: its local IK and the perturbed copies of its
-/// targets (one target per tip, in target order, for each copy).
+/// targets, each at the fractions `1/L, ..., L/L` of its offset (`copies[c][l - 1]`: one target
+/// per tip, in target order, at level `l` of [`MARGIN_LEVELS`]).
 #[derive(Debug)]
 pub(super) struct RobustStep {
     pub(super) solver: IkSolver,
-    pub(super) copies: Vec<Vec<Target>>,
+    pub(super) copies: Vec<Vec<Vec<Target>>>,
 }
+
+/// The levels of the robust fitness's reach margin: a copy's offset is tried at `l / L` of it
+/// for `l = L, L - 1, ..., 1`.
+pub(super) const MARGIN_LEVELS: usize = 4;
 
 /// An arm with its provider.
 #[derive(Debug)]
@@ -122,13 +127,17 @@ pub(super) fn infeasible(failed: usize, targets: usize) -> f64 {
     -(failed as f64) / targets as f64
 }
 
-/// The robust fitness of a gene whose `failed` of `copies` copies' IK fails (every target having
-/// a candidate): minus their share times [`COPY_FAILURE_SCALE`], in [-1e-3, 0). A gene with a
-/// target without a candidate has its paper fitness minus [`COPY_FAILURE_SCALE`]: below every
-/// gene that reaches every target.
-pub(super) fn copies_failed(failed: usize, copies: usize) -> f64 {
-    COPY_FAILURE_SCALE * infeasible(failed, copies.max(1))
+/// The robust fitness of a gene that reaches every target (`paper > 0`) with reach margin
+/// `level` of [`MARGIN_LEVELS`] (below the top: some copy is reached, with every joint off its
+/// limits, only at a smaller fraction of its offset, or not at all): in the tier `[-(L - level)
+/// W, -(L - level - 1) W)` of width `W = COPY_FAILURE_SCALE / L`, ordered by the paper fitness
+/// within it (`paper / (1 + paper)`, below 1). So a larger margin always ranks higher, and every
+/// such gene ranks below a gene with the full margin (positive) and above a gene without a
+/// candidate for some target (its paper fitness minus [`COPY_FAILURE_SCALE`]).
+pub(super) fn short_margin(level: usize, paper: f64) -> f64 {
+    let width = COPY_FAILURE_SCALE / MARGIN_LEVELS as f64;
+    -((MARGIN_LEVELS - level) as f64) * width + width * (paper / (1.0 + paper)) * (1.0 - 1e-9)
 }
 
-/// See [`copies_failed`].
+/// See [`short_margin`].
 pub(super) const COPY_FAILURE_SCALE: f64 = 1e-3;

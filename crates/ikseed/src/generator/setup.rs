@@ -16,7 +16,7 @@ use ikseed_reach::{Arm, ArmInitialGuessProvider, ArmsFile};
 
 use super::cache_files::{build_checker, open_map_file, open_or_build_map};
 use super::list_cache::{LIST_CACHE_MIB, ListCache};
-use super::plan::{ArmSlot, RobustStep, StepPlan, TargetPlan};
+use super::plan::{ArmSlot, MARGIN_LEVELS, RobustStep, StepPlan, TargetPlan};
 use super::verifier::{CandidateVerifier, ReachCheck, ReachCheckError, VerifierConfig};
 use super::{GeneSlot, GeneratorOptions, SeedError, SeedGenerator, SetupEvent, default_cache_dir};
 use crate::bound::BoundPlan;
@@ -389,8 +389,9 @@ fn compile_steps(
 
 /// The robust fitness's checks of every seeded step: the local IK of the evaluation (the step's
 /// online variables, [`FitnessSpec`](crate::scenario::FitnessSpec)'s iteration budget, no
-/// restarts) and the step's targets moved by each of the copies' offsets (as one trial of the
-/// evaluation moves them; a copy that moves none of the step's targets is left out).
+/// restarts) and, for each of the copies' offsets, the step's targets moved by its fractions
+/// `1/L, ..., L/L` ([`MARGIN_LEVELS`]), as one trial of the evaluation moves them (a copy that
+/// moves none of the step's targets is left out).
 fn compile_robust(cx: &Ctx<'_>, steps: &[StepPlan]) -> Result<Vec<RobustStep>, SeedError> {
     let (scenario, model) = (cx.scenario, cx.model);
     let Some(spec) = scenario.perturbation.as_ref() else { return Ok(Vec::new()) };
@@ -410,20 +411,24 @@ fn compile_robust(cx: &Ctx<'_>, steps: &[StepPlan]) -> Result<Vec<RobustStep>, S
         let moved = |arm: &str| spec.arms.is_empty() || spec.arms.iter().any(|a| a == arm);
         let mut copies = Vec::new();
         for (d, r) in &offsets {
-            let p = Perturbation { offset: DVec3::from_array(*d), rpy: DVec3::from_array(*r) };
-            let targets: Vec<DAffine3> = plan
-                .targets
-                .iter()
-                .map(|t| {
-                    if moved(&t.name) {
-                        perturb(&t.target, &p, spec.mode, plan.index, scenario.steps.len())
-                    } else {
-                        t.target
-                    }
-                })
-                .collect();
-            if targets.iter().zip(&plan.targets).any(|(a, t)| *a != t.target) {
-                copies.push(targets.into_iter().map(Target::Pose).collect());
+            let at = |f: f64| -> Vec<DAffine3> {
+                let p = Perturbation { offset: DVec3::from_array(*d) * f, rpy: DVec3::from_array(*r) * f };
+                plan.targets
+                    .iter()
+                    .map(|t| {
+                        if moved(&t.name) {
+                            perturb(&t.target, &p, spec.mode, plan.index, scenario.steps.len())
+                        } else {
+                            t.target
+                        }
+                    })
+                    .collect()
+            };
+            if at(1.0).iter().zip(&plan.targets).any(|(a, t)| *a != t.target) {
+                let levels = (1..=MARGIN_LEVELS)
+                    .map(|l| at(l as f64 / MARGIN_LEVELS as f64).into_iter().map(Target::Pose).collect())
+                    .collect();
+                copies.push(levels);
             }
         }
         out.push(RobustStep { solver, copies });
