@@ -315,7 +315,7 @@ fn robust_fitness_and_several_ga_runs_from_the_command_line() {
     let out = dir.path().join("robust");
     let (ok, stdout, stderr) = seed("front-grasp.toml", &out, "6", &["--fitness", "robust"]);
     assert!(ok, "{stderr}");
-    assert!(stdout.contains("robust fitness: the paper's and the goodness after local IK"), "{stdout}");
+    assert!(stdout.contains("robust fitness: the paper's, and the reach margin and goodness of local IK"), "{stdout}");
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("seeds.json")).unwrap()).unwrap();
     assert_eq!(doc["fitness"]["kind"], "robust");

@@ -377,7 +377,7 @@ fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, ou
     if generator.fitness_kind() == ikseed::FitnessKind::Robust {
         let _ = writeln!(
             s,
-            "  robust fitness: the paper's and the goodness after local IK from each step's seed to {} perturbed copies of its targets ({} at {} x [perturbation]); the paper's fitness of the best: {:.4e}",
+            "  robust fitness: the paper's, and the reach margin and goodness of local IK from each step's seed to {} perturbed copies of its targets ({} at {} x [perturbation]); the paper's fitness of the best: {:.4e}",
             generator.num_copies(),
             sc.fitness.copies.name(),
             sc.fitness.scale,
@@ -386,7 +386,7 @@ fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, ou
         if run.best.fitness <= 0.0 && run.best.paper_fitness > 0.0 {
             let _ = writeln!(
                 s,
-                "  warning: the best seeds reach every target, but local IK from them fails for some perturbed copies (robust fitness {:.4e}): IK may fail where the perturbation reaches that far; a smaller [fitness] scale, wider gene ranges or more online joints may help",
+                "  warning: the best seeds reach every target, but local IK from them reaches some perturbed copies only part of the way, or with a joint at its limit (robust fitness {:.4e}: a short margin): IK may fail where the perturbation reaches that far; a smaller [fitness] scale, wider gene ranges or more online joints may help",
                 run.best.fitness
             );
         }
