@@ -194,6 +194,16 @@ fn run_ga(generator: &SeedGenerator, progress: Option<&Py<PyAny>>, stop: &Stop) 
         .map_err(|e| errors::seed(e, Invalid::Seeds))
 }
 
+/// The fitness kind a `fitness=` argument names.
+fn fitness_kind(fitness: Option<&str>) -> PyResult<Option<ikseed::FitnessKind>> {
+    match fitness {
+        None => Ok(None),
+        Some("paper") => Ok(Some(ikseed::FitnessKind::Paper)),
+        Some("robust") => Ok(Some(ikseed::FitnessKind::Robust)),
+        Some(other) => Err(PyValueError::new_err(format!("fitness '{other}' is not one of \"paper\", \"robust\""))),
+    }
+}
+
 fn with_radius(scenario: &Scenario, radius: Option<f64>) -> PyResult<Scenario> {
     let mut sc = scenario.clone();
     if let Some(r) = radius {
@@ -220,16 +230,7 @@ pub fn generate_seeds_json(
     optimizer: Option<&str>,
     fitness: Option<&str>,
 ) -> PyResult<String> {
-    let fitness = match fitness {
-        None => None,
-        Some("paper") => Some(ikseed::FitnessKind::Paper),
-        Some("robust") => Some(ikseed::FitnessKind::Robust),
-        Some(other) => {
-            return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                "fitness '{other}' is not one of \"paper\", \"robust\""
-            )));
-        }
-    };
+    let fitness = fitness_kind(fitness)?;
     let sc = with_radius(&scenario.scenario, radius)?;
     let optimizer = match optimizer {
         None => None,
@@ -272,7 +273,8 @@ pub fn generate_seeds_json(
 #[pyfunction]
 #[pyo3(signature = (scenario, seeds=None, seeds_path=None, trials=1000, rng_seed=1, generations=None,
                     baselines=vec!["random".to_string(), "mid".to_string(), "zero".to_string()], mode="both",
-                    local_iters=100, full_iters=2000, radius=None, threads=None, cache_dir=None, progress=None))]
+                    local_iters=100, full_iters=2000, radius=None, threads=None, cache_dir=None, progress=None,
+                    fitness=None, ga_seeds=Vec::new()))]
 pub fn evaluate_json(
     py: Python<'_>,
     scenario: &PyScenario,
@@ -289,8 +291,16 @@ pub fn evaluate_json(
     threads: Option<usize>,
     cache_dir: Option<PathBuf>,
     progress: Option<Py<PyAny>>,
+    fitness: Option<&str>,
+    ga_seeds: Vec<u64>,
 ) -> PyResult<String> {
     const MAX_TRIALS: usize = 1_000_000;
+    let fitness = fitness_kind(fitness)?;
+    if seeds.is_some() && !ga_seeds.is_empty() {
+        return Err(PyValueError::new_err("ga_seeds: the seeds given are evaluated, not GA runs"));
+    }
+    EvalPlan::check_ga_seeds(&ga_seeds)
+        .map_err(|e| PyValueError::new_err(e.to_string().replacen("ga-seeds", "ga_seeds", 1)))?;
     if !(1..=MAX_TRIALS).contains(&trials) {
         return Err(PyValueError::new_err(format!("trials must be from 1 to {MAX_TRIALS}, got {trials}")));
     }
@@ -309,15 +319,16 @@ pub fn evaluate_json(
     }
     let plan = EvalPlan::new(&sc, generations.as_deref(), &baselines, mode, local_iters, full_iters)
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let options = plan.generator_options(rng_seed, cache_dir);
+    let mut options = plan.generator_options(rng_seed, cache_dir);
+    options.fitness = fitness;
     let warnings = Mutex::new(Vec::new());
     let seeds_path = seeds_path.unwrap_or_else(|| PathBuf::from("<seeds>"));
     let text = long::run(py, threads, |stop| -> PyResult<String> {
-        let generator = compile(sc, &options, &warnings)?;
+        let mut generator = compile(sc, &options, &warnings)?;
         let mut sets: Vec<SeedSet> = match &seeds {
             Some(text) => seeds_from_json(&generator, text, Path::new(&seeds_path))
                 .map_err(|e| errors::seed(e, Invalid::Seeds))?,
-            None => plan.run_sets(&generator, &run_ga(&generator, progress.as_ref(), stop)?),
+            None => plan.runs_sets(&mut generator, &ga_seeds, |g, _| run_ga(g, progress.as_ref(), stop))?,
         };
         let skipped = plan.add_baselines(&generator, rng_seed, &mut sets);
         warnings.lock().unwrap_or_else(std::sync::PoisonError::into_inner).extend(skipped);

@@ -79,6 +79,21 @@ def test_robust_fitness_equals_the_cli(in_repo, cli, cache_dir, tmp_path):
         ikseed.generate_seeds(ikseed.Scenario.load(FRONT), cache_dir=cache_dir, fitness="sturdy")
 
 
+def test_evaluate_several_runs_equals_the_cli(in_repo, cli, cache_dir, tmp_path):
+    out = tmp_path / "eval"
+    run_cli(cli, "eval", "--scenario", FRONT, "--trials", 20, "--generations", "2,4", "--ga-seeds", "1,2",
+            "--baselines", "none", "--mode", "local", "--fitness", "robust", "--out", out, "--map-cache", cache_dir,
+            "--quiet")
+    want = json.loads((out / "results.json").read_text())
+    got = ikseed.evaluate(ikseed.Scenario.load(FRONT), trials=20, generations=[2, 4], ga_seeds=[1, 2],
+                          baselines=["none"], mode="local", fitness="robust", cache_dir=cache_dir)
+    assert got == want
+    assert [s["name"] for s in got[0]["seeds"]] == ["GA 1: gen 2", "GA 1: gen 4", "GA 2: gen 2", "GA 2: gen 4"]
+    assert all(set(s["fitness_by_kind"]) == {"paper", "robust"} for s in got[0]["seeds"])
+    with pytest.raises(ValueError, match="ga_seeds: 1 is given twice"):
+        ikseed.evaluate(ikseed.Scenario.load(FRONT), ga_seeds=[1, 1], cache_dir=cache_dir)
+
+
 def test_seed_goodness_equals_the_goodness_function(in_repo, cli_seeds):
     seeds = ikseed.Seeds.load(cli_seeds)
     model = ikseed.Model.from_urdf(REPO / "data/robots/seednoid/seednoid.urdf")

@@ -384,6 +384,9 @@ impl<'a> Evaluator<'a> {
     }
 }
 
+/// The most GA runs one evaluation makes ([`EvalPlan::runs_sets`]; `ikseed eval --ga-seeds`).
+pub const MAX_GA_RUNS: usize = 1000;
+
 /// What an evaluation runs, checked before any work (`ikseed eval` and the Python package's
 /// `evaluate` both make one): the generations of a GA run to evaluate (numbers, or `best`; by
 /// default the scenario's snapshots and the best), the baselines (`random`, `mid`, `zero`;
@@ -409,8 +412,8 @@ pub struct EvalPlan {
     pub modes: Vec<IkMode>,
 }
 
-/// An option of an [`EvalPlan`] that cannot be used: `option` is `generations`, `baselines` or
-/// `mode` (a caller adds its own spelling, such as `--`).
+/// An option of an [`EvalPlan`] that cannot be used: `option` is `generations`, `baselines`,
+/// `mode` or `ga-seeds` (a caller adds its own spelling, such as `--`).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{option}: {message}")]
 pub struct PlanError {
@@ -497,6 +500,57 @@ impl EvalPlan {
             sets.push(seed_set(generator, &format!("best (gen {})", run.best_generation), &run.best));
         }
         sets
+    }
+
+    /// Checks the GA seeds of an evaluation over several runs ([`runs_sets`](Self::runs_sets)):
+    /// at most [`MAX_GA_RUNS`], none twice.
+    ///
+    /// ```
+    /// # use ikseed::eval::EvalPlan;
+    /// assert!(EvalPlan::check_ga_seeds(&[1, 2, 3]).is_ok());
+    /// let e = EvalPlan::check_ga_seeds(&[1, 2, 1]).unwrap_err();
+    /// assert_eq!(e.to_string(), "ga-seeds: 1 is given twice (at 1 and 3): the runs would be the same");
+    /// ```
+    pub fn check_ga_seeds(ga_seeds: &[u64]) -> Result<(), PlanError> {
+        let err = |message: String| PlanError { option: "ga-seeds", message };
+        if ga_seeds.len() > MAX_GA_RUNS {
+            return Err(err(format!("at most {MAX_GA_RUNS} runs, got {}", ga_seeds.len())));
+        }
+        if let Some((i, s)) = ga_seeds.iter().enumerate().find(|(i, s)| ga_seeds[..*i].contains(s)) {
+            let first = ga_seeds.iter().position(|x| x == s).unwrap_or(0);
+            return Err(err(format!(
+                "{s} is given twice (at {} and {}): the runs would be the same",
+                first + 1,
+                i + 1
+            )));
+        }
+        Ok(())
+    }
+
+    /// The seed sets of one GA run per seed of `ga_seeds`, each named `GA s: gen N` and `GA s:
+    /// best (gen N)` ([`run_sets`](Self::run_sets)), in order; with no seeds, one run with the
+    /// generator's own seed, named as `run_sets` names them. `run` makes a run (it is given the
+    /// GA seed, `None` for the generator's own), so a caller can report progress and time it.
+    pub fn runs_sets<E>(
+        &self,
+        generator: &mut SeedGenerator,
+        ga_seeds: &[u64],
+        mut run: impl FnMut(&SeedGenerator, Option<u64>) -> Result<SeedRun, E>,
+    ) -> Result<Vec<SeedSet>, E> {
+        if ga_seeds.is_empty() {
+            let r = run(generator, None)?;
+            return Ok(self.run_sets(generator, &r));
+        }
+        let mut sets = Vec::new();
+        for &seed in ga_seeds {
+            generator.set_rng_seed(seed);
+            let r = run(generator, Some(seed))?;
+            sets.extend(self.run_sets(generator, &r).into_iter().map(|mut set| {
+                set.name = format!("GA {seed}: {}", set.name);
+                set
+            }));
+        }
+        Ok(sets)
     }
 
     /// Appends the plan's baselines to `sets`; returns why each one that cannot be made was

@@ -93,9 +93,6 @@ pub struct EvalArgs {
 /// memory).
 const MAX_TRIALS: usize = 1_000_000;
 
-/// The most GA runs `ikseed eval --ga-seeds` makes.
-const MAX_GA_SEEDS: usize = 1000;
-
 /// Runs `ikseed eval`.
 pub fn run(args: EvalArgs) -> Result<()> {
     let pool = rayon_pool(args.threads)?;
@@ -129,18 +126,7 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
         if p.arms.is_empty() { String::new() } else { format!(", arms {}", p.arms.join(", ")) }
     )
     .to_lowercase();
-    anyhow::ensure!(
-        args.ga_seeds.len() <= MAX_GA_SEEDS,
-        "--ga-seeds: at most {MAX_GA_SEEDS} runs, got {}",
-        args.ga_seeds.len()
-    );
-    if let Some((i, s)) = args.ga_seeds.iter().enumerate().find(|(i, s)| args.ga_seeds[..*i].contains(s)) {
-        bail!(
-            "--ga-seeds: {s} is given twice (at {} and {}): the runs would be the same",
-            args.ga_seeds.iter().position(|x| x == s).unwrap_or(0) + 1,
-            i + 1
-        );
-    }
+    EvalPlan::check_ga_seeds(&args.ga_seeds).map_err(|e| anyhow::anyhow!("--{e}"))?;
     anyhow::ensure!(args.local_iters >= 1, "--local-iters must be at least 1");
     anyhow::ensure!(args.full_iters >= 1, "--full-iters must be at least 1");
     // The generations, baselines and modes, checked before the GA runs.
@@ -170,13 +156,7 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
     let mut seeds: Vec<SeedSet> = if let (Some(text), Some(p)) = (&seeds_text, &args.seeds) {
         ikseed::eval::seeds_from_json(&generator, text, p).context("--seeds")?
     } else {
-        let runs: Vec<Option<u64>> =
-            if args.ga_seeds.is_empty() { vec![None] } else { args.ga_seeds.iter().copied().map(Some).collect() };
-        let mut sets = Vec::new();
-        for ga_seed in runs {
-            if let Some(g) = ga_seed {
-                generator.set_rng_seed(g);
-            }
+        plan.runs_sets(&mut generator, &args.ga_seeds, |generator, ga_seed| {
             if !args.quiet {
                 crate::out::note!(
                     "running the seed generator ({} generations{})",
@@ -185,17 +165,10 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
                 );
             }
             let t0 = Instant::now();
-            let run = generator.run(&mut |_, _| {})?;
+            let run = generator.run(&mut |_, _| {});
             ga_s += t0.elapsed().as_secs_f64();
-            let mut run_sets = plan.run_sets(&generator, &run);
-            if let Some(g) = ga_seed {
-                for set in &mut run_sets {
-                    set.name = format!("GA {g}: {}", set.name);
-                }
-            }
-            sets.extend(run_sets);
-        }
-        sets
+            run
+        })?
     };
     for why in plan.add_baselines(&generator, args.rng_seed, &mut seeds) {
         crate::out::note!("{why}");

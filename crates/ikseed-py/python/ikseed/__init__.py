@@ -265,6 +265,8 @@ def evaluate(
     threads: Optional[int] = None,
     cache_dir: Optional[PathLike] = None,
     progress: Optional[Callable[[int, float], Any]] = None,
+    fitness: Optional[str] = None,
+    ga_seeds: Sequence[int] = (),
 ) -> List[Dict[str, Any]]:
     """The paper's evaluation, as `ikseed eval` runs it: the tables of results.json.
 
@@ -275,8 +277,11 @@ def evaluate(
     run's snapshots at `generations` (numbers and `"best"`; default the scenario's snapshots and
     the best) with `rng_seed` as the GA's seed; plus the `baselines` (`random`, `mid`, `zero`;
     one that cannot be made is skipped with a warning). `rng_seed` also seeds the perturbations
-    and the IK restarts. The GIL is released; Ctrl-C stops a GA at the end of a generation and
-    the trials at the end of an IK mode.
+    and the IK restarts. `fitness` (`"paper"` or `"robust"`) overrides what the GA maximises;
+    `ga_seeds` runs it once per seed (`"GA s: gen N"` seeds, the rank correlation of each fitness
+    kind pooled over the runs, as `--ga-seeds`). Every generated seed has its fitness of both
+    kinds (`fitness_by_kind`). The GIL is released; Ctrl-C stops a GA at the end of a generation
+    and the trials at the end of an IK mode.
     """
     text: Optional[str] = None
     path: Optional[str] = None
@@ -301,5 +306,7 @@ def evaluate(
         threads=threads,
         cache_dir=cache_dir,
         progress=progress,
+        fitness=fitness,
+        ga_seeds=[int(s) for s in ga_seeds],
     )
     return json.loads(results)

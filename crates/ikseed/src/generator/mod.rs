@@ -395,8 +395,13 @@ impl SeedGenerator {
             Optimizer::Ga => crate::scenario::CmaesSpec::default(),
         };
         let mut c = spec.config(self.genes.iter().map(|g| g.range).collect(), self.rng_seed);
-        // Infeasible genes have fitness -(share of targets without a candidate): plateaus.
-        c.start_above = Some(0.0);
+        // Infeasible genes have fitness -(share of targets without a candidate): plateaus. With
+        // the robust fitness a gene that reaches every target but not the full margin is in
+        // [-0.001, 0), graded by its margin and goodness: a start.
+        c.start_above = Some(match self.scenario.fitness.kind {
+            FitnessKind::Paper => 0.0,
+            FitnessKind::Robust => -COPY_FAILURE_SCALE,
+        });
         if let Some(w) = self.warm_start_genes() {
             c.initial = vec![w];
             c.initial_samples = 0;
