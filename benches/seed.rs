@@ -6,7 +6,8 @@
 //! candidates per query; their best fitness is printed beside the 1 cm one; `ikseed seed
 //! --radius` sets it for a user's run). And both scenarios with the robust fitness (`--fitness
 //! robust`: the evaluation's local IK from every step's seed to six perturbed copies of its
-//! targets), beside the paper's fitness in the same run.
+//! targets), with the GA and with CMA-ES (`--optimizer cmaes`, until converged or its budget),
+//! beside the paper's fitness in the same run.
 
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -31,15 +32,18 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("seed");
     g.sample_size(10).warm_up_time(Duration::from_millis(100)).measurement_time(Duration::from_secs(20));
     let robust = Some(FitnessKind::Robust);
-    for (id, file, radius, fitness) in [
-        ("front_grasp_50x300", "front-grasp.toml", None, None),
-        ("pouring_50x300", "pouring.toml", None, None),
-        ("front_grasp_50x300_radius_7mm", "front-grasp.toml", Some(0.007), None),
-        ("front_grasp_50x300_radius_5mm", "front-grasp.toml", Some(0.005), None),
-        ("front_grasp_50x300_robust", "front-grasp.toml", None, robust),
-        ("pouring_50x300_robust", "pouring.toml", None, robust),
+    let cmaes = || Some(Optimizer::Cmaes(ikseed::CmaesSpec::default()));
+    for (id, file, radius, fitness, optimizer) in [
+        ("front_grasp_50x300", "front-grasp.toml", None, None, None),
+        ("pouring_50x300", "pouring.toml", None, None, None),
+        ("front_grasp_50x300_radius_7mm", "front-grasp.toml", Some(0.007), None, None),
+        ("front_grasp_50x300_radius_5mm", "front-grasp.toml", Some(0.005), None, None),
+        ("front_grasp_50x300_robust", "front-grasp.toml", None, robust, None),
+        ("pouring_50x300_robust", "pouring.toml", None, robust, None),
+        ("front_grasp_cmaes_robust", "front-grasp.toml", None, robust, cmaes()),
+        ("pouring_cmaes_robust", "pouring.toml", None, robust, cmaes()),
     ] {
-        let options = || GeneratorOptions { fitness, ..options() };
+        let options = || GeneratorOptions { fitness, optimizer: optimizer.clone(), ..options() };
         let scenario = |file: &str| {
             let mut s = scenario(file);
             if let Some(r) = radius {

@@ -516,6 +516,10 @@ pub const TABLES: &[Table] = &[
             row("pouring, 50 x 300, robust fitness (18 copies)", median("seed/pouring_50x300_robust"))
                 .vs("the paper's fitness", median("seed/pouring_50x300"))
                 .goal(ratio_at_most("<= 3", 3.0)),
+            row("front grasp, CMA-ES, robust fitness", median("seed/front_grasp_cmaes_robust"))
+                .vs("the paper's GA and fitness", FRONT_GRASP),
+            row("pouring, CMA-ES, robust fitness", median("seed/pouring_cmaes_robust"))
+                .vs("the paper's GA and fitness", median("seed/pouring_50x300")),
         ],
     },
     Table {
@@ -917,7 +921,7 @@ pub fn rewrite(doc: &str, tables: &[Table], s: &Summary) -> Result<String> {
         }
         out.push_str(&rest[..at + OPEN.len() + end + 3]);
         out.push('\n');
-        out.push_str(&render(table, s));
+        out.push_str(&keep_unmeasured(body[..close].trim_start_matches('\n'), &render(table, s)));
         out.push_str(CLOSE);
         rest = &body[close + CLOSE.len()..];
     }
@@ -930,6 +934,56 @@ pub fn rewrite(doc: &str, tables: &[Table], s: &Summary) -> Result<String> {
 }
 
 /// Rewrites the tables of the document at `path` from the summary.
+/// What the summary says nothing of keeps the document's figures: a table without one figure in
+/// the summary stays as it was, and a row whose own figure is missing keeps the document's row
+/// (with a note under the table). So a partial run (`cargo xtask bench --layer seed -- FILTER`)
+/// in a checkout whose summary holds only that run updates its rows and leaves the others.
+fn keep_unmeasured(old: &str, fresh: &str) -> String {
+    const NO_FIGURE: &str = "No figure of this table is in the summary yet.";
+    let has_rows = |t: &str| t.lines().any(|l| row_figure(l).is_some_and(|f| f != "—"));
+    if fresh.contains(NO_FIGURE) && has_rows(old) {
+        return old.to_string();
+    }
+    let old_rows: Vec<&str> = old.lines().filter(|l| row_figure(l).is_some_and(|f| f != "—")).collect();
+    let mut kept = 0;
+    let mut out = String::with_capacity(fresh.len());
+    for line in fresh.lines() {
+        let keep = match row_figure(line) {
+            Some("—") => old_rows.iter().find(|o| o.split(" | ").next() == line.split(" | ").next()),
+            _ => None,
+        };
+        match keep {
+            Some(o) => {
+                kept += 1;
+                out.push_str(o);
+            }
+            None => out.push_str(line),
+        }
+        out.push('\n');
+    }
+    if kept > 0 {
+        out.push_str(
+            "Rows whose figures this summary does not hold keep the document's, from an earlier run (their ratios compare within that run); the document said of them:\n",
+        );
+        for line in old.lines().filter(|l| !l.starts_with('|') && !l.trim().is_empty()) {
+            let line = line.strip_prefix("> ").unwrap_or(line);
+            if !line.starts_with("Rows whose figures") {
+                out.push_str("> ");
+                out.push_str(line);
+                out.push('\n');
+            }
+        }
+    }
+    out
+}
+
+/// The `ikseed` cell of a table row (`| what | ikseed | ...`), `None` for other lines and the
+/// header.
+fn row_figure(line: &str) -> Option<&str> {
+    let cells: Vec<&str> = line.strip_prefix("| ")?.split(" | ").collect();
+    (cells.len() >= 7 && cells[0] != "what is measured" && !line.starts_with("|---")).then(|| cells[1].trim())
+}
+
 pub fn rewrite_file(path: &Path, s: &Summary) -> Result<()> {
     let doc = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let new = rewrite(&doc, TABLES, s).with_context(|| format!("in {}", path.display()))?;
@@ -1251,11 +1305,40 @@ coal convex hulls: 40 pairs, 60% of 1000 states free
         true
     }
 
-    /// The document has one marker pair per table and no other.
+    /// The document has one marker pair per table and no other; an empty summary leaves it as
+    /// it is.
     #[test]
     fn the_document_has_a_marker_for_every_table() {
         let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/benchmarks.md"))
             .expect("docs/benchmarks.md");
-        rewrite(&doc, TABLES, &Summary::default()).expect("the markers match the spec");
+        let again = rewrite(&doc, TABLES, &Summary::default()).expect("the markers match the spec");
+        assert_eq!(again, doc, "a summary with no figure changes no table");
+    }
+
+    /// A row the summary has no figure for keeps the document's row, with a note; the others are
+    /// rendered afresh; a table with no figure at all stays as it was.
+    #[test]
+    fn unmeasured_rows_keep_the_documents_figures() {
+        let old = "| what is measured | ikseed | compared with | its figure | ratio | target | reproduce |\n\
+                   |---|---|---|---|---|---|---|\n\
+                   | a | 1.00 ms |  |  |  |  | `x` |\n\
+                   | b | 2.00 ms |  |  |  |  | `y` |\n\nMeasured by `old` at commit `abc`.\n";
+        let fresh = "| what is measured | ikseed | compared with | its figure | ratio | target | reproduce |\n\
+                     |---|---|---|---|---|---|---|\n\
+                     | a | 0.50 ms |  |  |  |  | `x` |\n\
+                     | b | — |  |  |  |  | `y` |\n\nMeasured by `new` at commit `def`.\n";
+        let merged = keep_unmeasured(old, fresh);
+        assert!(merged.contains("| a | 0.50 ms |") && merged.contains("| b | 2.00 ms |"), "{merged}");
+        assert!(merged.contains("Measured by `new`") && merged.contains("keep the document's"), "{merged}");
+        assert!(merged.contains("> Measured by `old` at commit `abc`."), "the earlier run is named: {merged}");
+        let none = fresh
+            .replace("0.50 ms", "—")
+            .replace("Measured by `new` at commit `def`.", "No figure of this table is in the summary yet.");
+        assert_eq!(keep_unmeasured(old, &none), old);
+        // A fresh table where every figure is there keeps nothing.
+        assert_eq!(
+            keep_unmeasured(old, &fresh.replace("| b | — |", "| b | 3.00 ms |")),
+            fresh.replace("| b | — |", "| b | 3.00 ms |")
+        );
     }
 }
