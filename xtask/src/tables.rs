@@ -965,13 +965,17 @@ fn keep_unmeasured(old: &str, fresh: &str) -> String {
         out.push_str(
             "Rows whose figures this summary does not hold keep the document's, from an earlier run (their ratios compare within that run); the document said of them:\n",
         );
-        for line in old.lines().filter(|l| !l.starts_with('|') && !l.trim().is_empty()) {
-            let line = line.strip_prefix("> ").unwrap_or(line);
-            if !line.starts_with("Rows whose figures") {
-                out.push_str("> ");
-                out.push_str(line);
-                out.push('\n');
-            }
+        // The kept rows' own runs: what an earlier merge quoted, else the old table's notes.
+        let quoted: Vec<&str> = old.lines().filter(|l| l.starts_with("> ")).collect();
+        let notes: Vec<&str> = if quoted.is_empty() {
+            old.lines().filter(|l| !l.starts_with('|') && !l.trim().is_empty()).collect()
+        } else {
+            quoted.iter().map(|l| &l[2..]).collect()
+        };
+        for line in notes {
+            out.push_str("> ");
+            out.push_str(line);
+            out.push('\n');
         }
     }
     out
@@ -1331,6 +1335,11 @@ coal convex hulls: 40 pairs, 60% of 1000 states free
         assert!(merged.contains("| a | 0.50 ms |") && merged.contains("| b | 2.00 ms |"), "{merged}");
         assert!(merged.contains("Measured by `new`") && merged.contains("keep the document's"), "{merged}");
         assert!(merged.contains("> Measured by `old` at commit `abc`."), "the earlier run is named: {merged}");
+        // Merged again with a newer run, the kept row still names its own run, once.
+        let newer = fresh.replace("`new` at commit `def`", "`newer` at commit `fed`");
+        let twice = keep_unmeasured(&merged, &newer);
+        assert_eq!(twice.matches("> Measured by").count(), 1, "{twice}");
+        assert!(twice.contains("> Measured by `old`") && twice.contains("Measured by `newer`"), "{twice}");
         let none = fresh
             .replace("0.50 ms", "—")
             .replace("Measured by `new` at commit `def`.", "No figure of this table is in the summary yet.");

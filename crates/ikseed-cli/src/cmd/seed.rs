@@ -61,7 +61,7 @@ pub struct SeedArgs {
     #[arg(long, value_enum, value_name = "METHOD")]
     pub optimizer: Option<OptimizerArg>,
     /// Start from the best genes of an earlier run's seeds.json (same robot and genes; the
-    /// scenario may differ, e.g. a target moved): CMA-ES searches near them (a step of 0.05 of
+    /// scenario may differ, e.g. a target moved): CMA-ES searches near them (a step of 0.005 of
     /// the ranges, no restarts), the GA puts them in its first population.
     #[arg(long, value_name = "SEEDS")]
     pub warm_start: Option<PathBuf>,

@@ -118,7 +118,7 @@ pub struct GeneratorOptions {
     pub optimizer: Option<Optimizer>,
     /// Genes to start from (one per gene, in [`SeedGenerator::genes`] order; moved into their
     /// ranges), e.g. an earlier run's best after a target moved a little: the GA puts them in
-    /// its initial population; CMA-ES starts its search there with a step of at most 0.05 of
+    /// its initial population; CMA-ES starts its search there with a step of at most 0.005 of
     /// the ranges and no uniform draws or restarts.
     pub warm_start: Option<Vec<f64>>,
     /// Overrides the scenario's fitness kind (`[fitness] kind`).
@@ -300,8 +300,12 @@ pub struct Scratch {
     ik_goodness: ikseed_goodness::GoodnessWorkspace,
 }
 
-/// The largest CMA-ES step, as a share of the gene ranges, of a warm start.
-pub const WARM_SIGMA: f64 = 0.05;
+/// The largest CMA-ES step, as a share of the gene ranges, of a warm start: small, because the
+/// earlier best is near the new one and CMA-ES grows its step when it needs to (front grasp with
+/// its targets moved 2 cm, GA seeds 1 to 5: 99.5% of the GA's final after a median of 37
+/// evaluations at 0.005, 37 at 0.01, 49 at 0.02, 181 at 0.05; moved 5 cm: 49, 61 and, at 0.05,
+/// 265).
+pub const WARM_SIGMA: f64 = 0.005;
 
 /// The weight of the goodness estimate against the candidate count in the order of the steps
 /// (see [`SeedGenerator::fitness_above`]).
