@@ -178,6 +178,13 @@ fn timed(generator: SeedGenerator, stop_at: Option<f64>) -> Duration {
 /// scenario's best genes, beside the GA's whole run on the moved scenario. Writes the best
 /// fitness against wall time of seed 1 to `docs/pictures/time-to-quality.svg`.
 fn time_to_quality(c: &mut Criterion) {
+    // Its references take minutes and it rewrites a picture of the docs: a filter that cannot
+    // match its ids (`-- 'seed/front_grasp_50x300'`) skips it whole.
+    let filters: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    if !filters.is_empty() && filters.iter().all(|f| !f.contains("ttq") && !"seed/ttq_".starts_with(f.as_str())) {
+        eprintln!("time to quality: skipped, the filter {filters:?} names none of its benchmarks");
+        return;
+    }
     let mut g = c.benchmark_group("seed");
     g.sample_size(10)
         .warm_up_time(Duration::from_millis(1))
