@@ -373,6 +373,39 @@ fn robust_fitness_and_several_ga_runs_from_the_command_line() {
         assert_eq!(s["fitness"].as_f64().unwrap(), r, "the run maximised the robust fitness");
     }
     assert!(seeds[4]["fitness_by_kind"].as_object().unwrap().is_empty(), "a baseline has no fitness");
+    // CMA-ES's runs, evaluated in one command: its seeds have both kinds too.
+    let cm_out = dir.path().join("eval-cmaes");
+    let (ok, stdout, stderr) = ikseed(&[
+        "eval",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--out",
+        cm_out.to_str().unwrap(),
+        "--map-cache",
+        cache.to_str().unwrap(),
+        "--trials",
+        "10",
+        "--generations",
+        "best",
+        "--ga-seeds",
+        "1",
+        "--baselines",
+        "none",
+        "--mode",
+        "local",
+        "--fitness",
+        "robust",
+        "--optimizer",
+        "cmaes",
+        "--quiet",
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("--fitness robust --optimizer cmaes --ga-seeds 1"), "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cm_out.join("results.json")).unwrap()).unwrap();
+    let best = &json[0]["seeds"][0];
+    assert!(best["name"].as_str().unwrap().starts_with("GA 1: best"), "{best}");
+    assert!(best["fitness_by_kind"]["robust"].as_f64().unwrap() <= best["fitness_by_kind"]["paper"].as_f64().unwrap());
     let (ok, _, stderr) = ikseed(&["eval", "--scenario", sc.to_str().unwrap(), "--ga-seeds", "1,2,1", "--quiet"]);
     assert!(!ok && stderr.contains("--ga-seeds: 1 is given twice"), "{stderr}");
     // With four generated seeds the correlations are computed when they reach every target.

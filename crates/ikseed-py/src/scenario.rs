@@ -194,6 +194,20 @@ fn run_ga(generator: &SeedGenerator, progress: Option<&Py<PyAny>>, stop: &Stop) 
         .map_err(|e| errors::seed(e, Invalid::Seeds))
 }
 
+/// The optimiser an `optimizer=` argument names (`"ga"`, or `"cmaes"` with the scenario's
+/// CMA-ES settings when it has them).
+fn optimizer_named(sc: &Scenario, optimizer: Option<&str>) -> PyResult<Option<ikseed::Optimizer>> {
+    match optimizer {
+        None => Ok(None),
+        Some("ga") => Ok(Some(ikseed::Optimizer::Ga)),
+        Some("cmaes") => Ok(Some(match &sc.optimizer {
+            ikseed::Optimizer::Cmaes(spec) => ikseed::Optimizer::Cmaes(spec.clone()),
+            _ => ikseed::Optimizer::Cmaes(ikseed::CmaesSpec::default()),
+        })),
+        Some(other) => Err(PyValueError::new_err(format!("optimizer '{other}' is not one of \"ga\", \"cmaes\""))),
+    }
+}
+
 /// The fitness kind a `fitness=` argument names.
 fn fitness_kind(fitness: Option<&str>) -> PyResult<Option<ikseed::FitnessKind>> {
     match fitness {
@@ -232,19 +246,7 @@ pub fn generate_seeds_json(
 ) -> PyResult<String> {
     let fitness = fitness_kind(fitness)?;
     let sc = with_radius(&scenario.scenario, radius)?;
-    let optimizer = match optimizer {
-        None => None,
-        Some("ga") => Some(ikseed::Optimizer::Ga),
-        Some("cmaes") => Some(match &sc.optimizer {
-            ikseed::Optimizer::Cmaes(spec) => ikseed::Optimizer::Cmaes(spec.clone()),
-            _ => ikseed::Optimizer::Cmaes(ikseed::CmaesSpec::default()),
-        }),
-        Some(other) => {
-            return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                "optimizer '{other}' is not one of \"ga\", \"cmaes\""
-            )));
-        }
-    };
+    let optimizer = optimizer_named(&sc, optimizer)?;
     let options = GeneratorOptions {
         cache_dir,
         rng_seed,
@@ -274,7 +276,7 @@ pub fn generate_seeds_json(
 #[pyo3(signature = (scenario, seeds=None, seeds_path=None, trials=1000, rng_seed=1, generations=None,
                     baselines=vec!["random".to_string(), "mid".to_string(), "zero".to_string()], mode="both",
                     local_iters=100, full_iters=2000, radius=None, threads=None, cache_dir=None, progress=None,
-                    fitness=None, ga_seeds=Vec::new()))]
+                    fitness=None, ga_seeds=Vec::new(), optimizer=None))]
 pub fn evaluate_json(
     py: Python<'_>,
     scenario: &PyScenario,
@@ -293,6 +295,7 @@ pub fn evaluate_json(
     progress: Option<Py<PyAny>>,
     fitness: Option<&str>,
     ga_seeds: Vec<u64>,
+    optimizer: Option<&str>,
 ) -> PyResult<String> {
     const MAX_TRIALS: usize = 1_000_000;
     let fitness = fitness_kind(fitness)?;
@@ -321,6 +324,7 @@ pub fn evaluate_json(
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let mut options = plan.generator_options(rng_seed, cache_dir);
     options.fitness = fitness;
+    options.optimizer = optimizer_named(&sc, optimizer)?;
     let warnings = Mutex::new(Vec::new());
     let seeds_path = seeds_path.unwrap_or_else(|| PathBuf::from("<seeds>"));
     let text = long::run(py, threads, |stop| -> PyResult<String> {

@@ -90,6 +90,8 @@ def test_evaluate_several_runs_equals_the_cli(in_repo, cli, cache_dir, tmp_path)
     assert got == want
     assert [s["name"] for s in got[0]["seeds"]] == ["GA 1: gen 2", "GA 1: gen 4", "GA 2: gen 2", "GA 2: gen 4"]
     assert all(set(s["fitness_by_kind"]) == {"paper", "robust"} for s in got[0]["seeds"])
+    with pytest.raises(ValueError, match="nelder"):
+        ikseed.evaluate(ikseed.Scenario.load(FRONT), optimizer="nelder", cache_dir=cache_dir)
     with pytest.raises(ValueError, match="ga_seeds: 1 is given twice"):
         ikseed.evaluate(ikseed.Scenario.load(FRONT), ga_seeds=[1, 1], cache_dir=cache_dir)
 

@@ -81,6 +81,10 @@ pub struct EvalArgs {
     /// seed`). Both kinds are reported for every generated seed whatever it is.
     #[arg(long, value_enum, value_name = "KIND")]
     pub fitness: Option<crate::cmd::seed::FitnessArg>,
+    /// The generator's optimiser (overrides the scenario's `[optimizer] method`, as for `ikseed
+    /// seed`): `ga` or `cmaes` (its snapshots are iterations).
+    #[arg(long, value_enum, value_name = "METHOD")]
+    pub optimizer: Option<crate::cmd::seed::OptimizerArg>,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
@@ -145,6 +149,7 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
     };
     let mut options = plan.generator_options(args.rng_seed, args.map_cache.clone());
     options.fitness = args.fitness.map(Into::into);
+    options.optimizer = args.optimizer.map(|o| o.optimizer(&scenario));
     // Before the work: an unwritable folder is found now, not after the GA and the trials.
     crate::io::check_out_dir(&out)?;
     let seeds_text = match &args.seeds {
@@ -158,9 +163,14 @@ fn run_in_pool(args: &EvalArgs) -> Result<()> {
     } else {
         plan.runs_sets(&mut generator, &args.ga_seeds, |generator, ga_seed| {
             if !args.quiet {
+                let what = match generator.scenario().optimizer {
+                    ikseed::Optimizer::Ga => format!("{} generations", generator.ga_config().generations),
+                    ikseed::Optimizer::Cmaes(_) => {
+                        format!("CMA-ES, at most {} evaluations", generator.cmaes_config().max_evaluations)
+                    }
+                };
                 crate::out::note!(
-                    "running the seed generator ({} generations{})",
-                    generator.ga_config().generations,
+                    "running the seed generator ({what}{})",
                     ga_seed.map(|g| format!(", GA seed {g}")).unwrap_or_default()
                 );
             }
@@ -221,13 +231,19 @@ fn markdown(reports: &[EvalReport], ga_s: f64, args: &EvalArgs, generations: &[S
     // The command that reproduces these tables (the threads, folders and progress do not change them).
     let _ = writeln!(
         s,
-        "`ikseed eval --scenario {}{}{}{} --trials {} --rng-seed {} --generations {} --baselines {} --mode {} --local-iters {} --full-iters {}`; GA {:.2} s; {perturbation}. Cells: success % (successes/attempts) [95% Wilson interval].\n",
+        "`ikseed eval --scenario {}{}{}{}{} --trials {} --rng-seed {} --generations {} --baselines {} --mode {} --local-iters {} --full-iters {}`; GA {:.2} s; {perturbation}. Cells: success % (successes/attempts) [95% Wilson interval].\n",
         args.scenario.display(),
         args.radius.map(|r| format!(" --radius {r}")).unwrap_or_default(),
         args.fitness
             .map(|f| format!(
                 " --fitness {}",
                 if f == crate::cmd::seed::FitnessArg::Robust { "robust" } else { "paper" }
+            ))
+            .unwrap_or_default(),
+        args.optimizer
+            .map(|o| format!(
+                " --optimizer {}",
+                if o == crate::cmd::seed::OptimizerArg::Cmaes { "cmaes" } else { "ga" }
             ))
             .unwrap_or_default(),
         if args.ga_seeds.is_empty() {

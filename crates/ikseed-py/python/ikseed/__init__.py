@@ -267,6 +267,7 @@ def evaluate(
     progress: Optional[Callable[[int, float], Any]] = None,
     fitness: Optional[str] = None,
     ga_seeds: Sequence[int] = (),
+    optimizer: Optional[str] = None,
 ) -> List[Dict[str, Any]]:
     """The paper's evaluation, as `ikseed eval` runs it: the tables of results.json.
 
@@ -277,7 +278,8 @@ def evaluate(
     run's snapshots at `generations` (numbers and `"best"`; default the scenario's snapshots and
     the best) with `rng_seed` as the GA's seed; plus the `baselines` (`random`, `mid`, `zero`;
     one that cannot be made is skipped with a warning). `rng_seed` also seeds the perturbations
-    and the IK restarts. `fitness` (`"paper"` or `"robust"`) overrides what the GA maximises;
+    and the IK restarts. `fitness` (`"paper"` or `"robust"`) overrides what the GA maximises and
+    `optimizer` (`"ga"` or `"cmaes"`) the optimiser;
     `ga_seeds` runs it once per seed (`"GA s: gen N"` seeds, the rank correlation of each fitness
     kind pooled over the runs, as `--ga-seeds`). Every generated seed has its fitness of both
     kinds (`fitness_by_kind`). The GIL is released; Ctrl-C stops a GA at the end of a generation
@@ -308,5 +310,6 @@ def evaluate(
         progress=progress,
         fitness=fitness,
         ga_seeds=[int(s) for s in ga_seeds],
+        optimizer=optimizer,
     )
     return json.loads(results)
