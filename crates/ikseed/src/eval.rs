@@ -35,6 +35,18 @@ pub enum IkMode {
 }
 
 impl IkMode {
+    /// The IK layer's configuration of this mode, its restarts drawn from `rng_seed`.
+    pub fn config(&self, rng_seed: u64) -> IkConfig {
+        match *self {
+            IkMode::Local { max_iterations } => {
+                IkConfig { max_iterations, restarts: false, rng_seed, ..IkConfig::default() }
+            }
+            IkMode::Full { max_iterations } => {
+                IkConfig { max_iterations, restarts: true, rng_seed, ..IkConfig::default() }
+            }
+        }
+    }
+
     /// A short name for reports.
     pub fn name(&self) -> &'static str {
         match self {
@@ -245,18 +257,10 @@ impl<'a> Evaluator<'a> {
                     DQuat::from_xyzw(t.quat[0], t.quat[1], t.quat[2], t.quat[3]),
                     DVec3::from_array(t.xyz),
                 );
-                let perturbed = perturbation.arms.is_empty() || perturbation.arms.contains(&t.arm);
+                let perturbed = perturbation.moves(&t.arm);
                 targets.push((pose, perturbed));
             }
-            let config = match mode {
-                IkMode::Local { max_iterations } => {
-                    IkConfig { max_iterations, restarts: false, rng_seed, ..IkConfig::default() }
-                }
-                IkMode::Full { max_iterations } => {
-                    IkConfig { max_iterations, restarts: true, rng_seed, ..IkConfig::default() }
-                }
-            };
-            let solver = IkSolver::new(model, tips, VarSubset::new(model, &online)?, config)
+            let solver = IkSolver::new(model, tips, VarSubset::new(model, &online)?, mode.config(rng_seed))
                 .map_err(|e| invalid(&format!("step[{k}]"), e.to_string()))?;
             steps.push(EvalStep { solver, targets });
         }

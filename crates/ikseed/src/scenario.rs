@@ -221,6 +221,13 @@ pub struct PerturbationSpec {
     pub arms: Vec<String>,
 }
 
+impl PerturbationSpec {
+    /// Whether the targets of arm `arm` are perturbed (`arms` empty: every arm's).
+    pub fn moves(&self, arm: &str) -> bool {
+        self.arms.is_empty() || self.arms.iter().any(|a| a == arm)
+    }
+}
+
 /// A scenario, with its paths resolved relative to the file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {

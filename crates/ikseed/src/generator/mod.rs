@@ -218,9 +218,9 @@ pub struct Seeds {
     /// The fitness the run maximised: with the paper's fitness, the minimum over all targets of
     /// the weighted goodness when every target has a collision-free candidate, otherwise minus
     /// the share of targets that have none (in [-1, 0)), so that the GA climbs toward feasible
-    /// genes; with the robust fitness, the same minimum over the targets and their perturbed
-    /// copies (in [-1e-3, 0) when every target but not every copy has one, below -1e-3 when a
-    /// target has none).
+    /// genes; with the robust fitness, that minimum and the copies' goodness when every copy has
+    /// the full reach margin, in [-1e-3, 0) when some copy's margin is short, and the paper's
+    /// value minus 1e-3 when a target has no candidate.
     pub fitness: f64,
     /// The paper's fitness of the same genes (equal to `fitness` when the run maximised it).
     pub paper_fitness: f64,
@@ -529,16 +529,22 @@ impl SeedGenerator {
         if !robust {
             return self.paper_fitness(genes, s, cutoff, false);
         }
-        let cutoff_or_none = if cutoff > 0.0 { cutoff } else { f64::NEG_INFINITY };
         let paper = self.paper_fitness(genes, s, cutoff, true);
+        self.robust_from_paper(paper, s, cutoff)
+    }
+
+    /// The robust fitness of a gene whose paper fitness is `paper`, its steps' chosen states in
+    /// the scratch; exact when at least `cutoff` (below it, a value below it).
+    fn robust_from_paper(&self, paper: f64, s: &mut Scratch, cutoff: f64) -> f64 {
+        let cutoff = if cutoff > 0.0 { cutoff } else { f64::NEG_INFINITY };
         if paper <= 0.0 {
             // A target without a candidate: below every gene that reaches them all.
-            return paper - COPY_FAILURE_SCALE;
+            paper - COPY_FAILURE_SCALE
+        } else if paper < cutoff {
+            paper
+        } else {
+            self.copies_fitness(paper, s, cutoff)
         }
-        if paper < cutoff_or_none {
-            return paper;
-        }
-        self.copies_fitness(paper, s, cutoff_or_none)
     }
 
     /// The robust fitness of a gene whose paper fitness `paper` is positive and whose steps'
@@ -651,8 +657,7 @@ impl SeedGenerator {
         if failed > 0 { infeasible(failed, self.num_targets()) } else { fitness }
     }
 
-    /// The number of targets of all seeded steps (and of the robust fitness's copies of them,
-    /// when compiled).
+    /// The number of targets of all seeded steps.
     pub fn num_targets(&self) -> usize {
         self.steps.iter().map(|p| p.targets.len()).sum()
     }
@@ -699,8 +704,7 @@ impl SeedGenerator {
         let failed = failed + unreached;
         let paper = if failed > 0 { infeasible(failed, self.num_targets()) } else { fitness };
         let fitness = match self.scenario.fitness.kind {
-            FitnessKind::Robust if paper > 0.0 => self.copies_fitness(paper, s, f64::NEG_INFINITY),
-            FitnessKind::Robust => paper - COPY_FAILURE_SCALE,
+            FitnessKind::Robust => self.robust_from_paper(paper, s, f64::NEG_INFINITY),
             FitnessKind::Paper => paper,
         };
         Seeds { genes: genes.to_vec(), fitness, paper_fitness: paper, steps }

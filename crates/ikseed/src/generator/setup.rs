@@ -10,7 +10,7 @@ use std::sync::{Arc, Mutex};
 use glam::{DAffine3, DQuat, DVec3};
 use ikseed_collision::Environment;
 use ikseed_goodness::{GoodnessEvaluator, Measure};
-use ikseed_ik::{IkConfig, IkSolver, IkTip, Target};
+use ikseed_ik::{IkSolver, IkTip, Target};
 use ikseed_kinematics::{Chain, Lifter, LinkId, LoadOptions, Model, VarId, VarSubset};
 use ikseed_reach::{Arm, ArmInitialGuessProvider, ArmsFile};
 
@@ -20,7 +20,7 @@ use super::plan::{ArmSlot, MARGIN_LEVELS, RobustStep, StepPlan, TargetPlan};
 use super::verifier::{CandidateVerifier, ReachCheck, ReachCheckError, VerifierConfig};
 use super::{GeneSlot, GeneratorOptions, SeedError, SeedGenerator, SetupEvent, default_cache_dir};
 use crate::bound::BoundPlan;
-use crate::eval::{Perturbation, perturb};
+use crate::eval::{IkMode, Perturbation, perturb};
 use crate::scenario::{FitnessKind, GeneScope, LifterMode, MAX_GENERATIONS, Scenario, TargetFrame};
 
 /// What the setup steps share: the scenario, its robot and its arms file.
@@ -396,8 +396,8 @@ fn compile_robust(cx: &Ctx<'_>, steps: &[StepPlan]) -> Result<Vec<RobustStep>, S
     let (scenario, model) = (cx.scenario, cx.model);
     let Some(spec) = scenario.perturbation.as_ref() else { return Ok(Vec::new()) };
     let offsets = scenario.fitness.copy_offsets(Some(spec));
-    let config =
-        IkConfig { max_iterations: scenario.fitness.iterations, restarts: false, rng_seed: 0, ..IkConfig::default() };
+    // The evaluation's local mode (no restarts: the seed of their draws is never used).
+    let config = IkMode::Local { max_iterations: scenario.fitness.iterations }.config(0);
     let mut out = Vec::new();
     for plan in steps {
         let field = format!("step[{}]", plan.index);
@@ -408,7 +408,6 @@ fn compile_robust(cx: &Ctx<'_>, steps: &[StepPlan]) -> Result<Vec<RobustStep>, S
             .collect::<Result<Vec<_>, SeedError>>()?;
         let solver = IkSolver::new(model, tips, VarSubset::new(model, &plan.online)?, config.clone())
             .map_err(|e| cx.invalid(field.clone(), e.to_string()))?;
-        let moved = |arm: &str| spec.arms.is_empty() || spec.arms.iter().any(|a| a == arm);
         let mut copies = Vec::new();
         for (d, r) in &offsets {
             let at = |f: f64| -> Vec<DAffine3> {
@@ -416,7 +415,7 @@ fn compile_robust(cx: &Ctx<'_>, steps: &[StepPlan]) -> Result<Vec<RobustStep>, S
                 plan.targets
                     .iter()
                     .map(|t| {
-                        if moved(&t.name) {
+                        if spec.moves(&t.name) {
                             perturb(&t.target, &p, spec.mode, plan.index, scenario.steps.len())
                         } else {
                             t.target
