@@ -171,7 +171,7 @@ fn robust_fitness_is_exact_and_below_the_paper_fitness() {
     .unwrap();
     let paper_only = SeedGenerator::new(scenario("front-grasp.toml"), &options(), &|_| {}).unwrap();
     // Genes whose copies are all reached at their full offset (a fixture input, from a robust
-    // run of GA seed 2): about a quarter of the genes near them keep the full margin.
+    // run of GA seed 2), so that genes near them have the full margin and short ones.
     let best = [
         0.16854272862939101,
         1.1088119191818242,
