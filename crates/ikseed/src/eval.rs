@@ -134,6 +134,13 @@ pub struct SeedResult {
     pub trajectories: Tally,
 }
 
+impl SeedResult {
+    /// Its fitness of `kind`, if it has one.
+    pub fn fitness_of(&self, kind: FitnessKind) -> Option<f64> {
+        self.by_kind.iter().find(|e| e.0 == kind).map(|e| e.1)
+    }
+}
+
 /// A full evaluation report.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EvalReport {

@@ -330,8 +330,13 @@ impl EvalEntry {
 /// Spearman's rho of fitness against whole-trajectory success over a report's seeds with a
 /// positive fitness, with its p-value; `None` for fewer than three such seeds.
 pub fn correlation(r: &EvalReport) -> Option<Correlation> {
-    let pts: Vec<(f64, f64)> =
-        r.seeds.iter().filter_map(|s| s.fitness.filter(|f| *f > 0.0).map(|f| (f, s.trajectories.rate()))).collect();
+    correlation_of(
+        r.seeds.iter().filter_map(|s| s.fitness.filter(|f| *f > 0.0).map(|f| (f, s.trajectories.rate()))).collect(),
+    )
+}
+
+/// Spearman's rho of `(fitness, success)` points with its p-value; `None` for fewer than three.
+fn correlation_of(pts: Vec<(f64, f64)>) -> Option<Correlation> {
     if pts.len() < 3 {
         return None;
     }
@@ -350,22 +355,16 @@ pub fn kind_name(kind: FitnessKind) -> &'static str {
 
 /// Spearman's rho of the fitness of `kind` against whole-trajectory success over a report's
 /// seeds whose paper fitness is positive (every target reached: the robust fitness of such a
-/// seed may be negative when a copy is out of reach, and counts), with its p-value; `None` for
+/// seed may be negative when a copy's margin is short, and counts), with its p-value; `None` for
 /// fewer than three such seeds.
 pub fn correlation_of_kind(r: &EvalReport, kind: FitnessKind) -> Option<Correlation> {
-    let of = |s: &crate::eval::SeedResult, k: FitnessKind| s.by_kind.iter().find(|e| e.0 == k).map(|e| e.1);
-    let pts: Vec<(f64, f64)> = r
-        .seeds
-        .iter()
-        .filter(|s| of(s, FitnessKind::Paper).is_some_and(|f| f > 0.0))
-        .filter_map(|s| Some((of(s, kind)?, s.trajectories.rate())))
-        .collect();
-    if pts.len() < 3 {
-        return None;
-    }
-    let (x, y): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
-    let (spearman, p_one_sided) = spearman(&x, &y);
-    Some(Correlation { n: x.len(), p_one_sided, spearman })
+    correlation_of(
+        r.seeds
+            .iter()
+            .filter(|s| s.fitness_of(FitnessKind::Paper).is_some_and(|f| f > 0.0))
+            .filter_map(|s| Some((s.fitness_of(kind)?, s.trajectories.rate())))
+            .collect(),
+    )
 }
 
 /// The genes of a `seeds.json`'s best seeds, in the order of `genes` (matched by name), for a

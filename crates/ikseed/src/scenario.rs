@@ -320,8 +320,10 @@ pub enum FitnessKind {
     Paper,
     /// The paper's fitness, and for each seeded step and each perturbed copy of its targets
     /// (`copies`, drawn from `[perturbation]` as one trial of the evaluation moves them) the local
-    /// IK of the evaluation from the step's seed: the minimum of the paper's fitness and of the
-    /// weighted goodness at every copy's solution; a copy whose IK fails makes it negative.
+    /// IK of the evaluation from the step's seed, at the copy's full offset and, short of it, at
+    /// 3/4, 1/2 and 1/4 of it: with every copy reached in full (no joint at its limit), the
+    /// minimum of the paper's fitness and of the weighted goodness at every copy's solution;
+    /// otherwise negative, one tier per margin level (docs/scenarios.md).
     Robust,
 }
 

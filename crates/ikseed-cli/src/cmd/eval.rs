@@ -234,12 +234,7 @@ fn markdown(reports: &[EvalReport], ga_s: f64, args: &EvalArgs, generations: &[S
         "`ikseed eval --scenario {}{}{}{}{} --trials {} --rng-seed {} --generations {} --baselines {} --mode {} --local-iters {} --full-iters {}`; GA {:.2} s; {perturbation}. Cells: success % (successes/attempts) [95% Wilson interval].\n",
         args.scenario.display(),
         args.radius.map(|r| format!(" --radius {r}")).unwrap_or_default(),
-        args.fitness
-            .map(|f| format!(
-                " --fitness {}",
-                if f == crate::cmd::seed::FitnessArg::Robust { "robust" } else { "paper" }
-            ))
-            .unwrap_or_default(),
+        args.fitness.map(|f| format!(" --fitness {}", ikseed::output::kind_name(f.into()))).unwrap_or_default(),
         args.optimizer
             .map(|o| format!(
                 " --optimizer {}",
@@ -267,7 +262,7 @@ fn markdown(reports: &[EvalReport], ga_s: f64, args: &EvalArgs, generations: &[S
             .filter(|k| r.seeds.iter().any(|seed| seed.by_kind.iter().any(|e| e.0 == *k)))
             .collect();
         let of = |seed: &ikseed::eval::SeedResult, k: FitnessKind| {
-            seed.by_kind.iter().find(|e| e.0 == k).map_or("-".to_string(), |e| format!("{:.3e}", e.1))
+            seed.fitness_of(k).map_or("-".to_string(), |f| format!("{f:.3e}"))
         };
         if r.seeds.len() > 8 {
             // Many seeds (several GA runs): a row per seed.
