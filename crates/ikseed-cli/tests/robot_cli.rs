@@ -80,13 +80,15 @@ fn seednoid_draft_matches_the_bundled_arms_and_builds_a_map() {
     build_map(&urdf, &arms, "right", dir.path(), &[]);
 }
 
-/// The bundled Panda: no spherical wrist, the miss distances reported, nothing written.
+/// The bundled Panda: no spherical wrist, the miss distances reported, and a pose-map arm
+/// drafted that `ikseed map build` accepts.
 #[test]
-fn panda_has_no_spherical_wrist_and_no_draft() {
+fn panda_has_no_spherical_wrist_and_gets_a_pose_map() {
     let urdf = data("panda/panda.urdf");
     let (ok, stdout, stderr) = ikseed(&["robot", "inspect", s(&urdf)]);
     assert!(ok, "{stderr}");
-    assert!(stdout.contains("arms found: 1: panda_link7 (not usable as it is)"), "{stdout}");
+    assert!(stdout.contains("arms found: 1: panda_link7"), "{stdout}");
+    assert!(stdout.contains("proposed as a pose map"), "{stdout}");
     assert!(
         stdout.contains("no three consecutive wrist axes meet: joints panda_joint5, panda_joint6, panda_joint7 miss by 2.933e-2, 2.933e-2, 5.867e-2 m"),
         "{stdout}"
@@ -95,8 +97,13 @@ fn panda_has_no_spherical_wrist_and_no_draft() {
     let dir = tempfile::tempdir().unwrap();
     let arms = dir.path().join("arms.toml");
     let (ok, _, stderr) = ikseed(&["robot", "inspect", s(&urdf), "--write-arms", s(&arms)]);
-    assert!(!ok && stderr.contains("nothing written") && stderr.contains("no spherical wrist"), "{stderr}");
-    assert!(!arms.exists());
+    assert!(ok, "{stderr}");
+    let text = std::fs::read_to_string(&arms).unwrap();
+    assert!(text.contains("completion = \"pose-map\"") && text.contains("hand_link = \"panda_link7\""), "{text}");
+    let out = dir.path().join("panda.ikmap");
+    let (ok, _, stderr) =
+        ikseed(&["map", "build", "--robot", s(&urdf), "--arm", s(&arms), "--step-deg", "60", "--out", s(&out)]);
+    assert!(ok && out.exists(), "{stderr}");
 }
 
 const TRUNK: &str = r#"<robot name="twins">

@@ -45,25 +45,33 @@ pub struct ArmDescription {
     pub name: String,
     /// The arm-base link: the map stores wrist centres and hand poses in this link's frame.
     pub base_link: String,
-    /// The last link before the spherical wrist (the paper's lower-arm link).
+    /// The last link before the spherical wrist (the paper's lower-arm link). Empty (left out)
+    /// for a pose-map arm, whose map samples every joint up to the hand link.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub lower_arm_link: String,
     /// The link whose origin is the spherical-wrist centre; checked against the wrist's axes.
+    /// Empty (left out) for a pose-map arm.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub wrist_center_link: String,
     /// The frame hand poses refer to: the child of the last wrist joint.
     pub hand_link: String,
     /// An optional grasp (TCP) frame fixed to the hand link.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grasp_link: Option<String>,
-    /// The non-wrist arm joints in chain order, from the arm-base link to the lower-arm link: the
-    /// joints the map samples.
+    /// The joints the map samples, in chain order: for a spherical-wrist arm the non-wrist
+    /// joints, from the arm-base link to the lower-arm link; for a pose-map arm every joint from
+    /// the arm-base link to the hand link.
     pub arm_joints: Vec<String>,
-    /// All wrist joints in chain order, from the lower-arm link to the hand link.
+    /// All wrist joints in chain order, from the lower-arm link to the hand link (none for a
+    /// pose-map arm).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub wrist_joints: Vec<String>,
     /// Wrist joints held at a fixed value (rad); the remaining three form the spherical wrist.
     #[serde(default)]
     pub held_wrist_joints: BTreeMap<String, f64>,
-    /// How a map sample is completed to a full arm state (`"spherical-wrist"`, the default and
-    /// today's only kind; left out of [`ArmDescription::to_toml`] when it is the default).
+    /// How a map sample is completed to a full arm state ([`CompletionKind`]:
+    /// `"spherical-wrist"`, the default, left out of [`ArmDescription::to_toml`], or
+    /// `"pose-map"`).
     #[serde(default, skip_serializing_if = "CompletionKind::is_default")]
     pub completion: CompletionKind,
     /// The arm's rest pose: the value of each named joint (rad or m) when the arm has no target
@@ -380,10 +388,40 @@ impl Arm {
                 joint: name.to_string(),
             })
         };
+        let pose_map = d.completion == CompletionKind::PoseMap;
+        if pose_map {
+            let given = [
+                ("lower_arm_link", !d.lower_arm_link.is_empty()),
+                ("wrist_center_link", !d.wrist_center_link.is_empty()),
+                ("wrist_joints", !d.wrist_joints.is_empty()),
+                ("held_wrist_joints", !d.held_wrist_joints.is_empty()),
+            ];
+            if let Some((field, _)) = given.iter().find(|(_, g)| *g) {
+                return Err(field_err(
+                    arm,
+                    field,
+                    "a pose-map arm has no wrist: its map samples every joint up to hand_link (leave it out)".into(),
+                ));
+            }
+        } else {
+            for (field, name) in [("lower_arm_link", &d.lower_arm_link), ("wrist_center_link", &d.wrist_center_link)] {
+                if name.is_empty() {
+                    return Err(field_err(
+                        arm,
+                        field,
+                        "is missing: a spherical-wrist arm names it (an arm without a spherical wrist takes \
+                         completion = \"pose-map\")"
+                            .into(),
+                    ));
+                }
+            }
+        }
         let base_link = link("base_link", &d.base_link)?;
-        let lower_arm_link = link("lower_arm_link", &d.lower_arm_link)?;
-        let wrist_center_link = link("wrist_center_link", &d.wrist_center_link)?;
         let hand_link = link("hand_link", &d.hand_link)?;
+        // A pose map samples every joint up to the hand: the hand is its lower-arm link.
+        let lower_name = if pose_map { &d.hand_link } else { &d.lower_arm_link };
+        let lower_arm_link = if pose_map { hand_link } else { link("lower_arm_link", &d.lower_arm_link)? };
+        let wrist_center_link = if pose_map { hand_link } else { link("wrist_center_link", &d.wrist_center_link)? };
         let grasp_link = d.grasp_link.as_deref().map(|g| link("grasp_link", g)).transpose()?;
         let arm_ids = d.arm_joints.iter().map(|n| joint("arm_joints", n)).collect::<Result<Vec<_>, _>>()?;
         let wrist_ids = d.wrist_joints.iter().map(|n| joint("wrist_joints", n)).collect::<Result<Vec<_>, _>>()?;
@@ -424,7 +462,7 @@ impl Arm {
 
         // The sampled joints: the moving joints of the path base_link -> lower_arm_link.
         let path = model.joints_between(base_link, lower_arm_link).map_err(|_| {
-            field_err(arm, "lower_arm_link", format!("'{}' is not below '{}'", d.lower_arm_link, d.base_link))
+            field_err(arm, "lower_arm_link", format!("'{}' is not below '{}'", lower_name, d.base_link))
         })?;
         let mut joints = Vec::with_capacity(arm_ids.len());
         let mut acc = DAffine3::IDENTITY;
@@ -440,7 +478,7 @@ impl Arm {
                     "arm_joints",
                     format!(
                         "the moving joint '{}' between '{}' and '{}' is not listed",
-                        j.name, d.base_link, d.lower_arm_link
+                        j.name, d.base_link, lower_name
                     ),
                 ));
             };
@@ -484,85 +522,11 @@ impl Arm {
             return Err(field_err(
                 arm,
                 "arm_joints",
-                format!("'{missing}' is not between '{}' and '{}'", d.base_link, d.lower_arm_link),
+                format!("'{missing}' is not between '{}' and '{}'", d.base_link, lower_name),
             ));
         }
         let tail = acc;
 
-        // The wrist: three free joints, the others held.
-        let free: Vec<JointId> = wrist_ids
-            .iter()
-            .zip(&d.wrist_joints)
-            .filter(|(_, n)| !d.held_wrist_joints.contains_key(*n))
-            .map(|(&j, _)| j)
-            .collect();
-        let free: [JointId; 3] = free.try_into().map_err(|v: Vec<JointId>| {
-            field_err(
-                arm,
-                "wrist_joints",
-                format!("{} wrist joints are not held; a spherical wrist has exactly 3", v.len()),
-            )
-        })?;
-        let mut held = Vec::new();
-        let mut wrist_slots = Vec::new();
-        for (&jid, name) in wrist_ids.iter().zip(&d.wrist_joints) {
-            let j = model.joint(jid);
-            if let Some(&value) = d.held_wrist_joints.get(name) {
-                if !value.is_finite() || value < j.lower - 1e-12 || value > j.upper + 1e-12 {
-                    return Err(field_err(
-                        arm,
-                        "held_wrist_joints",
-                        format!("{name} = {value} is outside the joint's limits [{}, {}]", j.lower, j.upper),
-                    ));
-                }
-                if j.variables.len() != 1 {
-                    return Err(field_err(arm, "held_wrist_joints", format!("'{name}' is not a single-DOF joint")));
-                }
-                held.push((jid, value));
-                wrist_slots.push(WristSlot::Held(value));
-            } else {
-                let k = free.iter().position(|&f| f == jid).expect("free wrist joint");
-                wrist_slots.push(WristSlot::Free(k));
-            }
-        }
-        let wrist = SphericalWrist::new(model, lower_arm_link, hand_link, free, &held)
-            .map_err(|e| field_err(arm, "wrist_joints", e.to_string()))?;
-        let wrist_limits = free.map(|j| {
-            let v = model.variable(model.joint(j).variables[0]);
-            (v.lower, v.upper)
-        });
-        let mut state_vars: Vec<VarId> = joints.iter().map(|j| j.var).collect();
-        for &jid in &wrist_ids {
-            state_vars.push(model.joint(jid).variables[0]);
-        }
-
-        // The wrist-centre link must sit on the wrist's centre.
-        let mut q = model.zero_configuration();
-        for (&v, slot) in state_vars[joints.len()..].iter().zip(&wrist_slots) {
-            if let WristSlot::Held(x) = slot {
-                q[v.index()] = *x;
-            }
-        }
-        if model.is_ancestor(lower_arm_link, wrist_center_link) {
-            let c = Chain::new(model, lower_arm_link, wrist_center_link)
-                .map_err(|e| field_err(arm, "wrist_center_link", e.to_string()))?
-                .fk(&q)
-                .translation;
-            let off = (c - wrist.center_in_lower_arm()).length();
-            if off > CENTRE_TOL {
-                return Err(field_err(
-                    arm,
-                    "wrist_center_link",
-                    format!("the origin of '{}' is {off:.3e} m from the wrist's centre", d.wrist_center_link),
-                ));
-            }
-        } else {
-            return Err(field_err(
-                arm,
-                "wrist_center_link",
-                format!("'{}' is not below '{}'", d.wrist_center_link, d.lower_arm_link),
-            ));
-        }
         let hand_to_grasp = match grasp_link {
             None => None,
             Some(g) => {
@@ -579,6 +543,90 @@ impl Arm {
                 Some(path.iter().fold(DAffine3::IDENTITY, |acc, &j| acc * model.joint(j).origin))
             }
         };
+        let (completion, wrist_slots, wrist_limits, state_vars) = if pose_map {
+            let vars: Vec<VarId> = joints.iter().map(|j| j.var).collect();
+            // The hand point the map indexes: the grasp frame's origin, where targets are given.
+            let point = hand_to_grasp.map_or(DVec3::ZERO, |g| g.translation);
+            let p = crate::completion::PoseMap::new(model, base_link, hand_link, &vars, point)
+                .map_err(|e| field_err(arm, "arm_joints", e))?;
+            (Completion::PoseMap(p), Vec::new(), [(0.0, 0.0); 3], vars)
+        } else {
+            // The wrist: three free joints, the others held.
+            let free: Vec<JointId> = wrist_ids
+                .iter()
+                .zip(&d.wrist_joints)
+                .filter(|(_, n)| !d.held_wrist_joints.contains_key(*n))
+                .map(|(&j, _)| j)
+                .collect();
+            let free: [JointId; 3] = free.try_into().map_err(|v: Vec<JointId>| {
+                field_err(
+                    arm,
+                    "wrist_joints",
+                    format!("{} wrist joints are not held; a spherical wrist has exactly 3", v.len()),
+                )
+            })?;
+            let mut held = Vec::new();
+            let mut wrist_slots = Vec::new();
+            for (&jid, name) in wrist_ids.iter().zip(&d.wrist_joints) {
+                let j = model.joint(jid);
+                if let Some(&value) = d.held_wrist_joints.get(name) {
+                    if !value.is_finite() || value < j.lower - 1e-12 || value > j.upper + 1e-12 {
+                        return Err(field_err(
+                            arm,
+                            "held_wrist_joints",
+                            format!("{name} = {value} is outside the joint's limits [{}, {}]", j.lower, j.upper),
+                        ));
+                    }
+                    if j.variables.len() != 1 {
+                        return Err(field_err(arm, "held_wrist_joints", format!("'{name}' is not a single-DOF joint")));
+                    }
+                    held.push((jid, value));
+                    wrist_slots.push(WristSlot::Held(value));
+                } else {
+                    let k = free.iter().position(|&f| f == jid).expect("free wrist joint");
+                    wrist_slots.push(WristSlot::Free(k));
+                }
+            }
+            let wrist = SphericalWrist::new(model, lower_arm_link, hand_link, free, &held)
+                .map_err(|e| field_err(arm, "wrist_joints", e.to_string()))?;
+            let wrist_limits = free.map(|j| {
+                let v = model.variable(model.joint(j).variables[0]);
+                (v.lower, v.upper)
+            });
+            let mut state_vars: Vec<VarId> = joints.iter().map(|j| j.var).collect();
+            for &jid in &wrist_ids {
+                state_vars.push(model.joint(jid).variables[0]);
+            }
+
+            // The wrist-centre link must sit on the wrist's centre.
+            let mut q = model.zero_configuration();
+            for (&v, slot) in state_vars[joints.len()..].iter().zip(&wrist_slots) {
+                if let WristSlot::Held(x) = slot {
+                    q[v.index()] = *x;
+                }
+            }
+            if model.is_ancestor(lower_arm_link, wrist_center_link) {
+                let c = Chain::new(model, lower_arm_link, wrist_center_link)
+                    .map_err(|e| field_err(arm, "wrist_center_link", e.to_string()))?
+                    .fk(&q)
+                    .translation;
+                let off = (c - wrist.center_in_lower_arm()).length();
+                if off > CENTRE_TOL {
+                    return Err(field_err(
+                        arm,
+                        "wrist_center_link",
+                        format!("the origin of '{}' is {off:.3e} m from the wrist's centre", d.wrist_center_link),
+                    ));
+                }
+            } else {
+                return Err(field_err(
+                    arm,
+                    "wrist_center_link",
+                    format!("'{}' is not below '{}'", d.wrist_center_link, d.lower_arm_link),
+                ));
+            }
+            (Completion::SphericalWrist(wrist), wrist_slots, wrist_limits, state_vars)
+        };
         Ok(Arm {
             description: d.clone(),
             base_link,
@@ -587,7 +635,7 @@ impl Arm {
             grasp_link,
             joints,
             tail,
-            completion: Completion::SphericalWrist(wrist),
+            completion,
             state_vars,
             wrist_slots,
             wrist_limits,

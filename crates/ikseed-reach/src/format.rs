@@ -243,6 +243,18 @@ impl MapHeader {
         out
     }
 
+    /// The map's kind: the completion of the arm description it embeds (its `completion` key;
+    /// none is the spherical wrist). A pose map's samples cover every arm joint up to the hand,
+    /// indexed by a point of the hand. Errors when the description does not parse (a kind this
+    /// reader does not know, among others).
+    pub fn completion_kind(&self) -> Result<crate::CompletionKind, MapError> {
+        crate::arm::ArmDescription::from_toml(&self.arm_toml).map(|d| d.completion).map_err(|e| MapError::Invalid {
+            section: Section::Header,
+            cell: None,
+            message: format!("the arm description does not parse: {e}"),
+        })
+    }
+
     /// The length [`MapHeader::encode`] produces for these joints and strings.
     pub fn encoded_len(joints: &[JointSpec], robot: &str, arm_toml: &str) -> usize {
         FIXED_HEADER

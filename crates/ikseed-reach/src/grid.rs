@@ -32,7 +32,7 @@
 //! expression, so a centre is the same to the last bit wherever it is computed, and the query's
 //! exact distance test agrees with the cell the builder chose.
 
-use ikseed_kinematics::glam::{DAffine3, DVec3};
+use ikseed_kinematics::glam::{DAffine3, DMat3, DVec3};
 use ikseed_kinematics::math::{rotation_about, sin_cos};
 
 use crate::arm::ArmJointKind;
@@ -305,6 +305,23 @@ impl CentreKinematics {
     #[inline]
     pub(crate) fn tables(&self) -> (&[DAffine3], &[DVec3]) {
         (&self.head, &self.tail)
+    }
+
+    /// The rotation of each tail index (in tail order): the tail joints' transforms' product
+    /// times the tail pose, so that a sample's lower-arm orientation is its head's rotation
+    /// times its tail's (to rounding: the walk multiplies in another order).
+    pub fn tail_rotations(&self) -> Vec<DMat3> {
+        let h = self.head_joints;
+        let n = self.joints.len();
+        let grids: Vec<JointGrid> = self.joints.iter().map(|j| j.grid).collect();
+        let mut idx = [0u32; MAX_ARM_JOINTS];
+        (0..self.tail.len() as u64)
+            .map(|b| {
+                unpack_into(&grids[h..], b, &mut idx[h..n]);
+                let r = (h..n).fold(DMat3::IDENTITY, |r, k| r * self.locals[k][idx[k] as usize].matrix3);
+                r * self.tail_pose.matrix3
+            })
+            .collect()
     }
 
     /// The wrist centre of the sample `head * tail_count + tail`, in the arm-base frame.

@@ -178,7 +178,8 @@ pub enum WristSearch {
     NotSpherical(NoWristReport),
 }
 
-/// The arm description proposed for an arm with a spherical wrist.
+/// The arm description proposed for an arm: with its spherical wrist, or (an arm without one) a
+/// pose map.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ArmProposal {
     /// The description (`wrist_center_link` names the link to add when the robot has none).
@@ -192,7 +193,8 @@ pub struct ArmProposal {
     pub problem: Option<String>,
     /// The URDF fragment that adds a wrist-centre link, when the robot has none.
     pub urdf_fix: Option<String>,
-    /// The number of map samples at the default grid step (2 degrees, 10 mm), when usable.
+    /// The number of map samples at the default grid step (2 degrees, 10 mm; a pose map's 30
+    /// degrees), when usable.
     pub map_samples: Option<u128>,
 }
 
@@ -211,7 +213,8 @@ pub struct ArmReport {
     pub joints: Vec<JointInfo>,
     /// The spherical-wrist search.
     pub wrist: WristSearch,
-    /// The proposed description, when there is a wrist.
+    /// The proposed description: a spherical-wrist arm, or a pose-map arm when there is no
+    /// spherical wrist ([`ArmReport::wrist`] says why).
     pub proposal: Option<ArmProposal>,
 }
 
@@ -391,6 +394,13 @@ impl RobotReport {
             let _ = writeln!(w);
             match &arm.proposal {
                 Some(p) if p.problem.is_none() => {
+                    if let WristSearch::NotSpherical(n) = &arm.wrist {
+                        let _ = writeln!(w, "# No spherical wrist ({}):", one_line(&n.reason));
+                        let _ = writeln!(
+                            w,
+                            "# a pose map: every joint sampled, each sample near a target completed by a local IK."
+                        );
+                    }
                     w.push_str(&p.toml);
                     if let WristSearch::Spherical(wr) = &arm.wrist
                         && !wr.after.is_empty()
@@ -1073,6 +1083,7 @@ fn arm_report(
     let choice = match find_wrist(model, &movable) {
         Ok(c) => c,
         Err(no) => {
+            let proposal = pose_map_proposal(model, &name, base, &movable);
             return ArmReport {
                 name,
                 named_from,
@@ -1080,7 +1091,7 @@ fn arm_report(
                 end_link: lname(end),
                 joints,
                 wrist: WristSearch::NotSpherical(no),
-                proposal: None,
+                proposal,
             };
         }
     };
@@ -1196,6 +1207,50 @@ fn arm_report(
     }
 }
 
+/// The pose-map description of an arm without a spherical wrist: every movable joint from the
+/// base link to the hand (a gripper's trailing prismatic, mimic or gripper-named joints left
+/// out), the hand the child of the last, a grasp link fixed to it; checked with [`Arm::new`].
+fn pose_map_proposal(model: &Model, name: &str, base: LinkId, movable: &[JointId]) -> Option<ArmProposal> {
+    let mut end = movable.len();
+    while end > 0 && {
+        let j = model.joint(movable[end - 1]);
+        j.kind == JointKind::Prismatic || j.mimic.is_some() || is_gripper_joint(model, movable[end - 1])
+    } {
+        end -= 1;
+    }
+    if end == 0 {
+        return None;
+    }
+    let hand = model.joint(movable[end - 1]).child;
+    let grasp_candidates = grasp_candidates(model, hand);
+    let arm_joints: Vec<String> = movable[..end].iter().map(|&j| model.joint(j).name.clone()).collect();
+    let mut toml = String::new();
+    let _ = writeln!(toml, "[[arm]]");
+    let _ = writeln!(toml, "name = {}", toml_string(name));
+    let _ = writeln!(toml, "completion = \"pose-map\"");
+    let _ = writeln!(toml, "base_link = {}", toml_string(&model.link(base).name));
+    let _ = writeln!(toml, "hand_link = {}", toml_string(&model.link(hand).name));
+    if let Some(g) = grasp_candidates.first() {
+        let _ = writeln!(toml, "grasp_link = {}", toml_string(g));
+    }
+    let _ = writeln!(toml, "arm_joints = {}", toml_list(&arm_joints));
+    let (description, problem, map_samples) = match ArmDescription::from_toml(&toml) {
+        Err(e) => (None, Some(format!("the proposed table does not read back: {e}")), None),
+        Ok(d) => match Arm::new(model, &d) {
+            Ok(arm) => (Some(d), None, Some(default_samples(&arm))),
+            Err(e) => (Some(d), Some(e.to_string()), None),
+        },
+    };
+    description.map(|description| ArmProposal {
+        description,
+        toml,
+        grasp_candidates,
+        problem,
+        urdf_fix: None,
+        map_samples,
+    })
+}
+
 /// A link below `lower`, reached through the wrist's joints and fixed joints only, whose origin
 /// is the wrist centre at the zero configuration (held joints at their values), checked as
 /// [`Arm::new`] checks it. Links named like a centre first, then the fewest joints from `lower`.
@@ -1286,7 +1341,10 @@ fn grasp_candidates(model: &Model, hand: LinkId) -> Vec<String> {
 
 /// The number of map samples at the default grid step.
 fn default_samples(arm: &Arm) -> u128 {
-    let o = BuildOptions::default();
+    let mut o = BuildOptions::default();
+    if arm.completion().kind() == crate::CompletionKind::PoseMap {
+        o.step_rad = crate::completion::DEFAULT_POSE_STEP_DEG.to_radians();
+    }
     arm.joints()
         .iter()
         .map(|j| {
@@ -1528,7 +1586,8 @@ mod tests {
         assert_eq!(value["trunk"]["virtual_base"]["theta"].as_str(), Some("base_theta_joint"));
     }
 
-    /// The Panda's last three axes miss each other: no wrist, the miss distance reported.
+    /// The Panda's last three axes miss each other: no wrist, the miss distance reported, and a
+    /// pose-map arm proposed.
     #[test]
     fn panda_has_no_spherical_wrist() {
         let model = load("panda/panda.urdf");
@@ -1560,9 +1619,21 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("misses the wrist centre by 2.933e-2 m"), "{e}");
-        assert!(arm.proposal.is_none() && report.usable_arms().count() == 0);
+        // Proposed as a pose map instead: every joint up to the hand, the TCP as grasp link.
+        let p = arm.proposal.as_ref().unwrap();
+        assert_eq!(p.problem, None);
+        let d = &p.description;
+        assert_eq!(d.completion, crate::CompletionKind::PoseMap);
+        assert_eq!((d.hand_link.as_str(), d.grasp_link.as_deref()), ("panda_link7", Some("panda_hand_tcp")));
+        assert_eq!(d.arm_joints.len(), 7);
+        assert!(d.lower_arm_link.is_empty() && d.wrist_joints.is_empty());
+        assert_eq!(p.map_samples, Some(12 * 7 * 12 * 6 * 12 * 8 * 12), "30 degrees");
+        assert_eq!(report.usable_arms().count(), 1);
         let draft = report.draft_arms_toml(None);
-        assert!(draft.contains("is left out") && !draft.lines().any(|l| l.starts_with("[[arm]]")), "{draft}");
+        assert!(draft.contains("# No spherical wrist (no three consecutive wrist axes meet"), "{draft}");
+        let back = ArmsFile::parse(&draft).unwrap();
+        assert_eq!(&back.arms[0], d);
+        Arm::new(&model, &back.arms[0]).unwrap();
     }
 
     const TWO_ARMS: &str = r#"<robot name="twins">

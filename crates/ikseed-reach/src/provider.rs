@@ -1,13 +1,14 @@
 //! The paper's arm-initial-guess provider: for a hand pose in the arm-base frame, every arm
-//! state the map and the spherical-wrist solver offer.
+//! state the map and the arm's completion offer (the spherical-wrist solver, or a pose map's
+//! local IK).
 
 use std::ops::ControlFlow;
 
-use ikseed_kinematics::glam::{DAffine3, DVec3};
+use ikseed_kinematics::glam::{DAffine3, DMat3, DVec3};
 use ikseed_kinematics::{PreparedHand, SphericalWrist, WristLimits};
 
 use crate::arm::{Arm, MAX_STATE, WristSlot};
-use crate::completion::Completion;
+use crate::completion::{Completion, PoseMap, PoseMapWorkspace};
 use crate::error::MapError;
 use crate::grid::MAX_ARM_JOINTS;
 use crate::map::{Candidate, QueryWorkspace, ReachabilityMap};
@@ -84,13 +85,21 @@ impl ArmStates {
     }
 }
 
-/// Per-thread scratch space of the provider: the last query's map samples and hand orientation.
+/// Per-thread scratch space of the provider: the last query's map samples and hand orientation
+/// (for a pose map, its completed states).
 #[derive(Clone, Debug, Default)]
 pub struct ProviderWorkspace {
     query: QueryWorkspace,
     hits: Vec<Candidate>,
     /// The hand orientation of the last query, prepared for the wrist solver.
     hand: Option<PreparedHand>,
+    /// A pose map's last query: its completed states, row after row, and the sample of each.
+    states: Vec<f64>,
+    linears: Vec<u64>,
+    /// The grid indices of the samples a pose map's query completed.
+    tried: Vec<[u32; MAX_ARM_JOINTS]>,
+    /// A pose map's IK scratch space, made by its first query.
+    complete: Option<PoseMapWorkspace>,
 }
 
 impl ProviderWorkspace {
@@ -100,7 +109,8 @@ impl ProviderWorkspace {
     }
 
     /// The map samples the last call found near the wrist centre (before the wrist solver and
-    /// the limits filtered them).
+    /// the limits filtered them; for a pose map, the samples near the hand point, before the
+    /// angle and the completion filtered them).
     pub fn samples(&self) -> &[Candidate] {
         &self.hits
     }
@@ -127,9 +137,26 @@ impl ProviderWorkspace {
 pub struct ArmInitialGuessProvider {
     arm: Arm,
     map: ReachabilityMap,
-    hint: f64,
-    /// The wrist's joint limits, prepared for `solve_within`.
-    limits: WristLimits,
+    solve: Solve,
+}
+
+/// The default largest angle between a pose-map sample's hand orientation and the target's
+/// (rad): 30 degrees.
+pub const DEFAULT_POSE_ANGLE: f64 = std::f64::consts::PI / 6.0;
+
+/// Two completed states of a pose map closer than this in every joint (rad or m) are one.
+const DUPLICATE_TOL: f64 = 1e-6;
+
+/// What completes a sample, prepared for the map.
+#[derive(Debug)]
+enum Solve {
+    /// The spherical wrist: the first wrist joint's value at the singularity and the wrist's
+    /// joint limits, prepared for `solve_within`.
+    Wrist { hint: f64, limits: WristLimits },
+    /// A pose map: the rotation of each tail of the map's tables (the tail joints' product and
+    /// the tail pose), so that a sample's hand orientation is its head's times its tail's, and
+    /// the query's angle as the least `trace(R_target^T R_sample)`, `1 + 2 cos(angle)`.
+    Pose { tails: Vec<DMat3>, angle: f64, least_trace: f64 },
 }
 
 impl ArmInitialGuessProvider {
@@ -178,19 +205,69 @@ impl ArmInitialGuessProvider {
                 model_robot: arm.robot_name().to_string(),
             }));
         }
-        let (lo, hi) = arm.wrist_limits()[0];
-        let hint = 0f64.clamp(lo, hi);
-        let limits = match arm.completion() {
-            Completion::SphericalWrist(w) => w.limits(*arm.wrist_limits()),
+        let kind = h.completion_kind().map_err(wrap)?;
+        if kind != arm.completion().kind() {
+            return Err(wrong(format!(
+                "the map is a {} map, the arm's completion is {}",
+                kind.name(),
+                arm.completion().kind().name()
+            )));
+        }
+        let solve = match arm.completion() {
+            Completion::SphericalWrist(w) => {
+                let (lo, hi) = arm.wrist_limits()[0];
+                Solve::Wrist { hint: 0f64.clamp(lo, hi), limits: w.limits(*arm.wrist_limits()) }
+            }
+            Completion::PoseMap(_) => Solve::Pose {
+                tails: map.kinematics().tail_rotations(),
+                angle: DEFAULT_POSE_ANGLE,
+                least_trace: 1.0 + 2.0 * DEFAULT_POSE_ANGLE.cos(),
+            },
         };
-        Ok(ArmInitialGuessProvider { arm, map, hint, limits })
+        Ok(ArmInitialGuessProvider { arm, map, solve })
     }
 
-    /// The arm's spherical wrist: the provider's completion of a sample (see [`Completion`]).
+    /// The arm's spherical wrist and its prepared limits, when that is the completion.
     #[inline]
-    fn wrist(&self) -> &SphericalWrist {
-        match self.arm.completion() {
-            Completion::SphericalWrist(w) => w,
+    fn wrist(&self) -> Option<(&SphericalWrist, f64, &WristLimits)> {
+        match (self.arm.completion(), &self.solve) {
+            (Completion::SphericalWrist(w), Solve::Wrist { hint, limits }) => Some((w, *hint, limits)),
+            _ => None,
+        }
+    }
+
+    /// The arm's pose map, when that is the completion.
+    #[inline]
+    fn pose_map(&self) -> Option<&PoseMap> {
+        self.arm.completion().pose_map()
+    }
+
+    /// A pose map's query angle (rad): samples whose hand orientation is farther from the
+    /// target's are not completed. `None` for a spherical-wrist arm.
+    pub fn pose_angle(&self) -> Option<f64> {
+        match self.solve {
+            Solve::Pose { angle, .. } => Some(angle),
+            Solve::Wrist { .. } => None,
+        }
+    }
+
+    /// Sets a pose map's query angle (rad, above 0 and at most pi; default
+    /// [`DEFAULT_POSE_ANGLE`]). Errors for another value, or for a spherical-wrist arm.
+    pub fn set_pose_angle(&mut self, value: f64) -> Result<(), MapError> {
+        let arm = self.arm.name().to_string();
+        match &mut self.solve {
+            Solve::Pose { angle, least_trace, .. } if value > 0.0 && value <= std::f64::consts::PI => {
+                *angle = value;
+                *least_trace = 1.0 + 2.0 * value.cos();
+                Ok(())
+            }
+            Solve::Pose { .. } => Err(MapError::WrongArm {
+                arm,
+                message: format!("a pose map's angle is above 0 and at most pi rad, got {value}"),
+            }),
+            Solve::Wrist { .. } => {
+                Err(MapError::WrongArm { arm, message: "a spherical-wrist arm's map has no pose angle".into() })
+            }
         }
     }
 
@@ -215,11 +292,78 @@ impl ArmInitialGuessProvider {
     /// more means candidates are possible (the wrist limits filter them in
     /// [`for_each_candidate`](Self::for_each_candidate)). Allocates nothing once `ws` has grown.
     /// Errors only for a damaged map block.
+    ///
+    /// For a pose map, `radius` bounds the distance of the sample's hand point to the target's;
+    /// the samples within [`pose_angle`](Self::pose_angle) of the target's orientation are
+    /// completed here (a local IK each, [`PoseMap::complete`]), and the number returned is that
+    /// of the distinct converged states, which the next steps list.
     pub fn query(&self, hand: &DAffine3, radius: f64, ws: &mut ProviderWorkspace) -> Result<usize, MapError> {
         let centre = hand.transform_point3(self.arm.completion().center_in_hand());
+        ws.states.clear();
+        ws.linears.clear();
+        ws.hand = None;
         self.map.query(centre, radius, &mut ws.query, &mut ws.hits)?;
-        ws.hand = Some(self.wrist().prepare_hand(&hand.matrix3));
-        Ok(ws.hits.len())
+        match (self.wrist(), self.pose_map(), &self.solve) {
+            (Some((w, _, _)), _, _) => {
+                ws.hand = Some(w.prepare_hand(&hand.matrix3));
+                Ok(ws.hits.len())
+            }
+            (None, Some(pm), Solve::Pose { tails, least_trace, .. }) => {
+                self.complete_hits(pm, tails, *least_trace, hand, ws);
+                Ok(ws.linears.len())
+            }
+            _ => Ok(0),
+        }
+    }
+
+    /// A pose map's query after the map's: every hit within the angle completed toward `hand`,
+    /// the distinct converged states kept in `ws` in hit order.
+    fn complete_hits(
+        &self,
+        pm: &PoseMap,
+        tails: &[DMat3],
+        least_trace: f64,
+        hand: &DAffine3,
+        ws: &mut ProviderWorkspace,
+    ) {
+        let kin = self.map.kinematics();
+        let heads = kin.tables().0;
+        let tail_n = kin.tail_count();
+        let n = self.arm.joints().len();
+        ws.tried.clear();
+        let cw = ws.complete.get_or_insert_with(|| pm.workspace());
+        let (mut values, mut out) = ([0.0; MAX_STATE], [0.0; MAX_STATE]);
+        let (mut last, mut m) = (u64::MAX, DMat3::ZERO);
+        for hit in &ws.hits {
+            let (h, t) = (hit.linear / tail_n, hit.linear % tail_n);
+            // trace(R*^T H T) = <H^T R*, T> (Frobenius), H^T R* once per head.
+            if h != last {
+                m = heads[h as usize].matrix3.transpose() * hand.matrix3;
+                last = h;
+            }
+            let r = &tails[t as usize];
+            if m.x_axis.dot(r.x_axis) + m.y_axis.dot(r.y_axis) + m.z_axis.dot(r.z_axis) < least_trace {
+                continue;
+            }
+            // A grid neighbour of a sample already completed (every joint within one step)
+            // would converge next to it: one IK per neighbourhood.
+            let mut idx = [0u32; MAX_ARM_JOINTS];
+            kin.unpack(hit.linear, &mut idx);
+            if ws.tried.iter().any(|a| a[..n].iter().zip(&idx[..n]).all(|(&x, &y)| x.abs_diff(y) <= 1)) {
+                continue;
+            }
+            ws.tried.push(idx);
+            kin.values(hit.linear, &mut values[..n]);
+            if !pm.complete(&values[..n], hand, cw, &mut out[..n]) {
+                continue;
+            }
+            let seen =
+                ws.states.chunks_exact(n).any(|s| s.iter().zip(&out[..n]).all(|(a, b)| (a - b).abs() <= DUPLICATE_TOL));
+            if !seen {
+                ws.states.extend_from_slice(&out[..n]);
+                ws.linears.push(hit.linear);
+            }
+        }
     }
 
     /// Step two: solves the wrist for each sample of the last [`query`](Self::query) in `ws`,
@@ -228,8 +372,20 @@ impl ArmInitialGuessProvider {
     /// [`Arm::state_variables`] order, until `f` breaks. At the wrist singularity the first
     /// wrist joint takes 0 (or the limit nearest to it). Returns the number of states `f` saw.
     /// Allocates nothing.
+    ///
+    /// For a pose map: the states its query completed, in the order of their samples.
     pub fn for_each_candidate(&self, ws: &ProviderWorkspace, mut f: impl FnMut(&[f64]) -> ControlFlow<()>) -> usize {
         let n = self.arm.joints().len();
+        if self.pose_map().is_some() {
+            let mut seen = 0;
+            for s in ws.states.chunks_exact(n) {
+                seen += 1;
+                if f(s).is_break() {
+                    break;
+                }
+            }
+            return seen;
+        }
         let Some(hand) = &ws.hand else { return 0 };
         let mut state = [0.0; MAX_STATE];
         let mut seen = 0;
@@ -255,7 +411,8 @@ impl ArmInitialGuessProvider {
     ) -> ControlFlow<()> {
         let n = self.arm.joints().len();
         let width = self.state_len();
-        let sols = self.wrist().solve_within(&lower.matrix3, hand, self.hint, &self.limits);
+        let Some((wrist, hint, limits)) = self.wrist() else { return ControlFlow::Continue(()) };
+        let sols = wrist.solve_within(&lower.matrix3, hand, hint, limits);
         for t in sols.as_slice() {
             for (v, slot) in state[n..width].iter_mut().zip(self.arm.wrist_slots()) {
                 *v = match *slot {
@@ -283,15 +440,36 @@ impl ArmInitialGuessProvider {
         mut f: impl FnMut(&[f64]) -> ControlFlow<()>,
     ) -> usize {
         let n = self.arm.joints().len();
-        let Some(hand) = &ws.hand else { return 0 };
         let kinematics = self.map.kinematics();
         let mut state = [0.0; MAX_STATE];
         let mut frames = [DAffine3::IDENTITY; MAX_ARM_JOINTS];
         let mut seen = 0;
+        if self.pose_map().is_some() {
+            // The view of each completed state's sample.
+            for (s, &linear) in ws.states.chunks_exact(n).zip(&ws.linears) {
+                let lower = kinematics.values_frames_and_lower_arm_pose(linear, &mut state[..n], &mut frames);
+                let view = SampleView {
+                    values: &state[..n],
+                    frames: &frames[..n],
+                    lower: &lower,
+                    centre: kinematics.centre(linear),
+                    linear,
+                };
+                if keep(&view) {
+                    seen += 1;
+                    if f(s).is_break() {
+                        break;
+                    }
+                }
+            }
+            return seen;
+        }
+        let Some(hand) = &ws.hand else { return 0 };
+        let Some((wrist, _, limits)) = self.wrist() else { return 0 };
         for hit in &ws.hits {
             let lower = kinematics.values_frames_and_lower_arm_pose(hit.linear, &mut state[..n], &mut frames);
             // The wrist's cheap first check before `keep`, which may cost more.
-            if !self.wrist().may_solve_within(&lower.matrix3, hand, &self.limits) {
+            if !wrist.may_solve_within(&lower.matrix3, hand, limits) {
                 continue;
             }
             let view = SampleView {
@@ -326,7 +504,17 @@ impl ArmInitialGuessProvider {
         let n = self.arm.joints().len();
         let mut state = [0.0; MAX_STATE];
         let lower = kinematics.values_and_lower_arm_pose(linear, &mut state[..n]);
-        let prepared = self.wrist().prepare_hand(&hand.matrix3);
+        if let Some(pm) = self.pose_map() {
+            // A pose map's sample: its completion, with scratch space of its own.
+            let mut out = [0.0; MAX_STATE];
+            if !pm.complete(&state[..n], hand, &mut pm.workspace(), &mut out[..n]) {
+                return 0;
+            }
+            let _ = f(&out[..n]);
+            return 1;
+        }
+        let Some((wrist, _, _)) = self.wrist() else { return 0 };
+        let prepared = wrist.prepare_hand(&hand.matrix3);
         let mut seen = 0;
         let _ = self.solve_sample(&lower, &prepared, &mut state, &mut seen, &mut f);
         seen

@@ -66,6 +66,17 @@ fn names_that_do_not_fit_the_robot_are_reported() {
     check(|d| d.lower_arm_link = "l_elbow_link".into(), &["'l_shoulder_p_joint'", "not listed"]);
     check(|d| d.wrist_center_link = "r_forearm_link".into(), &["wrist_center_link", "from the wrist's centre"]);
     check(|d| d.grasp_link = Some("l_eef_grasp_link".into()), &["grasp_link", "not below"]);
+    // A pose-map arm has no wrist fields; a spherical-wrist arm needs them.
+    check(|d| d.completion = CompletionKind::PoseMap, &["lower_arm_link", "pose-map arm has no wrist"]);
+    check(
+        |d| {
+            d.completion = CompletionKind::PoseMap;
+            d.lower_arm_link.clear();
+            d.wrist_center_link.clear();
+        },
+        &["wrist_joints", "pose-map arm has no wrist"],
+    );
+    check(|d| d.wrist_center_link.clear(), &["wrist_center_link", "is missing", "pose-map"]);
     check(|d| d.held_wrist_joints = BTreeMap::new(), &["wrist_joints", "4 wrist joints are not held"]);
     check(|d| d.held_wrist_joints = BTreeMap::from([("r_wrist_p_joint".into(), 0.5)]), &["outside", "0.087"]);
     check(|d| d.held_wrist_joints = BTreeMap::from([("r_elbow_joint".into(), 0.0)]), &["not one of the wrist_joints"]);
@@ -94,7 +105,8 @@ fn malformed_files_name_the_file_and_the_key() {
         ("robot = \"x.urdf\"\n".to_string(), "no arm"),
         ("[[arm]\n".to_string(), "line 1"),
         // A completion this version does not have is refused, naming the kinds it has.
-        (text.replacen("name = \"right\"", "name = \"right\"\ncompletion = \"pose-map\"", 1), "spherical-wrist"),
+        (text.replacen("name = \"right\"", "name = \"right\"\ncompletion = \"screw\"", 1), "spherical-wrist"),
+        (text.replacen("name = \"right\"", "name = \"right\"\ncompletion = \"screw\"", 1), "pose-map"),
     ] {
         let p = write(&broken);
         let e = ArmsFile::read(&p).unwrap_err().to_string();

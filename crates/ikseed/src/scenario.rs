@@ -257,6 +257,14 @@ pub struct Scenario {
     pub map_cell: f64,
     /// Candidate radius of the arm-initial-guess provider (m).
     pub radius: f64,
+    /// A pose-map arm's grid step (rad, `[map] pose_step_deg`).
+    pub pose_step: f64,
+    /// A pose-map arm's position radius (m, `[map] pose_radius`): samples whose hand point is
+    /// farther from the target's are not completed.
+    pub pose_radius: f64,
+    /// A pose-map arm's angle (rad, `[map] pose_angle_deg`): samples whose hand orientation is
+    /// farther from the target's are not completed.
+    pub pose_angle: f64,
     /// Whether a candidate must reach its exact target by a short local IK over its arm's joints
     /// (the map radius also admits samples whose target lies just beyond the joint limits).
     pub verify_reach: bool,
@@ -666,6 +674,12 @@ struct RawMap {
     verify_reach: bool,
     #[serde(default = "default_verify_iterations")]
     verify_iterations: u32,
+    #[serde(default = "default_pose_step_deg")]
+    pose_step_deg: f64,
+    #[serde(default = "default_pose_radius")]
+    pose_radius: f64,
+    #[serde(default = "default_pose_angle_deg")]
+    pose_angle_deg: f64,
     cache: Option<PathBuf>,
     #[serde(default)]
     files: BTreeMap<String, PathBuf>,
@@ -679,6 +693,19 @@ fn default_cell() -> f64 {
 }
 fn default_radius() -> f64 {
     0.01
+}
+/// A pose map's default grid step (degrees).
+fn default_pose_step_deg() -> f64 {
+    ikseed_reach::completion::DEFAULT_POSE_STEP_DEG
+}
+/// A pose map's default position radius (m), measured with the angle on the Panda
+/// (`docs/results.md`).
+fn default_pose_radius() -> f64 {
+    0.05
+}
+/// A pose map's default angle (degrees).
+fn default_pose_angle_deg() -> f64 {
+    30.0
 }
 /// The reach check's default budget: from a candidate within the map radius a reachable target
 /// converges in a handful of iterations.
@@ -696,6 +723,9 @@ impl Default for RawMap {
             radius: default_radius(),
             verify_reach: true,
             verify_iterations: default_verify_iterations(),
+            pose_step_deg: default_pose_step_deg(),
+            pose_radius: default_pose_radius(),
+            pose_angle_deg: default_pose_angle_deg(),
             cache: None,
             files: BTreeMap::new(),
         }
@@ -943,6 +973,19 @@ impl Scenario {
             ));
         }
         check_radius(raw.map.radius).map_err(|message| invalid("map.radius".into(), message))?;
+        check_radius(raw.map.pose_radius).map_err(|message| invalid("map.pose_radius".into(), message))?;
+        if !(MIN_STEP_DEG..=MAX_STEP_DEG).contains(&raw.map.pose_step_deg) {
+            return Err(invalid(
+                "map.pose_step_deg".into(),
+                format!("{}° is not a grid step from {MIN_STEP_DEG}° to {MAX_STEP_DEG}°", raw.map.pose_step_deg),
+            ));
+        }
+        if !(raw.map.pose_angle_deg > 0.0 && raw.map.pose_angle_deg <= 180.0) {
+            return Err(invalid(
+                "map.pose_angle_deg".into(),
+                format!("{}° is not an angle above 0° and at most 180°", raw.map.pose_angle_deg),
+            ));
+        }
         if !(1..=MAX_VERIFY_ITERATIONS).contains(&raw.map.verify_iterations) {
             return Err(invalid(
                 "map.verify_iterations".into(),
@@ -1191,6 +1234,9 @@ impl Scenario {
             map_step: raw.map.step_deg.to_radians(),
             map_cell: raw.map.cell,
             radius: raw.map.radius,
+            pose_step: raw.map.pose_step_deg.to_radians(),
+            pose_radius: raw.map.pose_radius,
+            pose_angle: raw.map.pose_angle_deg.to_radians(),
             verify_reach: raw.map.verify_reach,
             verify_iterations: raw.map.verify_iterations,
             map_cache: raw.map.cache.map(|c| dir.join(c)),

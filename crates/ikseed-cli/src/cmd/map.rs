@@ -27,7 +27,8 @@ pub struct MapArgs {
 /// The `map` subcommands.
 #[derive(Debug, Subcommand)]
 pub enum MapCommand {
-    /// Sample an arm's non-wrist joints on a grid and write its reachability map.
+    /// Sample an arm's joints on a grid (the non-wrist joints; a pose-map arm's every joint) and
+    /// write its reachability map.
     Build(BuildArgs),
     /// Describe a map file: sizes, counts, bytes per sample, bounds, grid, robot fingerprint.
     Info(InfoArgs),

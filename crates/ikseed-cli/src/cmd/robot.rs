@@ -7,7 +7,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Subcommand, ValueEnum};
 use ikseed::kinematics::JointKind;
 use ikseed::reach::inspect::{ArmReport, JointInfo, RobotReport, TrunkReport, WristSearch};
-use ikseed::reach::{Arm, ArmsFile, inspect};
+use ikseed::reach::{Arm, ArmsFile, CompletionKind, inspect};
 
 use crate::io::{VirtualBaseArg, load_robot, write_atomic};
 use crate::out::note;
@@ -314,7 +314,7 @@ fn render_arm(o: &mut String, arm: &ArmReport, base_given: bool) {
             }
             let _ = writeln!(
                 o,
-                "  left out of the draft: ikseed solves the wrist analytically and needs three wrist axes that meet"
+                "  proposed as a pose map (completion = \"pose-map\"): every joint sampled, each sample near a target completed by a local IK"
             );
         }
     }
@@ -331,9 +331,15 @@ fn render_arm(o: &mut String, arm: &ArmReport, base_given: bool) {
     let field = |o: &mut String, k: &str, v: &str| {
         let _ = writeln!(o, "    {k:<18} {v}");
     };
+    let pose_map = d.completion == CompletionKind::PoseMap;
+    if pose_map {
+        field(o, "completion", "pose-map");
+    }
     field(o, "base_link", &d.base_link);
-    field(o, "lower_arm_link", &d.lower_arm_link);
-    field(o, "wrist_center_link", &d.wrist_center_link);
+    if !pose_map {
+        field(o, "lower_arm_link", &d.lower_arm_link);
+        field(o, "wrist_center_link", &d.wrist_center_link);
+    }
     field(o, "hand_link", &d.hand_link);
     let grasp = match (&d.grasp_link, p.grasp_candidates.get(1..)) {
         (None, _) => "none (no link fixed to the hand is named like grasp, tcp, tool, eef or gripper)".to_string(),
@@ -341,12 +347,14 @@ fn render_arm(o: &mut String, arm: &ArmReport, base_given: bool) {
         (Some(g), _) => g.clone(),
     };
     field(o, "grasp_link", &grasp);
-    let samples =
-        p.map_samples.map(|n| format!(" ({n} map samples at the default 2 deg / 10 mm step)")).unwrap_or_default();
+    let step = if pose_map { "a pose map's default 30 deg step" } else { "the default 2 deg / 10 mm step" };
+    let samples = p.map_samples.map(|n| format!(" ({n} map samples at {step})")).unwrap_or_default();
     field(o, "arm_joints", &format!("{}{samples}", d.arm_joints.join(", ")));
-    field(o, "wrist_joints", &d.wrist_joints.join(", "));
-    let held: Vec<String> = d.held_wrist_joints.iter().map(|(j, v)| format!("{j} = {v:?}")).collect();
-    field(o, "held_wrist_joints", &if held.is_empty() { "none".to_string() } else { held.join(", ") });
+    if !pose_map {
+        field(o, "wrist_joints", &d.wrist_joints.join(", "));
+        let held: Vec<String> = d.held_wrist_joints.iter().map(|(j, v)| format!("{j} = {v:?}")).collect();
+        field(o, "held_wrist_joints", &if held.is_empty() { "none".to_string() } else { held.join(", ") });
+    }
     let continuous = arm.continuous_joints();
     field(o, "continuous joints", &if continuous.is_empty() { "none".to_string() } else { continuous.join(", ") });
     if let Some(fix) = &p.urdf_fix {

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use ikseed_collision::{AcmOptions, AllowedCollisionMatrix, CollisionChecker, Environment, MeshLoader};
 use ikseed_fs::fnv1a64;
 use ikseed_kinematics::Model;
-use ikseed_reach::{Arm, BuildOptions, MapBuilder, ReachabilityMap};
+use ikseed_reach::{Arm, BuildOptions, CompletionKind, MapBuilder, ReachabilityMap};
 
 use super::{SeedError, SetupEvent};
 use crate::scenario::Scenario;
@@ -110,9 +110,19 @@ fn ensure_dir(dir: &Path) -> Result<(), SeedError> {
     })
 }
 
+/// The grid step of an arm's map (rad): the scenario's `map.step_deg`, or `map.pose_step_deg`
+/// for a pose-map arm.
+pub(super) fn map_step(arm: &Arm, scenario: &Scenario) -> f64 {
+    match arm.completion().kind() {
+        CompletionKind::PoseMap => scenario.pose_step,
+        _ => scenario.map_step,
+    }
+}
+
 /// The map builder of an arm at the scenario's grid (its options checked, the grid made).
 fn scenario_builder(arm: &Arm, scenario: &Scenario) -> Result<(MapBuilder, BuildOptions), SeedError> {
-    let options = BuildOptions { step_rad: scenario.map_step, cell_size: scenario.map_cell, ..BuildOptions::default() };
+    let options =
+        BuildOptions { step_rad: map_step(arm, scenario), cell_size: scenario.map_cell, ..BuildOptions::default() };
     let builder = MapBuilder::new(arm, &options).map_err(|e| SeedError::Invalid {
         path: scenario.path.clone(),
         field: "map".into(),
@@ -136,7 +146,7 @@ pub(super) fn open_map_file(arm: &Arm, scenario: &Scenario, file: &Path) -> Resu
         return Err(invalid(format!(
             "{}: {why} (build it with `ikseed map build --step-deg {} --cell {}` for this arm, or remove the key)",
             file.display(),
-            scenario.map_step.to_degrees(),
+            map_step(arm, scenario).to_degrees(),
             scenario.map_cell
         )));
     }

@@ -46,7 +46,7 @@ impl SeedGenerator {
                     let base = slot.base_chain.fk(&s.q);
                     let hand = base.inverse() * target.hand_world;
                     let ws = &mut s.listing.queries[plan.first + t];
-                    if slot.provider.query(&hand, self.scenario.radius, ws)? > 0
+                    if slot.provider.query(&hand, slot.radius, ws)? > 0
                         && slot.provider.for_each_candidate(ws, |_| ControlFlow::Break(())) > 0
                     {
                         reached = true;

@@ -48,7 +48,7 @@ impl SeedGenerator {
     /// The number of map samples near the wrist centre of `hand` (in the arm's base frame). A
     /// map error counts as none and is kept for [`take_map_error`](Self::take_map_error).
     pub(super) fn query(&self, slot: &ArmSlot, hand: &DAffine3, ws: &mut ProviderWorkspace) -> usize {
-        slot.provider.query(hand, self.scenario.radius, ws).unwrap_or_else(|e| {
+        slot.provider.query(hand, slot.radius, ws).unwrap_or_else(|e| {
             self.map_error.lock().unwrap_or_else(std::sync::PoisonError::into_inner).get_or_insert(e);
             0
         })

@@ -70,6 +70,9 @@ pub(super) struct ArmSlot {
     pub(super) provider: ArmInitialGuessProvider,
     /// World -> arm base.
     pub(super) base_chain: Chain,
+    /// The provider's query radius (m): the scenario's `map.radius`, or `map.pose_radius` for a
+    /// pose-map arm.
+    pub(super) radius: f64,
 }
 
 impl SeedGenerator {

@@ -12,7 +12,7 @@ use ikseed_collision::Environment;
 use ikseed_goodness::{GoodnessEvaluator, Measure};
 use ikseed_ik::{IkSolver, IkTip, Target};
 use ikseed_kinematics::{Chain, Lifter, LinkId, LoadOptions, Model, VarId, VarSubset};
-use ikseed_reach::{Arm, ArmInitialGuessProvider, ArmsFile};
+use ikseed_reach::{Arm, ArmInitialGuessProvider, ArmsFile, CompletionKind};
 
 use super::cache_files::{build_checker, open_map_file, open_or_build_map};
 use super::list_cache::{LIST_CACHE_MIB, ListCache};
@@ -289,8 +289,15 @@ impl ArmSet<'_> {
             None => open_or_build_map(&arm, scenario, self.cache, self.events)?,
         };
         let base_chain = Chain::new(cx.model, cx.model.root(), arm.base_link())?;
-        let provider = ArmInitialGuessProvider::new(arm, map)?;
-        self.slots.push(ArmSlot { name: name.to_string(), provider, base_chain });
+        let mut provider = ArmInitialGuessProvider::new(arm, map)?;
+        let radius = match provider.arm().completion().kind() {
+            CompletionKind::PoseMap => {
+                provider.set_pose_angle(scenario.pose_angle)?;
+                scenario.pose_radius
+            }
+            _ => scenario.radius,
+        };
+        self.slots.push(ArmSlot { name: name.to_string(), provider, base_chain, radius });
         Ok(self.slots.len() - 1)
     }
 }
