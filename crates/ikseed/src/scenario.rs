@@ -1305,6 +1305,8 @@ rpy_deg = [0.0, 90.0, 0.0]
         assert_eq!((s.population, s.parents, s.generations), (50, 10, 300));
         assert_eq!(s.measure, Measure::Goodness(GoodnessParams { d_max: 0.25, w: 1.0 }));
         assert_eq!((s.radius, s.map_cell), (0.01, 0.05));
+        assert_eq!(s.pose_radius, 0.05);
+        assert!((s.pose_step - 30f64.to_radians()).abs() < 1e-15 && (s.pose_angle - 30f64.to_radians()).abs() < 1e-15);
         assert!((s.map_step - 2f64.to_radians()).abs() < 1e-15);
         assert_eq!(s.steps[0].targets[0].frame, TargetFrame::Grasp);
         let q = s.steps[0].targets[0].quat;
@@ -1377,6 +1379,10 @@ rpy_deg = [0.0, 90.0, 0.0]
             (MINIMAL.replace("name = \"t\"", "name = \"../../evil\""), "cannot name an output folder"),
             (MINIMAL.replace("name = \"t\"", "name = \"\""), "cannot name an output folder"),
             (before_step("[map]\nradius = 1000.0\n"), "map.radius"),
+            (before_step("[map]\npose_radius = 0.0\n"), "map.pose_radius: 0 must be positive"),
+            (before_step("[map]\npose_step_deg = 0.0\n"), "map.pose_step_deg: 0° is not a grid step"),
+            (before_step("[map]\npose_angle_deg = 181.0\n"), "map.pose_angle_deg: 181° is not an angle"),
+            (before_step("[map]\npose_angle_deg = nan\n"), "map.pose_angle_deg"),
             (before_step("[ga]\npopulation = 1000000000000\n"), "ga.population"),
             (before_step("[ga]\nstall_generations = 0\n"), "ga.stall_generations"),
             (before_step("[map]\nverify_iterations = 0\n"), "map.verify_iterations: 0 is not an iteration budget"),
