@@ -14,6 +14,10 @@ pub fn data_dir() -> PathBuf {
 
 pub use ikseed_kinematics::testing::example_robot_data;
 
+/// The robots of `data/your-robot` (example-robot-data 6.0.0): PR2, TALOS and TIAGo++ with
+/// spherical wrists, the UR5 and the xArm7 as pose maps on a virtual base.
+pub const YOUR_ROBOTS: [&str; 5] = ["pr2", "talos", "tiago", "ur5", "xarm7"];
+
 /// `data/your-robot` with its `erd` link to [`example_robot_data`]: the folder itself when the
 /// link is there, else a copy in `dir` with the link made. `None` when the package is absent.
 pub fn your_robot_dir(dir: &std::path::Path) -> Option<PathBuf> {
@@ -22,7 +26,7 @@ pub fn your_robot_dir(dir: &std::path::Path) -> Option<PathBuf> {
     if ours.join("erd").is_dir() {
         return Some(ours);
     }
-    for robot in ["pr2", "talos", "tiago"] {
+    for robot in YOUR_ROBOTS {
         std::fs::create_dir_all(dir.join(robot)).ok()?;
         for f in std::fs::read_dir(ours.join(robot)).ok()?.flatten() {
             std::fs::copy(f.path(), dir.join(robot).join(f.file_name())).ok()?;

@@ -2,7 +2,10 @@
 //! latency (median and p99) of radius queries and of the arm-initial-guess provider for random
 //! reachable hand poses of the Seednoid's right arm.
 //!
-//! `cargo bench -p ikseed-benches --bench reach` measures the 2-degree map (13.7 M samples).
+//! `cargo bench -p ikseed-benches --bench reach` measures the 2-degree map (13.7 M samples), and
+//! beside it the bundled Panda's pose map (every joint at 30 degrees, 7.0 M samples; issue 25):
+//! its build, file size and the provider (the map's 5 cm query, the 30-degree orientation test
+//! and the local-IK completions) at random reachable hand poses.
 //! With `IKSEED_BENCH_LONG=1` it also builds, once, a map of at least 1e9 samples (about 0.66
 //! degrees) in a child process (its wall time, samples per second and peak resident memory
 //! VmHWM), then measures opening it and querying it. Maps are written to `$TMPDIR` (default
@@ -16,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput};
-use ikseed_benches::{criterion, data_dir, random_configurations, seednoid};
+use ikseed_benches::{criterion, data_dir, panda, random_configurations, seednoid};
 use ikseed_kinematics::glam::DAffine3;
 use ikseed_kinematics::{Chain, Model};
 use ikseed_reach::{
@@ -29,6 +32,21 @@ const CHILD: &str = "IKSEED_REACH_BENCH_CHILD";
 fn right_arm(model: &Model) -> Arm {
     let arms = ArmsFile::read(data_dir().join("robots/seednoid/arms.toml")).expect("arms.toml");
     Arm::new(model, arms.arm("right").expect("right arm")).expect("the right arm resolves")
+}
+
+/// The bundled Panda as a pose-map arm (`completion = "pose-map"`).
+const PANDA_POSE_MAP: &str = r#"[[arm]]
+name = "panda"
+completion = "pose-map"
+base_link = "panda_link0"
+hand_link = "panda_hand"
+grasp_link = "panda_hand_tcp"
+arm_joints = ["panda_joint1", "panda_joint2", "panda_joint3", "panda_joint4", "panda_joint5", "panda_joint6", "panda_joint7"]
+"#;
+
+fn panda_arm(model: &Model) -> Arm {
+    Arm::new(model, &ikseed_reach::ArmDescription::from_toml(PANDA_POSE_MAP).expect("the Panda's arm"))
+        .expect("the Panda's arm resolves")
 }
 
 fn out_dir() -> PathBuf {
@@ -63,12 +81,25 @@ fn vm_hwm_kib() -> u64 {
         .unwrap_or(0)
 }
 
-/// Child mode: build one map, print one line of figures, exit.
+/// Child mode: build one map (`ARM STEP PATH`, ARM `seednoid` or `panda`), print one line of
+/// figures, exit.
 fn child(spec: &str) {
-    let (step, path) = spec.split_once(' ').expect("'STEP PATH'");
+    let (which, rest) = spec.split_once(' ').expect("'ARM STEP PATH'");
+    let (step, path) = rest.split_once(' ').expect("'ARM STEP PATH'");
     let step: f64 = step.parse().expect("a step in degrees");
-    let model = seednoid();
-    let arm = right_arm(&model);
+    let (model, arm) = match which {
+        "panda" => {
+            let m = panda();
+            let a = panda_arm(&m);
+            (m, a)
+        }
+        _ => {
+            let m = seednoid();
+            let a = right_arm(&m);
+            (m, a)
+        }
+    };
+    let _ = &model;
     let b = MapBuilder::new(&arm, &options(step)).expect("a valid step");
     let start = Instant::now();
     let r = b.build(Path::new(path), &|_| {}).expect("the build");
@@ -90,10 +121,10 @@ fn child(spec: &str) {
 
 /// Builds a map in a child process (so that its peak memory is its own) and prints its figures
 /// on a line that starts `reach/build/LABEL (child process):`.
-fn build_in_child(label: &str, step: f64, path: &Path) {
+fn build_in_child(label: &str, which: &str, step: f64, path: &Path) {
     let exe = std::env::current_exe().expect("the bench binary");
     let out = std::process::Command::new(exe)
-        .env(CHILD, format!("{step} {}", path.display()))
+        .env(CHILD, format!("{which} {step} {}", path.display()))
         .output()
         .expect("the child build runs");
     assert!(out.status.success(), "child build failed: {}", String::from_utf8_lossy(&out.stderr));
@@ -141,7 +172,13 @@ fn latency(label: &str, poses: &[DAffine3], mut f: impl FnMut(&DAffine3) -> usiz
     );
 }
 
-fn bench_map(c: &mut Criterion, label: &str, path: &Path, model: &Model, arm: &Arm) {
+/// Random reachable hand poses of the Panda in `panda_link0`.
+fn panda_hand_poses(model: &Model, n: usize) -> Vec<DAffine3> {
+    let chain = Chain::from_names(model, "panda_link0", "panda_hand").expect("hand chain");
+    random_configurations(model, n, 7).into_iter().map(|q| chain.fk(&q)).collect()
+}
+
+fn bench_map(c: &mut Criterion, label: &str, path: &Path, arm: &Arm, poses: &[DAffine3], radius: f64) {
     let map = ReachabilityMap::open(path).expect("the map opens");
     println!(
         "{label}: {} samples, {} cells, {} bytes = {:.3} bytes/sample",
@@ -154,36 +191,79 @@ fn bench_map(c: &mut Criterion, label: &str, path: &Path, model: &Model, arm: &A
     let mut g = c.benchmark_group(format!("reach/{label}"));
     g.bench_function("open", |b| b.iter(|| black_box(ReachabilityMap::open(path).expect("opens").num_cells())));
 
-    let poses = hand_poses(model, 2000);
     let provider = ArmInitialGuessProvider::new(arm.clone(), map).expect("the provider");
     let centre_in_hand = arm.completion().center_in_hand();
     let centres: Vec<_> = poses.iter().map(|p| p.transform_point3(centre_in_hand)).collect();
     let (mut qws, mut hits) = (QueryWorkspace::new(), Vec::new());
+    let r = format!("r={}cm", (radius * 100.0).round());
     let mut i = 0;
-    g.bench_function("query r=1cm", |b| {
+    g.bench_function(format!("query {r}"), |b| {
         b.iter(|| {
             i = (i + 1) % centres.len();
-            provider.map().query(centres[i], 0.01, &mut qws, &mut hits).expect("query");
+            provider.map().query(centres[i], radius, &mut qws, &mut hits).expect("query");
             black_box(hits.len())
         })
     });
     let (mut pws, mut states) = (ProviderWorkspace::new(), ArmStates::new());
     let mut k = 0;
-    g.bench_function("provider r=1cm", |b| {
+    g.bench_function(format!("provider {r}"), |b| {
         b.iter(|| {
             k = (k + 1) % poses.len();
-            black_box(provider.candidates(&poses[k], 0.01, &mut pws, &mut states).expect("provider"))
+            black_box(provider.candidates(&poses[k], radius, &mut pws, &mut states).expect("provider"))
         })
     });
     g.finish();
     let map = provider.map();
-    latency(&format!("reach/{label}/query r=1cm"), &poses, |p| {
-        map.query(p.transform_point3(centre_in_hand), 0.01, &mut qws, &mut hits).expect("query");
+    latency(&format!("reach/{label}/query {r}"), poses, |p| {
+        map.query(p.transform_point3(centre_in_hand), radius, &mut qws, &mut hits).expect("query");
         hits.len()
     });
-    latency(&format!("reach/{label}/provider r=1cm"), &poses, |p| {
-        provider.candidates(p, 0.01, &mut pws, &mut states).expect("provider")
+    latency(&format!("reach/{label}/provider {r}"), poses, |p| {
+        provider.candidates(p, radius, &mut pws, &mut states).expect("provider")
     });
+    if provider.pose_angle().is_some() {
+        // The share of poses with a candidate (every pose is reachable: FK of an in-limit state).
+        let found = poses
+            .iter()
+            .filter(|p| provider.candidates(p, radius, &mut pws, &mut states).expect("provider") > 0)
+            .count();
+        println!(
+            "reach/{label}/found {r}: {:.1} % of {} reachable poses",
+            100.0 * found as f64 / poses.len() as f64,
+            poses.len()
+        );
+    }
+}
+
+/// The pose map's query settings against each other (docs/results.md, "Pose maps"): for each
+/// radius and angle on the 30-degree map (and the default radius and angle on a 25-degree map),
+/// the provider's median and p99 over single calls, its states per call, and the share of the
+/// reachable poses with at least one.
+fn pose_map_sweep(arm: &Arm, thirty: &Path, poses: &[DAffine3]) {
+    let twenty_five = out_dir().join("panda-pose-25deg.map");
+    MapBuilder::new(arm, &options(25.0)).expect("25 degrees").build(&twenty_five, &|_| {}).expect("build");
+    let (mut ws, mut states) = (ProviderWorkspace::new(), ArmStates::new());
+    let mut cases: Vec<(&str, &Path, f64, f64)> = Vec::new();
+    for r in [0.03, 0.05, 0.08] {
+        for a in [20.0, 30.0, 45.0] {
+            cases.push(("30deg", thirty, r, a));
+        }
+    }
+    cases.push(("25deg", &twenty_five, 0.05, 30.0));
+    for (step, path, r, a) in cases {
+        let mut p = ArmInitialGuessProvider::new(arm.clone(), ReachabilityMap::open(path).expect("opens"))
+            .expect("the provider");
+        p.set_pose_angle(f64::to_radians(a)).expect("an angle");
+        let label = format!("reach/panda-pose-sweep/{step} r={}cm a={a}deg", (r * 100.0).round());
+        latency(&label, poses, |x| p.candidates(x, r, &mut ws, &mut states).expect("provider"));
+        let found = poses.iter().filter(|x| p.candidates(x, r, &mut ws, &mut states).expect("provider") > 0).count();
+        println!(
+            "{label} found: {:.1} % of {} reachable poses",
+            100.0 * found as f64 / poses.len() as f64,
+            poses.len()
+        );
+    }
+    let _ = std::fs::remove_file(&twenty_five);
 }
 
 fn main() {
@@ -206,14 +286,31 @@ fn main() {
         g.bench_function("right arm 2 deg", |b| b.iter(|| builder.build(&two, &|_| {}).expect("build")));
         g.finish();
     }
-    build_in_child("2deg", 2.0, &two);
-    bench_map(&mut c, "2deg", &two, &model, &arm);
+    build_in_child("2deg", "seednoid", 2.0, &two);
+    bench_map(&mut c, "2deg", &two, &arm, &hand_poses(&model, 2000), 0.01);
+
+    // The Panda's pose map beside it (defaults: 30 degrees, 5 cm, 30 degrees).
+    let pm = panda();
+    let parm = panda_arm(&pm);
+    let pose = dir.join("panda-pose-30deg.map");
+    let builder = MapBuilder::new(&parm, &options(30.0)).expect("30 degrees");
+    {
+        let mut g = c.benchmark_group("reach/build");
+        g.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(5));
+        g.throughput(Throughput::Elements(builder.num_samples()));
+        g.bench_function("panda pose map 30 deg", |b| b.iter(|| builder.build(&pose, &|_| {}).expect("build")));
+        g.finish();
+    }
+    build_in_child("panda-pose-30deg", "panda", 30.0, &pose);
+    let panda_poses = panda_hand_poses(&pm, 2000);
+    bench_map(&mut c, "panda-pose-30deg", &pose, &parm, &panda_poses, 0.05);
+    pose_map_sweep(&parm, &pose, &panda_poses[..500]);
 
     if std::env::var("IKSEED_BENCH_LONG").is_ok_and(|v| v == "1") {
         let step = step_for(&arm, 1_000_000_000);
         let big = dir.join("right-1e9.map");
-        build_in_child("1e9", step, &big);
-        bench_map(&mut c, "1e9", &big, &model, &arm);
+        build_in_child("1e9", "seednoid", step, &big);
+        bench_map(&mut c, "1e9", &big, &arm, &hand_poses(&model, 2000), 0.01);
         if std::env::var("IKSEED_BENCH_KEEP").is_err() {
             let _ = std::fs::remove_file(&big);
         }

@@ -7,7 +7,8 @@
 //! --radius` sets it for a user's run). And both scenarios with the robust fitness (`--fitness
 //! robust`: the evaluation's local IK from every step's seed to six perturbed copies of its
 //! targets), with the GA and with CMA-ES (`--optimizer cmaes`, until converged or its budget),
-//! beside the paper's fitness in the same run.
+//! beside the paper's fitness in the same run. And the bundled dual-Panda's scenarios, whose arms
+//! are pose maps (issue 25).
 
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -42,6 +43,8 @@ fn benches(c: &mut Criterion) {
         ("pouring_50x300_robust", "pouring.toml", None, robust, None),
         ("front_grasp_cmaes_robust", "front-grasp.toml", None, robust, cmaes()),
         ("pouring_cmaes_robust", "pouring.toml", None, robust, cmaes()),
+        ("dual_panda_front_grasp_50x300", "dual-panda-front-grasp.toml", None, None, None),
+        ("dual_panda_box_lift_50x300", "dual-panda-box-lift.toml", None, None, None),
     ] {
         let options = || GeneratorOptions { fitness, optimizer: optimizer.clone(), ..options() };
         let scenario = |file: &str| {
@@ -81,7 +84,7 @@ fn your_robots(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("seed");
     g.sample_size(10).warm_up_time(Duration::from_millis(100)).measurement_time(Duration::from_secs(20));
-    for robot in ["pr2", "talos", "tiago"] {
+    for robot in ikseed_benches::YOUR_ROBOTS {
         let file = dir.join(robot).join("front-grasp.toml");
         let load = || Scenario::load(&file).expect("scenario");
         let warm = SeedGenerator::new(load(), &options(), &|_| {}).expect("generator");

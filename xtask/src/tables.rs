@@ -376,6 +376,42 @@ pub const TABLES: &[Table] = &[
             row("provider, r = 1 cm, p99", line(REACH, "reach/2deg/provider r=1cm:", Key::After("p99"), Unit::Us)),
             row("provider, r = 1 cm, criterion", median("reach/2deg/provider r=1cm")),
             row(
+                "Panda pose map, build, 30 degrees (7.0 M samples), criterion",
+                median("reach/build/panda pose map 30 deg"),
+            ),
+            row(
+                "Panda pose map, build throughput (child process)",
+                line(
+                    REACH,
+                    "reach/build/panda-pose-30deg (child process):",
+                    Key::Before("M samples/s"),
+                    Unit::MSamplesPerS,
+                ),
+            )
+            .goal(at_least(">= 50 M samples/s", 50.0)),
+            row(
+                "Panda pose map, file size",
+                line(REACH, "panda-pose-30deg:", Key::Before("bytes/sample"), Unit::BytesPerSample),
+            )
+            .goal(at_most("<= 2 bytes/sample", 2.0)),
+            row(
+                "Panda pose map, radius query, r = 5 cm, median",
+                line(REACH, "reach/panda-pose-30deg/query r=5cm:", Key::After("median"), Unit::Us),
+            ),
+            row(
+                "Panda pose map, provider (query, 30-degree test, local IKs), r = 5 cm, median",
+                line(REACH, "reach/panda-pose-30deg/provider r=5cm:", Key::After("median"), Unit::Us),
+            ),
+            row(
+                "Panda pose map, provider, r = 5 cm, p99",
+                line(REACH, "reach/panda-pose-30deg/provider r=5cm:", Key::After("p99"), Unit::Us),
+            ),
+            row("Panda pose map, provider, r = 5 cm, criterion", median("reach/panda-pose-30deg/provider r=5cm")),
+            row(
+                "Panda pose map, random reachable poses with a candidate",
+                line(REACH, "reach/panda-pose-30deg/found r=5cm:", Key::After(""), Unit::Percent),
+            ),
+            row(
                 "build throughput, 1e9 samples (child process)",
                 line(REACH, "reach/build/1e9 (child process):", Key::Before("M samples/s"), Unit::MSamplesPerS),
             )
@@ -550,6 +586,29 @@ pub const TABLES: &[Table] = &[
                 .vs("ikseed, within 1 cm (the paper's)", FRONT_GRASP),
             row("front grasp, candidates within 5 mm", median("seed/front_grasp_50x300_radius_5mm"))
                 .vs("ikseed, within 1 cm (the paper's)", FRONT_GRASP),
+        ],
+    },
+    Table {
+        key: "pose-maps",
+        target: "seed",
+        rows: &[
+            row("Seednoid front grasp, warm (spherical wrist; the reference)", FRONT_GRASP),
+            row("dual-Panda front grasp, warm (pose maps)", median("seed/dual_panda_front_grasp_50x300"))
+                .vs("Seednoid front grasp, warm", FRONT_GRASP)
+                .goal(ratio_at_most("< 3", 3.0)),
+            row("dual-Panda box lift, warm (both arms)", median("seed/dual_panda_box_lift_50x300"))
+                .vs("Seednoid front grasp, warm", FRONT_GRASP)
+                .goal(ratio_at_most("< 3", 3.0)),
+            row("UR5 front grasp, warm (example-robot-data)", median("seed/ur5_front_grasp_50x300_warm"))
+                .vs("Seednoid front grasp, warm", FRONT_GRASP)
+                .goal(ratio_at_most("< 3", 3.0)),
+            row("UR5 front grasp, cold (first run)", median("seed/ur5_front_grasp_50x300_cold"))
+                .goal(at_most("< 5 s", 5e9)),
+            row("xArm7 front grasp, warm (example-robot-data)", median("seed/xarm7_front_grasp_50x300_warm"))
+                .vs("Seednoid front grasp, warm", FRONT_GRASP)
+                .goal(ratio_at_most("< 3", 3.0)),
+            row("xArm7 front grasp, cold (first run)", median("seed/xarm7_front_grasp_50x300_cold"))
+                .goal(at_most("< 5 s", 5e9)),
         ],
     },
 ];

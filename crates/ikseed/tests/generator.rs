@@ -225,38 +225,15 @@ fn short_runs_are_valid_and_deterministic() {
 }
 
 /// A spherical-wrist arm described as a pose map (the Seednoid's right arm: every joint up to the
-/// hand sampled at 30 degrees, the held wrist pitch too) on front grasp: its seeds reach their
+/// hand sampled at 30 degrees, the held wrist pitch too; `front-grasp-pose-map.toml`): its seeds reach their
 /// exact targets inside the limits and free of collisions, the run is the same on 1 and 2
 /// threads and with the exact fitness, and its best fitness over a short run is close to the
 /// spherical wrist's (`docs/results.md` compares their seeds in the evaluation).
 #[test]
 fn a_spherical_wrist_arm_as_a_pose_map() {
-    let dir = tempfile::tempdir().unwrap();
-    let robots = data().join("robots/seednoid");
-    let bundled = std::fs::read_to_string(robots.join("arms.toml")).unwrap();
-    let right = r#"[[arm]]
-name = "right"
-completion = "pose-map"
-base_link = "body_link"
-hand_link = "r_hand_link"
-grasp_link = "r_eef_grasp_link"
-arm_joints = ["r_shoulder_p_joint", "r_shoulder_r_joint", "r_shoulder_y_joint", "r_elbow_joint", "r_wrist_y_joint", "r_wrist_p_joint", "r_wrist_r_joint", "r_hand_y_joint"]
-"#;
-    // The bundled file with its right arm replaced: the left arm and the trunk as they are.
-    let start = bundled.find("[[arm]]\nname = \"right\"").unwrap();
-    let end = bundled.find("[[arm]]\nname = \"left\"").unwrap();
-    let arms = format!("{}{right}\n{}", &bundled[..start], &bundled[end..])
-        .replace("robot = \"seednoid.urdf\"", &format!("robot = {:?}", robots.join("seednoid.urdf")));
-    std::fs::write(dir.path().join("arms.toml"), arms).unwrap();
-    let text = std::fs::read_to_string(data().join("scenarios/front-grasp.toml"))
-        .unwrap()
-        .replace("../robots/seednoid/seednoid.urdf", robots.join("seednoid.urdf").to_str().unwrap())
-        .replace("../robots/seednoid/arms.toml", "arms.toml")
-        .replace("radius = 0.01", "radius = 0.01\npose_step_deg = 30.0");
-    let path = dir.path().join("front-grasp-pose-map.toml");
-    std::fs::write(&path, text).unwrap();
     let opts = GeneratorOptions { generations: Some(30), ..options() };
-    let g = SeedGenerator::new(Scenario::load(&path).unwrap(), &opts, &|_| {}).unwrap();
+    let scenario = Scenario::load(data().join("scenarios/front-grasp-pose-map.toml")).unwrap();
+    let g = SeedGenerator::new(scenario, &opts, &|_| {}).unwrap();
     let (a, b) = (run_on(&g, 1), run_on(&g, 2));
     assert_eq!(a.ga, b.ga, "the thread count changed the run");
     let exact = ikseed::ga::Ga::new(g.ga_config()).unwrap().run_with_scratch(|| g.scratch(), |s, x| g.fitness(x, s));
