@@ -2,6 +2,8 @@
 //! what kinematics does not need (transmissions naming absent joints, unresolvable meshes,
 //! gazebo tags) is not an error.
 
+use std::f64::consts::FRAC_PI_2;
+
 use ikseed_kinematics::{Chain, LoadOptions, Model, ModelError, VirtualBase};
 
 fn load(body: &str) -> Result<Model, ModelError> {
@@ -236,9 +238,29 @@ fn virtual_base_options() {
     // theta is continuous; x and y carry the configured limit.
     assert!(m.variable(m.variable_id("base_theta_joint").unwrap()).is_unbounded());
     assert_eq!(m.variable(m.variable_id("base_x_joint").unwrap()).upper, 10.0);
-    // Clashing names and an empty base are errors.
+    // A URDF fixed to a bare `world` root (ROS arm descriptions) keeps it: the base's joints go
+    // between it and the URDF's joints from it, with the same kinematics.
+    let fixed = format!(
+        r#"<robot name="t"><link name="world"/><link name="b"/><link name="c"/>
+           <joint name="world_joint" type="fixed"><parent link="world"/><child link="b"/><origin xyz="0.1 0 0.2"/></joint>
+           {}</robot>"#,
+        rev("j", "b", "c", "")
+    );
+    let m = Model::from_urdf_str(
+        &fixed,
+        &LoadOptions { virtual_base: Some(VirtualBase::planar()), ..LoadOptions::default() },
+    )
+    .unwrap();
+    assert_eq!(m.link(m.root()).name, "world");
+    assert_eq!(m.variable_names().collect::<Vec<_>>(), ["base_x_joint", "base_y_joint", "base_theta_joint", "j"]);
+    let q = m
+        .configuration_from_named(&m.zero_configuration(), [("base_x_joint", 0.5), ("base_theta_joint", FRAC_PI_2)])
+        .unwrap();
+    let b = Chain::from_names(&m, "world", "b").unwrap().fk(&q).translation;
+    assert!((b - ikseed_kinematics::glam::DVec3::new(0.5, 0.1, 0.2)).length() < 1e-12, "{b}");
+    // A link named `world` that is not a bare root clashes, and an empty base is an error.
     let clash =
-        format!(r#"<robot name="t"><link name="world"/><link name="b"/>{}</robot>"#, rev("j", "world", "b", ""));
+        format!(r#"<robot name="t"><link name="a"/><link name="world"/>{}</robot>"#, rev("j", "a", "world", ""));
     let e = Model::from_urdf_str(
         &clash,
         &LoadOptions { virtual_base: Some(VirtualBase::planar()), ..LoadOptions::default() },

@@ -63,12 +63,32 @@ pub(super) fn add_virtual_base(
     if dofs.is_empty() {
         return Err(ModelError::VirtualBase("no degree of freedom is enabled".into()));
     }
-    add_link(&vb.world_link, Vec::new(), links, link_index)
-        .map_err(|_| ModelError::VirtualBase(format!("the URDF already has a link named '{}'", vb.world_link)))?;
+    // A URDF fixed to the world already (its root a bare link named like the virtual base's
+    // world link, as ROS descriptions of arms are: `world` -> `world_joint` -> `base_link`) keeps
+    // that root: the base's joints go between it and its joints, which hang from the base's last
+    // link instead. The same kinematics as the base in front of the root.
+    let reuse = root_name == vb.world_link && links[urdf_root.index()].collisions.is_empty();
+    let last_child = if reuse {
+        let name = format!("{}_{}_link", vb.prefix, dofs[dofs.len() - 1].0);
+        add_link(&name, Vec::new(), links, link_index)
+            .map_err(|_| ModelError::VirtualBase(format!("the URDF already has a link named '{name}'")))?;
+        for j in raw.iter_mut().filter(|j| j.parent == root_name) {
+            j.parent = name.clone();
+        }
+        name
+    } else {
+        add_link(&vb.world_link, Vec::new(), links, link_index).map_err(|_| {
+            ModelError::VirtualBase(format!(
+                "the URDF already has a link named '{}' (with geometry: not a bare world frame)",
+                vb.world_link
+            ))
+        })?;
+        root_name.clone()
+    };
     let mut parent = vb.world_link.clone();
     for (i, (dof, kind, axis, limit)) in dofs.iter().enumerate() {
         let child = if i + 1 == dofs.len() {
-            root_name.clone()
+            last_child.clone()
         } else {
             let name = format!("{}_{}_link", vb.prefix, dof);
             add_link(&name, Vec::new(), links, link_index)
