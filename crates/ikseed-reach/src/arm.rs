@@ -315,9 +315,10 @@ pub struct ArmJoint {
     pub var: VarId,
     /// Rotation or translation.
     pub kind: ArmJointKind,
-    /// The lower limit.
+    /// The lower end of the sampled range: the joint's lower limit, or of one turn for a
+    /// continuous joint and for a pose map's joint whose range is wider than a turn.
     pub lower: f64,
-    /// The upper limit.
+    /// The upper end of the sampled range.
     pub upper: f64,
     /// The joint frame in the previous sampled joint's child frame (in the arm-base frame for
     /// the first joint), with fixed joints folded in.
@@ -502,8 +503,15 @@ impl Arm {
             let var = j.variables[0];
             let v = model.variable(var);
             // A continuous joint is a circle: one turn, [-pi, pi], holds every pose it can take.
+            // So does one turn of a pose map's joint whose range is wider (the UR's and xArm's
+            // +-2 pi): its other turns repeat the same hand poses, and the completion's IK, with
+            // the joint's own limits, may leave the turn.
             let (lower, upper) = match kind {
                 ArmJointKind::Revolute if v.is_unbounded() => model.sampling_range(v),
+                ArmJointKind::Revolute if pose_map && v.upper - v.lower > std::f64::consts::TAU => {
+                    let mid = 0.5 * (v.lower + v.upper);
+                    (mid - std::f64::consts::PI, mid + std::f64::consts::PI)
+                }
                 _ => (v.lower, v.upper),
             };
             if !(lower.is_finite() && upper.is_finite()) {
