@@ -1,5 +1,5 @@
-//! Cross-check on robots ikseed did not write (issue 24): PR2, TALOS and TIAGo++ from
-//! example-robot-data 6.0.0, unmodified, through the files of `data/your-robot` that
+//! Cross-check on robots ikseed did not write (issues 24 and 25): PR2, TALOS and TIAGo++, and the
+//! UR5 and xArm7 as pose maps, from example-robot-data 6.0.0, unmodified, through the files of `data/your-robot` that
 //! `docs/your-robot.md` walks through: `robot inspect` drafts the arms the guide ships, `seed`
 //! finds feasible seeds for the front grasp and the two-handed scenario, and `eval` with its
 //! default baselines runs from them. The package is found as the benchmarks find it
@@ -21,7 +21,7 @@ use ikseed_kinematics::testing::example_robot_data;
 /// A copy of `data/your-robot` in `dir`, its `erd` link made, the grids coarsened.
 fn your_robot(dir: &Path, erd: &Path) -> PathBuf {
     let ours = data().join("your-robot");
-    for robot in ["pr2", "talos", "tiago"] {
+    for robot in ["pr2", "talos", "tiago", "ur5", "xarm7"] {
         std::fs::create_dir_all(dir.join(robot)).unwrap();
         for f in std::fs::read_dir(ours.join(robot)).unwrap().flatten() {
             let text = std::fs::read_to_string(f.path()).unwrap();
@@ -112,6 +112,80 @@ fn pr2_talos_and_tiago_from_unmodified_urdfs() {
         ]);
         assert!(ok, "{robot} eval: {stdout}{stderr}");
         assert!(stdout.contains("| random") && stdout.contains("| mid"), "{robot}: {stdout}");
+        assert!(!stderr.contains("panicked") && !stdout.contains("NaN"), "{robot}: {stderr}");
+    }
+}
+
+/// The UR5 and the xArm7 (example-robot-data 6.0.0, unmodified: fixed to a bare `world` link,
+/// joints of +-2 pi), arms without a spherical wrist: `robot inspect --base` drafts the pose-map
+/// arm the guide ships (its name aside), the virtual base goes in front of their `world`, and
+/// `seed` and `eval` run on their front grasps.
+#[test]
+fn ur5_and_xarm7_as_pose_maps_from_unmodified_urdfs() {
+    let Some(erd) = example_robot_data() else {
+        eprintln!("skipped: example-robot-data not installed (pip install example-robot-data==6.0.0)");
+        return;
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = your_robot(&tmp.path().join("your-robot"), &erd);
+    let cache = tmp.path().join("cache");
+    for (robot, urdf, base) in [
+        ("ur5", "ur_description/urdf/ur5_robot.urdf", "base_link"),
+        ("xarm7", "xarm_description/urdf/xarm7.urdf", "link_base"),
+    ] {
+        let draft = tmp.path().join(format!("{robot}-draft.toml"));
+        let (ok, stdout, stderr) =
+            ikseed(&["robot", "inspect", s(&erd.join(urdf)), "--base", base, "--write-arms", s(&draft)]);
+        assert!(ok, "{robot}: {stderr}");
+        assert!(stdout.contains("proposed as a pose map"), "{robot}: {stdout}");
+        let fields = |p: &Path| -> Vec<String> {
+            std::fs::read_to_string(p)
+                .unwrap()
+                .lines()
+                .filter(|l| {
+                    !l.starts_with('#') && !l.starts_with("robot =") && !l.starts_with("name =") && !l.trim().is_empty()
+                })
+                .map(str::to_string)
+                .collect()
+        };
+        assert_eq!(
+            fields(&draft),
+            fields(&dir.join(robot).join("arms.toml")),
+            "{robot}: the shipped arms are not the draft"
+        );
+        let sc = dir.join(robot).join("front-grasp.toml");
+        let out = tmp.path().join(format!("{robot}-front-grasp"));
+        let (ok, stdout, stderr) = ikseed(&[
+            "seed",
+            "--scenario",
+            s(&sc),
+            "--map-cache",
+            s(&cache),
+            "--out",
+            s(&out),
+            "--generations",
+            "10",
+            "--quiet",
+        ]);
+        assert!(ok, "{robot}: {stdout}{stderr}");
+        let doc: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("seeds.json")).unwrap()).unwrap();
+        assert!(doc["best"]["fitness"].as_f64().unwrap() > 0.0, "{robot}: {stdout}");
+        let (ok, stdout, stderr) = ikseed(&[
+            "eval",
+            "--scenario",
+            s(&sc),
+            "--seeds",
+            s(&out.join("seeds.json")),
+            "--map-cache",
+            s(&cache),
+            "--out",
+            s(&out.join("eval")),
+            "--trials",
+            "10",
+            "--quiet",
+        ]);
+        assert!(ok, "{robot} eval: {stdout}{stderr}");
         assert!(!stderr.contains("panicked") && !stdout.contains("NaN"), "{robot}: {stderr}");
     }
 }

@@ -7,8 +7,8 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use ikseed::reach::{
-    Arm, ArmDescription, ArmInitialGuessProvider, ArmStates, ArmsFile, BuildOptions, MapBuilder, ProviderWorkspace,
-    ReachabilityMap,
+    Arm, ArmDescription, ArmInitialGuessProvider, ArmStates, ArmsFile, BuildOptions, CompletionKind, MapBuilder,
+    ProviderWorkspace, ReachabilityMap,
 };
 use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
@@ -31,7 +31,7 @@ pub struct PyReachMap {
     names: Vec<String>,
 }
 
-fn open(model: &PyModel, path: &Path) -> PyResult<PyReachMap> {
+fn open(model: &PyModel, path: &Path, pose_angle_deg: Option<f64>) -> PyResult<PyReachMap> {
     let map = ReachabilityMap::open(path).map_err(errors::map)?;
     let desc = ArmDescription::from_toml(&map.header().arm_toml)
         .map_err(|e| errors::MapError::new_err(format!("{}: the arm description: {e}", path.display())))?;
@@ -42,7 +42,10 @@ fn open(model: &PyModel, path: &Path) -> PyResult<PyReachMap> {
             model.model.name()
         ))
     })?;
-    let provider = ArmInitialGuessProvider::new(arm, map).map_err(errors::map)?;
+    let mut provider = ArmInitialGuessProvider::new(arm, map).map_err(errors::map)?;
+    if let Some(a) = pose_angle_deg {
+        provider.set_pose_angle(a.to_radians()).map_err(|e| PyValueError::new_err(format!("pose_angle_deg: {e}")))?;
+    }
     let names = provider.arm().state_joint_names().map(str::to_string).collect();
     Ok(PyReachMap { provider, ws: Mutex::new((ProviderWorkspace::new(), ArmStates::new())), names })
 }
@@ -50,32 +53,37 @@ fn open(model: &PyModel, path: &Path) -> PyResult<PyReachMap> {
 #[pymethods]
 impl PyReachMap {
     /// Opens a map file built for an arm of `model` (the map embeds its arm description and the
-    /// model's fingerprint: another robot or version is refused).
+    /// model's fingerprint: another robot or version is refused). `pose_angle_deg`: a pose
+    /// map's query angle (default 30 degrees; an error for a spherical-wrist arm's map).
     #[staticmethod]
-    fn open(model: &PyModel, path: PathBuf) -> PyResult<PyReachMap> {
-        open(model, &path)
+    #[pyo3(signature = (model, path, pose_angle_deg=None))]
+    fn open(model: &PyModel, path: PathBuf, pose_angle_deg: Option<f64>) -> PyResult<PyReachMap> {
+        open(model, &path, pose_angle_deg)
     }
 
-    /// Samples the arm's non-wrist joints on a grid and writes the map to `path` (atomically),
-    /// then opens it. `arms`: the arms TOML (default: `arms.toml` beside the URDF).
+    /// Samples the arm's joints on a grid (the non-wrist joints; a pose-map arm's every joint) and
+    /// writes the map to `path` (atomically), then opens it. `arms`: the arms TOML (default:
+    /// `arms.toml` beside the URDF). `step_deg` defaults to 2 degrees, 30 for a pose-map arm.
     #[staticmethod]
-    #[pyo3(signature = (model, arm, path, arms=None, step_deg=2.0, step_mm=10.0, cell=0.05, subdivisions=1,
-                        memory_gib=4.0, threads=None, progress=None))]
+    #[pyo3(signature = (model, arm, path, arms=None, step_deg=None, step_mm=10.0, cell=0.05, subdivisions=1,
+                        memory_gib=4.0, threads=None, progress=None, pose_angle_deg=None))]
     fn build(
         py: Python<'_>,
         model: &PyModel,
         arm: &str,
         path: PathBuf,
         arms: Option<PathBuf>,
-        step_deg: f64,
+        step_deg: Option<f64>,
         step_mm: f64,
         cell: f64,
         subdivisions: u32,
         memory_gib: f64,
         threads: Option<usize>,
         progress: Option<Py<PyAny>>,
+        pose_angle_deg: Option<f64>,
     ) -> PyResult<PyReachMap> {
-        for (name, v) in [("step_deg", step_deg), ("step_mm", step_mm), ("cell", cell), ("memory_gib", memory_gib)] {
+        let given_step = step_deg.unwrap_or(2.0);
+        for (name, v) in [("step_deg", given_step), ("step_mm", step_mm), ("cell", cell), ("memory_gib", memory_gib)] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(PyValueError::new_err(format!("{name} must be a positive number, got {v}")));
             }
@@ -98,6 +106,11 @@ impl PyReachMap {
         let arm = Arm::new(&model.model, desc).map_err(|e| {
             errors::ArmError::new_err(format!("the arm '{}' of {} does not fit: {e}", desc.name, arms.display()))
         })?;
+        let step_deg = match (step_deg, arm.completion().kind()) {
+            (Some(s), _) => s,
+            (None, CompletionKind::PoseMap) => ikseed::reach::completion::DEFAULT_POSE_STEP_DEG,
+            (None, _) => 2.0,
+        };
         let options = BuildOptions {
             step_rad: step_deg.to_radians(),
             step_m: step_mm / 1000.0,
@@ -124,19 +137,24 @@ impl PyReachMap {
             })
         })?;
         report.map_err(errors::build)?;
-        open(model, &path)
+        open(model, &path, pose_angle_deg)
     }
 
     /// The arm states for a pose of the arm's hand link (`frame="hand"`) or grasp link
-    /// (`frame="grasp"`) in its arm-base frame: shape `(n, len(joint_names))`.
-    #[pyo3(signature = (pose, radius=0.01, frame="hand"))]
+    /// (`frame="grasp"`) in its arm-base frame: shape `(n, len(joint_names))`. `radius` defaults
+    /// to 1 cm (a pose map's: 5 cm, with `pose_angle_deg`).
+    #[pyo3(signature = (pose, radius=None, frame="hand"))]
     fn query<'py>(
         &self,
         py: Python<'py>,
         pose: &Bound<'py, PyAny>,
-        radius: f64,
+        radius: Option<f64>,
         frame: &str,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let radius = radius.unwrap_or(match self.provider.arm().completion().kind() {
+            CompletionKind::PoseMap => 0.05,
+            _ => 0.01,
+        });
         let max = ikseed::scenario::MAX_RADIUS;
         if !(radius.is_finite() && (0.0..=max).contains(&radius)) {
             return Err(PyValueError::new_err(format!("radius must be from 0 to {max} m, got {radius}")));
@@ -158,6 +176,20 @@ impl PyReachMap {
     #[getter]
     fn joint_names(&self) -> Vec<String> {
         self.names.clone()
+    }
+
+    /// How a sample becomes an arm state: `"spherical-wrist"` or `"pose-map"`.
+    #[getter]
+    fn completion(&self) -> &'static str {
+        self.provider.arm().completion().kind().name()
+    }
+
+    /// A pose map's angle (degrees; `open`'s or `build`'s `pose_angle_deg`, default 30): samples
+    /// whose hand orientation is farther from the query's are not completed. None for a
+    /// spherical-wrist arm.
+    #[getter]
+    fn pose_angle_deg(&self) -> Option<f64> {
+        self.provider.pose_angle().map(f64::to_degrees)
     }
 
     /// The arm's name.

@@ -9,8 +9,8 @@ use clap::{Args, Subcommand};
 use ikseed::kinematics::Model;
 use ikseed::kinematics::math::pose_from_xyz_quat;
 use ikseed::reach::{
-    Arm, ArmDescription, ArmInitialGuessProvider, ArmJointKind, ArmStates, ArmsFile, BuildOptions, MapBuilder,
-    ProviderWorkspace, ReachabilityMap,
+    Arm, ArmDescription, ArmInitialGuessProvider, ArmJointKind, ArmStates, ArmsFile, BuildOptions, CompletionKind,
+    MapBuilder, ProviderWorkspace, ReachabilityMap,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -57,10 +57,10 @@ pub struct BuildArgs {
     /// Which arm of the TOML file `--arm` points to, when it describes several.
     #[arg(long, value_name = "NAME")]
     pub arm_name: Option<String>,
-    /// The grid step of revolute joints, in degrees. Each joint gets
-    /// floor(range / step + 1e-9) + 1 points, both limits included, evenly spaced.
-    #[arg(long, value_name = "DEG", default_value_t = 2.0, allow_negative_numbers = true)]
-    pub step_deg: f64,
+    /// The grid step of revolute joints, in degrees (default 2; a pose-map arm's 30). Each joint
+    /// gets floor(range / step + 1e-9) + 1 points, both limits included, evenly spaced.
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub step_deg: Option<f64>,
     /// The grid step of prismatic arm joints, in millimetres.
     #[arg(long, value_name = "MM", default_value_t = 10.0, allow_negative_numbers = true)]
     pub step_mm: f64,
@@ -124,9 +124,14 @@ pub struct QueryArgs {
     /// The pose is of the arm's grasp link instead of its hand link.
     #[arg(long)]
     pub grasp: bool,
-    /// The radius around the wrist centre the pose demands, in metres.
-    #[arg(long, value_name = "M", default_value_t = 0.01, allow_negative_numbers = true)]
-    pub radius: f64,
+    /// The radius around the wrist centre the pose demands, in metres (default 0.01; a pose map's:
+    /// around the grasp point, default 0.05).
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    pub radius: Option<f64>,
+    /// A pose map's angle, in degrees: samples whose hand orientation is farther from the pose's
+    /// are not completed (default 30; an error for a spherical-wrist map).
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub angle_deg: Option<f64>,
     /// Add a virtual mobile base in front of the URDF's root link (as when building).
     #[arg(long, value_enum, default_value_t = VirtualBaseArg::None)]
     pub virtual_base: VirtualBaseArg,
@@ -190,7 +195,7 @@ fn build(a: BuildArgs) -> Result<()> {
     if !(a.memory_gib.is_finite() && a.memory_gib > 0.0) {
         bail!("--memory-gib {} is not a positive size", a.memory_gib);
     }
-    for (flag, v) in [("--step-deg", a.step_deg), ("--step-mm", a.step_mm), ("--cell", a.cell)] {
+    for (flag, v) in [("--step-deg", a.step_deg.unwrap_or(2.0)), ("--step-mm", a.step_mm), ("--cell", a.cell)] {
         if !(v.is_finite() && v > 0.0) {
             bail!("{flag} must be a positive number, got {v}");
         }
@@ -205,8 +210,12 @@ fn build(a: BuildArgs) -> Result<()> {
         };
         format!("the arm '{}' of {} does not fit {}", desc.name, file.display(), a.robot.display())
     })?;
+    let step_deg = a.step_deg.unwrap_or(match arm.completion().kind() {
+        CompletionKind::PoseMap => ikseed::reach::completion::DEFAULT_POSE_STEP_DEG,
+        _ => 2.0,
+    });
     let options = BuildOptions {
-        step_rad: a.step_deg.to_radians(),
+        step_rad: step_deg.to_radians(),
         step_m: a.step_mm / 1000.0,
         cell_size: a.cell,
         subdivisions: a.subdivisions,
@@ -327,8 +336,10 @@ pub fn info(file: &Path, verify: bool) -> Result<String> {
 /// The CSV of `ikseed map query`.
 pub fn query(a: &QueryArgs) -> Result<String> {
     let max = ikseed::scenario::MAX_RADIUS;
-    if !(a.radius.is_finite() && (0.0..=max).contains(&a.radius)) {
-        bail!("--radius must be from 0 to {max} m, got {}", a.radius);
+    if let Some(r) = a.radius
+        && !(r.is_finite() && (0.0..=max).contains(&r))
+    {
+        bail!("--radius must be from 0 to {max} m, got {r}");
     }
     let model: Model = load_robot(&a.robot, a.virtual_base, a.strict)?;
     let map = ReachabilityMap::open(&a.file)?;
@@ -336,7 +347,14 @@ pub fn query(a: &QueryArgs) -> Result<String> {
         .with_context(|| format!("{}: the arm description", a.file.display()))?;
     let arm = Arm::new(&model, &desc)
         .with_context(|| format!("the arm of {} does not fit {}", a.file.display(), a.robot.display()))?;
-    let provider = ArmInitialGuessProvider::new(arm, map)?;
+    let mut provider = ArmInitialGuessProvider::new(arm, map)?;
+    let radius = a.radius.unwrap_or(match provider.arm().completion().kind() {
+        CompletionKind::PoseMap => 0.05,
+        _ => 0.01,
+    });
+    if let Some(deg) = a.angle_deg {
+        provider.set_pose_angle(deg.to_radians()).context("--angle-deg")?;
+    }
     let values: Vec<f64> = a
         .pose
         .split(',')
@@ -351,9 +369,9 @@ pub fn query(a: &QueryArgs) -> Result<String> {
     let pose = pose_from_xyz_quat(&v).context("--pose: the quaternion is zero or a value is not finite")?;
     let (mut ws, mut states) = (ProviderWorkspace::new(), ArmStates::new());
     if a.grasp {
-        provider.candidates_for_grasp(&pose, a.radius, &mut ws, &mut states)?;
+        provider.candidates_for_grasp(&pose, radius, &mut ws, &mut states)?;
     } else {
-        provider.candidates(&pose, a.radius, &mut ws, &mut states)?;
+        provider.candidates(&pose, radius, &mut ws, &mut states)?;
     }
     let mut out = provider.arm().state_joint_names().collect::<Vec<_>>().join(",");
     out.push('\n');
@@ -361,7 +379,7 @@ pub fn query(a: &QueryArgs) -> Result<String> {
         out.push_str(&s.iter().map(|&x| num(x)).collect::<Vec<_>>().join(","));
         out.push('\n');
     }
-    crate::out::note!("{} candidates from {} map samples within {} m", states.len(), ws.samples().len(), a.radius);
+    crate::out::note!("{} candidates from {} map samples within {radius} m", states.len(), ws.samples().len());
     Ok(out)
 }
 
@@ -383,7 +401,7 @@ mod tests {
             arm: "right".into(),
             arms: None,
             arm_name: None,
-            step_deg: 10.0,
+            step_deg: Some(10.0),
             step_mm: 10.0,
             cell: 0.05,
             subdivisions: 3,
@@ -408,7 +426,8 @@ mod tests {
             robot: robot.clone(),
             pose: p.iter().map(|x| num(*x)).collect::<Vec<_>>().join(","),
             grasp: false,
-            radius: 0.05,
+            radius: Some(0.05),
+            angle_deg: None,
             virtual_base: VirtualBaseArg::None,
             strict: false,
             out: None,
@@ -435,7 +454,7 @@ mod tests {
         assert!(format!("{e:#}").contains("no link 'body_link'"), "{e:#}");
         // A radius that is negative, not a number or absurd is an error, not an empty answer.
         for radius in [-1.0, f64::NAN, f64::INFINITY, 1e20] {
-            let e = query(&QueryArgs { radius, ..args.clone() }).unwrap_err();
+            let e = query(&QueryArgs { radius: Some(radius), ..args.clone() }).unwrap_err();
             assert!(format!("{e:#}").contains("--radius"), "{radius}: {e:#}");
         }
     }

@@ -260,34 +260,46 @@ def manipulability(
 
 class ReachMap:
     """A reachability map of one arm (its sampled joints' grid, binned by wrist centre) with the
-    spherical-wrist solver: the arm states for a hand pose."""
+    arm's completion (the spherical-wrist solver, or a pose map's local IK): the arm states for a
+    hand pose."""
 
     @staticmethod
-    def open(model: Model, path: PathLike) -> "ReachMap":
-        """Opens a map file built for an arm of `model` (another robot or URDF version is refused)."""
+    def open(model: Model, path: PathLike, pose_angle_deg: Optional[float] = None) -> "ReachMap":
+        """Opens a map file built for an arm of `model` (another robot or URDF version is refused).
+        `pose_angle_deg`: a pose map's query angle (default 30; an error for a spherical-wrist map)."""
     @staticmethod
     def build(
         model: Model,
         arm: str,
         path: PathLike,
         arms: Optional[PathLike] = None,
-        step_deg: float = 2.0,
+        step_deg: Optional[float] = None,
         step_mm: float = 10.0,
         cell: float = 0.05,
         subdivisions: int = 1,
         memory_gib: float = 4.0,
         threads: Optional[int] = None,
         progress: Optional[Callable[[str, int, int], Any]] = None,
+        pose_angle_deg: Optional[float] = None,
     ) -> "ReachMap":
         """Builds the map of arm `arm` of the arms file `arms` (default: `arms.toml` beside the
         URDF) into `path` (atomically; byte-identical for any `threads`) and opens it, as
-        `ikseed map build` does. `progress(stage, done, total)` is called at most every 0.1 s.
-        The GIL is released; Ctrl-C stops the build."""
-    def query(self, pose: ArrayLike, radius: float = 0.01, frame: str = "hand") -> np.ndarray:
+        `ikseed map build` does; `step_deg` defaults to 2 degrees, 30 for a pose-map arm.
+        `progress(stage, done, total)` is called at most every 0.1 s. The GIL is released;
+        Ctrl-C stops the build."""
+    def query(self, pose: ArrayLike, radius: Optional[float] = None, frame: str = "hand") -> np.ndarray:
         """The arm states for a pose (4x4 or `(x, y, z, qx, qy, qz, qw)`) of the hand link
-        (`frame="hand"`) or grasp link (`"grasp"`) in the arm-base frame, every map sample within
-        `radius` (m) of the wrist centre it demands completed by both wrist branches inside the
-        limits: shape `(n, len(joint_names))`."""
+        (`frame="hand"`) or grasp link (`"grasp"`) in the arm-base frame: every map sample within
+        `radius` (m; default 0.01, a pose map's 0.05) of the wrist centre it demands completed by
+        both wrist branches inside the limits, or, for a pose map, every sample within `radius` of
+        the grasp point and `pose_angle_deg` of the orientation completed by a local IK:
+        shape `(n, len(joint_names))`."""
+    @property
+    def completion(self) -> str:
+        """`"spherical-wrist"` or `"pose-map"`."""
+    @property
+    def pose_angle_deg(self) -> Optional[float]:
+        """A pose map's query angle (degrees); None for a spherical-wrist map."""
     @property
     def joint_names(self) -> List[str]:
         """The columns of `query`: the sampled joints, then every wrist joint."""
