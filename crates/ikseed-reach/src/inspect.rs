@@ -524,8 +524,14 @@ pub fn inspect(model: &Model, base: Option<&str>) -> Result<RobotReport, Inspect
         if !limb[i] || limb_below[i] {
             continue;
         }
-        let base_link = if base.is_some() { start } else { seg.start };
-        let path = model.joints_between(base_link, seg.end).expect("a segment lies below its start");
+        let mut base_link = if base.is_some() { start } else { seg.start };
+        let mut path = model.joints_between(base_link, seg.end).expect("a segment lies below its start");
+        // A virtual base added at loading is never part of an arm: a single arm on one (no trunk
+        // to branch off) starts after it.
+        if let Some(k) = path.iter().rposition(|&j| model.joint(j).is_virtual) {
+            base_link = model.joint(path[k]).child;
+            path.drain(..=k);
+        }
         if let Some(word) = leg_word(model, &path, seg.end) {
             other_limbs.push(LimbReport {
                 start_link: model.link(seg.start).name.clone(),
@@ -1634,6 +1640,22 @@ mod tests {
         let back = ArmsFile::parse(&draft).unwrap();
         assert_eq!(&back.arms[0], d);
         Arm::new(&model, &back.arms[0]).unwrap();
+    }
+
+    /// A single arm on a virtual base added at loading: the arm starts after the base's joints
+    /// (there is no trunk to branch off), and its pose map is usable.
+    #[test]
+    fn a_single_arm_on_a_virtual_base_starts_after_it() {
+        let options =
+            LoadOptions { virtual_base: Some(ikseed_kinematics::VirtualBase::planar()), ..LoadOptions::default() };
+        let model = Model::from_urdf_file(data("panda/panda.urdf"), &options).unwrap();
+        let report = inspect(&model, None).unwrap();
+        assert_eq!(report.arms.len(), 1);
+        let arm = &report.arms[0];
+        assert_eq!(arm.base_link, "panda_link0");
+        let p = arm.proposal.as_ref().unwrap();
+        assert_eq!((p.problem.as_deref(), p.description.arm_joints.len()), (None, 7), "{:?}", p.problem);
+        assert!(report.virtual_base_added);
     }
 
     const TWO_ARMS: &str = r#"<robot name="twins">
