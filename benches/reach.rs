@@ -34,19 +34,10 @@ fn right_arm(model: &Model) -> Arm {
     Arm::new(model, arms.arm("right").expect("right arm")).expect("the right arm resolves")
 }
 
-/// The bundled Panda as a pose-map arm (`completion = "pose-map"`).
-const PANDA_POSE_MAP: &str = r#"[[arm]]
-name = "panda"
-completion = "pose-map"
-base_link = "panda_link0"
-hand_link = "panda_hand"
-grasp_link = "panda_hand_tcp"
-arm_joints = ["panda_joint1", "panda_joint2", "panda_joint3", "panda_joint4", "panda_joint5", "panda_joint6", "panda_joint7"]
-"#;
-
+/// The bundled Panda's arm (`data/robots/panda/arms.toml`: a pose map).
 fn panda_arm(model: &Model) -> Arm {
-    Arm::new(model, &ikseed_reach::ArmDescription::from_toml(PANDA_POSE_MAP).expect("the Panda's arm"))
-        .expect("the Panda's arm resolves")
+    let arms = ArmsFile::read(data_dir().join("robots/panda/arms.toml")).expect("the Panda's arms.toml");
+    Arm::new(model, arms.arm("panda").expect("the Panda's arm")).expect("the Panda's arm resolves")
 }
 
 fn out_dir() -> PathBuf {

@@ -38,6 +38,67 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// The lines of an arms file that `robot inspect`'s draft and the shipped file must share: no
+/// comments, no `robot`, no rest poses, none of the keys in `also` (the shipped files name some
+/// arms their own way).
+fn arm_fields(p: &Path, also: &[&str]) -> Vec<String> {
+    std::fs::read_to_string(p)
+        .unwrap()
+        .lines()
+        .filter(|l| {
+            !l.starts_with('#')
+                && !l.starts_with("robot =")
+                && !l.starts_with("rest")
+                && !also.iter().any(|k| l.starts_with(k))
+                && !l.trim().is_empty()
+        })
+        .map(str::to_string)
+        .collect()
+}
+
+/// `ikseed seed` of a scenario for 10 generations into `out`: its best seed is feasible, with a
+/// state in every step.
+fn seed_runs(what: &str, sc: &Path, cache: &Path, out: &Path) {
+    let (ok, stdout, stderr) = ikseed(&[
+        "seed",
+        "--scenario",
+        s(sc),
+        "--map-cache",
+        s(cache),
+        "--out",
+        s(out),
+        "--generations",
+        "10",
+        "--quiet",
+    ]);
+    assert!(ok, "{what}: {stdout}{stderr}");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("seeds.json")).unwrap()).unwrap();
+    assert!(doc["best"]["fitness"].as_f64().unwrap() > 0.0, "{what}: {stdout}");
+    assert!(doc["best"]["steps"].as_array().unwrap().iter().all(|st| st["state"].is_object()));
+}
+
+/// `ikseed eval` of the seeds in `out` (10 trials, the default baselines); returns its report.
+fn eval_runs(what: &str, sc: &Path, cache: &Path, out: &Path) -> String {
+    let (ok, stdout, stderr) = ikseed(&[
+        "eval",
+        "--scenario",
+        s(sc),
+        "--seeds",
+        s(&out.join("seeds.json")),
+        "--map-cache",
+        s(cache),
+        "--out",
+        s(&out.join("eval")),
+        "--trials",
+        "10",
+        "--quiet",
+    ]);
+    assert!(ok, "{what} eval: {stdout}{stderr}");
+    assert!(!stderr.contains("panicked") && !stdout.contains("NaN"), "{what}: {stderr}");
+    stdout
+}
+
 #[test]
 fn pr2_talos_and_tiago_from_unmodified_urdfs() {
     let Some(erd) = example_robot_data() else {
@@ -56,63 +117,20 @@ fn pr2_talos_and_tiago_from_unmodified_urdfs() {
         let draft = tmp.path().join(format!("{robot}-draft.toml"));
         let (ok, _, stderr) = ikseed(&["robot", "inspect", s(&erd.join(urdf)), "--write-arms", s(&draft)]);
         assert!(ok, "{robot}: {stderr}");
-        let fields = |p: &Path| -> Vec<String> {
-            std::fs::read_to_string(p)
-                .unwrap()
-                .lines()
-                .filter(|l| {
-                    !l.starts_with('#') && !l.starts_with("robot =") && !l.starts_with("rest") && !l.trim().is_empty()
-                })
-                .map(str::to_string)
-                .collect()
-        };
         assert_eq!(
-            fields(&draft),
-            fields(&dir.join(robot).join("arms.toml")),
+            arm_fields(&draft, &[]),
+            arm_fields(&dir.join(robot).join("arms.toml"), &[]),
             "{robot}: the shipped arms are not the draft"
         );
         for scenario in ["front-grasp", "two-hands"] {
             let sc = dir.join(robot).join(format!("{scenario}.toml"));
-            let out = tmp.path().join(format!("{robot}-{scenario}"));
-            let (ok, stdout, stderr) = ikseed(&[
-                "seed",
-                "--scenario",
-                s(&sc),
-                "--map-cache",
-                s(&cache),
-                "--out",
-                s(&out),
-                "--generations",
-                "10",
-                "--quiet",
-            ]);
-            assert!(ok, "{robot} {scenario}: {stdout}{stderr}");
-            let doc: serde_json::Value =
-                serde_json::from_str(&std::fs::read_to_string(out.join("seeds.json")).unwrap()).unwrap();
-            assert!(doc["best"]["fitness"].as_f64().unwrap() > 0.0, "{robot} {scenario}: {stdout}");
-            assert!(doc["best"]["steps"].as_array().unwrap().iter().all(|st| st["state"].is_object()));
+            seed_runs(&format!("{robot} {scenario}"), &sc, &cache, &tmp.path().join(format!("{robot}-{scenario}")));
         }
         // eval with its default baselines (random, mid, zero; the ones that cannot be made say
         // why), from the seeds just made, a few trials.
         let sc = dir.join(robot).join("front-grasp.toml");
-        let out = tmp.path().join(format!("{robot}-front-grasp"));
-        let (ok, stdout, stderr) = ikseed(&[
-            "eval",
-            "--scenario",
-            s(&sc),
-            "--seeds",
-            s(&out.join("seeds.json")),
-            "--map-cache",
-            s(&cache),
-            "--out",
-            s(&out.join("eval")),
-            "--trials",
-            "10",
-            "--quiet",
-        ]);
-        assert!(ok, "{robot} eval: {stdout}{stderr}");
+        let stdout = eval_runs(robot, &sc, &cache, &tmp.path().join(format!("{robot}-front-grasp")));
         assert!(stdout.contains("| random") && stdout.contains("| mid"), "{robot}: {stdout}");
-        assert!(!stderr.contains("panicked") && !stdout.contains("NaN"), "{robot}: {stderr}");
     }
 }
 
@@ -138,54 +156,14 @@ fn ur5_and_xarm7_as_pose_maps_from_unmodified_urdfs() {
             ikseed(&["robot", "inspect", s(&erd.join(urdf)), "--base", base, "--write-arms", s(&draft)]);
         assert!(ok, "{robot}: {stderr}");
         assert!(stdout.contains("proposed as a pose map"), "{robot}: {stdout}");
-        let fields = |p: &Path| -> Vec<String> {
-            std::fs::read_to_string(p)
-                .unwrap()
-                .lines()
-                .filter(|l| {
-                    !l.starts_with('#') && !l.starts_with("robot =") && !l.starts_with("name =") && !l.trim().is_empty()
-                })
-                .map(str::to_string)
-                .collect()
-        };
         assert_eq!(
-            fields(&draft),
-            fields(&dir.join(robot).join("arms.toml")),
+            arm_fields(&draft, &["name ="]),
+            arm_fields(&dir.join(robot).join("arms.toml"), &["name ="]),
             "{robot}: the shipped arms are not the draft"
         );
         let sc = dir.join(robot).join("front-grasp.toml");
         let out = tmp.path().join(format!("{robot}-front-grasp"));
-        let (ok, stdout, stderr) = ikseed(&[
-            "seed",
-            "--scenario",
-            s(&sc),
-            "--map-cache",
-            s(&cache),
-            "--out",
-            s(&out),
-            "--generations",
-            "10",
-            "--quiet",
-        ]);
-        assert!(ok, "{robot}: {stdout}{stderr}");
-        let doc: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("seeds.json")).unwrap()).unwrap();
-        assert!(doc["best"]["fitness"].as_f64().unwrap() > 0.0, "{robot}: {stdout}");
-        let (ok, stdout, stderr) = ikseed(&[
-            "eval",
-            "--scenario",
-            s(&sc),
-            "--seeds",
-            s(&out.join("seeds.json")),
-            "--map-cache",
-            s(&cache),
-            "--out",
-            s(&out.join("eval")),
-            "--trials",
-            "10",
-            "--quiet",
-        ]);
-        assert!(ok, "{robot} eval: {stdout}{stderr}");
-        assert!(!stderr.contains("panicked") && !stdout.contains("NaN"), "{robot}: {stderr}");
+        seed_runs(robot, &sc, &cache, &out);
+        eval_runs(robot, &sc, &cache, &out);
     }
 }

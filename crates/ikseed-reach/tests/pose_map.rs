@@ -1,8 +1,8 @@
 //! Pose maps (`completion = "pose-map"`): an arm without a spherical wrist (the bundled Panda,
-//! seven joints). A query's candidates reach their target inside the limits and come from
+//! seven joints, `data/robots/panda/arms.toml`). A query's candidates reach their target inside the limits and come from
 //! samples within the radius and angle (checked against a brute-force scan of every sample with
 //! the model's FK); no such sample, no candidate; the file is the same for any thread count; a
-//! map of another arm is refused.
+//! map of another arm, or of the same arm described as the other kind, is refused.
 
 use ikseed_kinematics::glam::DAffine3;
 use ikseed_kinematics::math::log3;
@@ -13,19 +13,11 @@ use ikseed_reach::{
     ProviderWorkspace, ReachabilityMap,
 };
 
-const ARMS: &str = r#"
-[[arm]]
-name = "panda"
-completion = "pose-map"
-base_link = "panda_link0"
-hand_link = "panda_hand"
-grasp_link = "panda_hand_tcp"
-arm_joints = ["panda_joint1", "panda_joint2", "panda_joint3", "panda_joint4", "panda_joint5", "panda_joint6", "panda_joint7"]
-"#;
-
 fn panda() -> (Model, Arm) {
     let model = Model::from_urdf_file(robots_dir().join("panda/panda.urdf"), &LoadOptions::default()).unwrap();
-    let arm = Arm::new(&model, &ArmDescription::from_toml(ARMS).unwrap()).unwrap();
+    let arms = ikseed_reach::ArmsFile::read(robots_dir().join("panda/arms.toml")).unwrap();
+    arms.check_robot(&robots_dir().join("panda/panda.urdf")).unwrap();
+    let arm = Arm::new(&model, arms.arm("panda").unwrap()).unwrap();
     (model, arm)
 }
 
@@ -186,6 +178,30 @@ fn maps_of_another_arm_are_refused() {
     let right = Arm::new(&seednoid, arms.arm("right").unwrap()).unwrap();
     let e = ArmInitialGuessProvider::new(right, ReachabilityMap::open(&path).unwrap()).unwrap_err().to_string();
     assert!(e.contains("panda.ikmap") && e.contains("'right'") && e.contains("panda_joint1"), "{e}");
+    // The same arm of the same robot described both ways: neither kind's map serves the other.
+    let pose_right = ArmDescription::from_toml(
+        &std::fs::read_to_string(robots_dir().join("seednoid/arms-pose-map.toml"))
+            .unwrap()
+            .split("[[arm]]")
+            .nth(1)
+            .map(|a| format!("[[arm]]{a}"))
+            .unwrap(),
+    )
+    .unwrap();
+    let pose_right = Arm::new(&seednoid, &pose_right).unwrap();
+    let spherical_right = Arm::new(&seednoid, arms.arm("right").unwrap()).unwrap();
+    let (sph, pm) = (dir.path().join("right-spherical.ikmap"), dir.path().join("right-pose.ikmap"));
+    build(&spherical_right, 20.0, 2, &sph);
+    build(&pose_right, 60.0, 2, &pm);
+    for (arm, path) in [(pose_right.clone(), &sph), (spherical_right.clone(), &pm)] {
+        let e = ArmInitialGuessProvider::new(arm, ReachabilityMap::open(path).unwrap()).unwrap_err().to_string();
+        assert!(e.contains("'right'") && e.contains("the map samples") && e.contains("r_wrist_y_joint"), "{e}");
+    }
+    assert_eq!(
+        ReachabilityMap::open(&sph).unwrap().header().completion_kind().unwrap(),
+        CompletionKind::SphericalWrist
+    );
+    assert!(ArmInitialGuessProvider::new(pose_right, ReachabilityMap::open(&pm).unwrap()).is_ok());
     // A pose map's angle is checked; a spherical-wrist arm has none.
     let mut p = ArmInitialGuessProvider::new(arm, ReachabilityMap::open(&path).unwrap()).unwrap();
     for bad in [0.0, -1.0, 4.0, f64::NAN] {
