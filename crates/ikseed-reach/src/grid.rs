@@ -294,8 +294,9 @@ impl CentreKinematics {
         self.values_of(&idx, out);
     }
 
+    /// The joint values of grid indices (from [`unpack`](Self::unpack)), into `out`.
     #[inline]
-    fn values_of(&self, idx: &[u32; MAX_ARM_JOINTS], out: &mut [f64]) {
+    pub(crate) fn values_of(&self, idx: &[u32; MAX_ARM_JOINTS], out: &mut [f64]) {
         for ((o, &i), j) in out.iter_mut().zip(idx).zip(&self.joints) {
             *o = j.grid.value(i);
         }

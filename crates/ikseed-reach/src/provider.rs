@@ -147,6 +147,14 @@ pub const DEFAULT_POSE_ANGLE: f64 = std::f64::consts::PI / 6.0;
 /// Two completed states of a pose map closer than this in every joint (rad or m) are one.
 const DUPLICATE_TOL: f64 = 1e-6;
 
+/// A spherical wrist with what its solver needs, looked up once per call, not per sample.
+#[derive(Clone, Copy)]
+struct WristSolve<'a> {
+    wrist: &'a SphericalWrist,
+    hint: f64,
+    limits: &'a WristLimits,
+}
+
 /// What completes a sample, prepared for the map.
 #[derive(Debug)]
 enum Solve {
@@ -229,9 +237,11 @@ impl ArmInitialGuessProvider {
 
     /// The arm's spherical wrist and its prepared limits, when that is the completion.
     #[inline]
-    fn wrist(&self) -> Option<(&SphericalWrist, f64, &WristLimits)> {
+    fn wrist(&self) -> Option<WristSolve<'_>> {
         match (self.arm.completion(), &self.solve) {
-            (Completion::SphericalWrist(w), Solve::Wrist { hint, limits }) => Some((w, *hint, limits)),
+            (Completion::SphericalWrist(wrist), Solve::Wrist { hint, limits }) => {
+                Some(WristSolve { wrist, hint: *hint, limits })
+            }
             _ => None,
         }
     }
@@ -304,8 +314,8 @@ impl ArmInitialGuessProvider {
         ws.hand = None;
         self.map.query(centre, radius, &mut ws.query, &mut ws.hits)?;
         match (self.wrist(), self.pose_map(), &self.solve) {
-            (Some((w, _, _)), _, _) => {
-                ws.hand = Some(w.prepare_hand(&hand.matrix3));
+            (Some(w), _, _) => {
+                ws.hand = Some(w.wrist.prepare_hand(&hand.matrix3));
                 Ok(ws.hits.len())
             }
             (None, Some(pm), Solve::Pose { tails, least_trace, .. }) => {
@@ -353,7 +363,7 @@ impl ArmInitialGuessProvider {
                 continue;
             }
             ws.tried.push(idx);
-            kin.values(hit.linear, &mut values[..n]);
+            kin.values_of(&idx, &mut values[..n]);
             if !pm.complete(&values[..n], hand, cw, &mut out[..n]) {
                 continue;
             }
@@ -386,12 +396,12 @@ impl ArmInitialGuessProvider {
             }
             return seen;
         }
-        let Some(hand) = &ws.hand else { return 0 };
+        let (Some(hand), Some(wrist)) = (&ws.hand, self.wrist()) else { return 0 };
         let mut state = [0.0; MAX_STATE];
         let mut seen = 0;
         for hit in &ws.hits {
             let lower = self.map.kinematics().values_and_lower_arm_pose(hit.linear, &mut state[..n]);
-            if self.solve_sample(&lower, hand, &mut state, &mut seen, &mut f).is_break() {
+            if self.solve_sample(wrist, &lower, hand, &mut state, &mut seen, &mut f).is_break() {
                 break;
             }
         }
@@ -403,6 +413,7 @@ impl ArmInitialGuessProvider {
     #[inline]
     fn solve_sample(
         &self,
+        w: WristSolve<'_>,
         lower: &DAffine3,
         hand: &PreparedHand,
         state: &mut [f64; MAX_STATE],
@@ -411,8 +422,7 @@ impl ArmInitialGuessProvider {
     ) -> ControlFlow<()> {
         let n = self.arm.joints().len();
         let width = self.state_len();
-        let Some((wrist, hint, limits)) = self.wrist() else { return ControlFlow::Continue(()) };
-        let sols = wrist.solve_within(&lower.matrix3, hand, hint, limits);
+        let sols = w.wrist.solve_within(&lower.matrix3, hand, w.hint, w.limits);
         for t in sols.as_slice() {
             for (v, slot) in state[n..width].iter_mut().zip(self.arm.wrist_slots()) {
                 *v = match *slot {
@@ -465,11 +475,11 @@ impl ArmInitialGuessProvider {
             return seen;
         }
         let Some(hand) = &ws.hand else { return 0 };
-        let Some((wrist, _, limits)) = self.wrist() else { return 0 };
+        let Some(w) = self.wrist() else { return 0 };
         for hit in &ws.hits {
             let lower = kinematics.values_frames_and_lower_arm_pose(hit.linear, &mut state[..n], &mut frames);
             // The wrist's cheap first check before `keep`, which may cost more.
-            if !wrist.may_solve_within(&lower.matrix3, hand, limits) {
+            if !w.wrist.may_solve_within(&lower.matrix3, hand, w.limits) {
                 continue;
             }
             let view = SampleView {
@@ -479,7 +489,7 @@ impl ArmInitialGuessProvider {
                 centre: kinematics.centre(hit.linear),
                 linear: hit.linear,
             };
-            if keep(&view) && self.solve_sample(&lower, hand, &mut state, &mut seen, &mut f).is_break() {
+            if keep(&view) && self.solve_sample(w, &lower, hand, &mut state, &mut seen, &mut f).is_break() {
                 break;
             }
         }
@@ -513,10 +523,10 @@ impl ArmInitialGuessProvider {
             let _ = f(&out[..n]);
             return 1;
         }
-        let Some((wrist, _, _)) = self.wrist() else { return 0 };
-        let prepared = wrist.prepare_hand(&hand.matrix3);
+        let Some(w) = self.wrist() else { return 0 };
+        let prepared = w.wrist.prepare_hand(&hand.matrix3);
         let mut seen = 0;
-        let _ = self.solve_sample(&lower, &prepared, &mut state, &mut seen, &mut f);
+        let _ = self.solve_sample(w, &lower, &prepared, &mut state, &mut seen, &mut f);
         seen
     }
 
