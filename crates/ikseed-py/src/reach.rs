@@ -7,8 +7,8 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use ikseed::reach::{
-    Arm, ArmDescription, ArmInitialGuessProvider, ArmStates, ArmsFile, BuildOptions, CompletionKind, MapBuilder,
-    ProviderWorkspace, ReachabilityMap,
+    Arm, ArmDescription, ArmInitialGuessProvider, ArmStates, ArmsFile, BuildOptions, MapBuilder, ProviderWorkspace,
+    ReachabilityMap,
 };
 use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
@@ -106,11 +106,7 @@ impl PyReachMap {
         let arm = Arm::new(&model.model, desc).map_err(|e| {
             errors::ArmError::new_err(format!("the arm '{}' of {} does not fit: {e}", desc.name, arms.display()))
         })?;
-        let step_deg = match (step_deg, arm.completion().kind()) {
-            (Some(s), _) => s,
-            (None, CompletionKind::PoseMap) => ikseed::reach::completion::DEFAULT_POSE_STEP_DEG,
-            (None, _) => 2.0,
-        };
+        let step_deg = step_deg.unwrap_or(arm.completion().kind().default_step_deg());
         let options = BuildOptions {
             step_rad: step_deg.to_radians(),
             step_m: step_mm / 1000.0,
@@ -151,10 +147,7 @@ impl PyReachMap {
         radius: Option<f64>,
         frame: &str,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let radius = radius.unwrap_or(match self.provider.arm().completion().kind() {
-            CompletionKind::PoseMap => 0.05,
-            _ => 0.01,
-        });
+        let radius = radius.unwrap_or(self.provider.arm().completion().kind().default_radius());
         let max = ikseed::scenario::MAX_RADIUS;
         if !(radius.is_finite() && (0.0..=max).contains(&radius)) {
             return Err(PyValueError::new_err(format!("radius must be from 0 to {max} m, got {radius}")));

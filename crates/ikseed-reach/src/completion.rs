@@ -35,6 +35,24 @@ impl CompletionKind {
         *self == CompletionKind::default()
     }
 
+    /// The default grid step of its maps (degrees): the paper's 2 degrees, a pose map's
+    /// [`DEFAULT_POSE_STEP_DEG`].
+    pub fn default_step_deg(&self) -> f64 {
+        match self {
+            CompletionKind::SphericalWrist => 2.0,
+            CompletionKind::PoseMap => DEFAULT_POSE_STEP_DEG,
+        }
+    }
+
+    /// The default query radius (m): the paper's 1 cm around the wrist centre, a pose map's
+    /// [`DEFAULT_POSE_RADIUS`] around the grasp point.
+    pub fn default_radius(&self) -> f64 {
+        match self {
+            CompletionKind::SphericalWrist => 0.01,
+            CompletionKind::PoseMap => DEFAULT_POSE_RADIUS,
+        }
+    }
+
     /// Its name in arms files.
     pub fn name(&self) -> &'static str {
         match self {
@@ -102,6 +120,10 @@ impl Completion {
 /// A pose map's default grid step (degrees): every joint of a seven-joint arm such as the Panda
 /// at 30 degrees is about 7e6 samples, a 4 MB file built in a fraction of a second.
 pub const DEFAULT_POSE_STEP_DEG: f64 = 30.0;
+
+/// A pose map's default query radius (m) around the target's grasp point, with
+/// [`crate::provider::DEFAULT_POSE_ANGLE`] (measured on the Panda: `docs/results.md`).
+pub const DEFAULT_POSE_RADIUS: f64 = 0.05;
 
 /// The iteration budget of a pose-map completion: a sample within the query's radius and angle
 /// converges in a handful of steps, one that does not stalls and gives up early.

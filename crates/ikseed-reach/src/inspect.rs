@@ -1347,10 +1347,8 @@ fn grasp_candidates(model: &Model, hand: LinkId) -> Vec<String> {
 
 /// The number of map samples at the default grid step.
 fn default_samples(arm: &Arm) -> u128 {
-    let mut o = BuildOptions::default();
-    if arm.completion().kind() == crate::CompletionKind::PoseMap {
-        o.step_rad = crate::completion::DEFAULT_POSE_STEP_DEG.to_radians();
-    }
+    let o =
+        BuildOptions { step_rad: arm.completion().kind().default_step_deg().to_radians(), ..BuildOptions::default() };
     arm.joints()
         .iter()
         .map(|j| {

@@ -698,14 +698,13 @@ fn default_radius() -> f64 {
 fn default_pose_step_deg() -> f64 {
     ikseed_reach::completion::DEFAULT_POSE_STEP_DEG
 }
-/// A pose map's default position radius (m), measured with the angle on the Panda
-/// (`docs/results.md`).
+/// A pose map's default position radius (m).
 fn default_pose_radius() -> f64 {
-    0.05
+    ikseed_reach::completion::DEFAULT_POSE_RADIUS
 }
 /// A pose map's default angle (degrees).
 fn default_pose_angle_deg() -> f64 {
-    30.0
+    ikseed_reach::provider::DEFAULT_POSE_ANGLE.to_degrees()
 }
 /// The reach check's default budget: from a candidate within the map radius a reachable target
 /// converges in a handful of iterations.

@@ -9,8 +9,8 @@ use clap::{Args, Subcommand};
 use ikseed::kinematics::Model;
 use ikseed::kinematics::math::pose_from_xyz_quat;
 use ikseed::reach::{
-    Arm, ArmDescription, ArmInitialGuessProvider, ArmJointKind, ArmStates, ArmsFile, BuildOptions, CompletionKind,
-    MapBuilder, ProviderWorkspace, ReachabilityMap,
+    Arm, ArmDescription, ArmInitialGuessProvider, ArmJointKind, ArmStates, ArmsFile, BuildOptions, MapBuilder,
+    ProviderWorkspace, ReachabilityMap,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -210,10 +210,7 @@ fn build(a: BuildArgs) -> Result<()> {
         };
         format!("the arm '{}' of {} does not fit {}", desc.name, file.display(), a.robot.display())
     })?;
-    let step_deg = a.step_deg.unwrap_or(match arm.completion().kind() {
-        CompletionKind::PoseMap => ikseed::reach::completion::DEFAULT_POSE_STEP_DEG,
-        _ => 2.0,
-    });
+    let step_deg = a.step_deg.unwrap_or(arm.completion().kind().default_step_deg());
     let options = BuildOptions {
         step_rad: step_deg.to_radians(),
         step_m: a.step_mm / 1000.0,
@@ -348,10 +345,7 @@ pub fn query(a: &QueryArgs) -> Result<String> {
     let arm = Arm::new(&model, &desc)
         .with_context(|| format!("the arm of {} does not fit {}", a.file.display(), a.robot.display()))?;
     let mut provider = ArmInitialGuessProvider::new(arm, map)?;
-    let radius = a.radius.unwrap_or(match provider.arm().completion().kind() {
-        CompletionKind::PoseMap => 0.05,
-        _ => 0.01,
-    });
+    let radius = a.radius.unwrap_or(provider.arm().completion().kind().default_radius());
     if let Some(deg) = a.angle_deg {
         provider.set_pose_angle(deg.to_radians()).context("--angle-deg")?;
     }

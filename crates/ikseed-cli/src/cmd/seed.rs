@@ -45,6 +45,7 @@ pub struct SeedArgs {
     /// The provider's candidate radius in metres (overrides the scenario's `map.radius`; the
     /// paper's is 0.01). Smaller is faster and finds fewer candidates: front grasp at 0.007 takes
     /// about 0.4x the time of 0.01 (docs/benchmarks.md). The cached maps serve any radius.
+    /// Pose-map arms use `map.pose_radius` instead.
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub radius: Option<f64>,
     /// Where reachability maps and collision matrices are cached [default: $IKSEED_CACHE_DIR,
