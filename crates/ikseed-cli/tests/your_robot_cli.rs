@@ -99,15 +99,29 @@ fn eval_runs(what: &str, sc: &Path, cache: &Path, out: &Path) -> String {
     stdout
 }
 
-#[test]
-fn pr2_talos_and_tiago_from_unmodified_urdfs() {
+/// The installed package, a copy of `data/your-robot` linked to it in a temporary folder, and a
+/// map cache there; `None`, saying that the test skips, without the package.
+struct Installed {
+    erd: PathBuf,
+    tmp: tempfile::TempDir,
+    dir: PathBuf,
+    cache: PathBuf,
+}
+
+fn installed() -> Option<Installed> {
     let Some(erd) = example_robot_data() else {
         eprintln!("skipped: example-robot-data not installed (pip install example-robot-data==6.0.0)");
-        return;
+        return None;
     };
     let tmp = tempfile::tempdir().unwrap();
     let dir = your_robot(&tmp.path().join("your-robot"), &erd);
     let cache = tmp.path().join("cache");
+    Some(Installed { erd, tmp, dir, cache })
+}
+
+#[test]
+fn pr2_talos_and_tiago_from_unmodified_urdfs() {
+    let Some(Installed { erd, tmp, dir, cache }) = installed() else { return };
     for (robot, urdf) in [
         ("pr2", "pr2_description/urdf/pr2.urdf"),
         ("talos", "talos_data/robots/talos_reduced.urdf"),
@@ -140,13 +154,7 @@ fn pr2_talos_and_tiago_from_unmodified_urdfs() {
 /// `seed` and `eval` run on their front grasps.
 #[test]
 fn ur5_and_xarm7_as_pose_maps_from_unmodified_urdfs() {
-    let Some(erd) = example_robot_data() else {
-        eprintln!("skipped: example-robot-data not installed (pip install example-robot-data==6.0.0)");
-        return;
-    };
-    let tmp = tempfile::tempdir().unwrap();
-    let dir = your_robot(&tmp.path().join("your-robot"), &erd);
-    let cache = tmp.path().join("cache");
+    let Some(Installed { erd, tmp, dir, cache }) = installed() else { return };
     for (robot, urdf, base) in [
         ("ur5", "ur_description/urdf/ur5_robot.urdf", "base_link"),
         ("xarm7", "xarm_description/urdf/xarm7.urdf", "link_base"),
