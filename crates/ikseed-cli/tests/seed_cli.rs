@@ -276,6 +276,17 @@ fn cmaes_and_a_warm_start_from_the_command_line() {
         serde_json::from_str(&std::fs::read_to_string(first.join("seeds.json")).unwrap()).unwrap();
     assert_eq!(doc["ga"]["method"], "cmaes");
     assert!(["converged", "budget"].contains(&doc["ga"]["stop"].as_str().unwrap()), "{}", doc["ga"]);
+    // The coarse search first: its iterations are named in seeds.json and marked in history.csv.
+    let coarse = doc["ga"]["coarse"]["generations"].as_u64().unwrap() as usize;
+    assert_eq!(doc["ga"]["coarse"]["radius_share"], 0.5);
+    let history = std::fs::read_to_string(first.join("history.csv")).unwrap();
+    let marks: Vec<&str> = history.lines().skip(1).map(|l| l.rsplit(',').next().unwrap()).collect();
+    assert!(history.starts_with("generation,best_fitness,coarse\n"), "{history}");
+    assert!(
+        coarse > 1
+            && marks.len() > coarse
+            && marks.iter().enumerate().all(|(i, &m)| m == if i < coarse { "1" } else { "0" })
+    );
     let best = doc["best"]["fitness"].as_f64().unwrap();
     let seeds = first.join("seeds.json");
     let second = dir.path().join("second");
@@ -285,6 +296,7 @@ fn cmaes_and_a_warm_start_from_the_command_line() {
     let again: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(second.join("seeds.json")).unwrap()).unwrap();
     assert!(again["best"]["fitness"].as_f64().unwrap() >= best);
+    assert!(again["ga"].get("coarse").is_none(), "a warm start searches no coarser: {}", again["ga"]);
     // The GA takes a warm start too.
     let (ok, _, stderr) =
         seed("front-grasp.toml", &dir.path().join("ga"), "2", &["--warm-start", seeds.to_str().unwrap()]);

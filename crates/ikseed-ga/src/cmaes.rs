@@ -11,6 +11,11 @@
 //! (relative) for [`CmaesConfig::stall_iterations`] iterations: it has converged. It then
 //! restarts with twice the population from new uniform draws (IPOP-CMA-ES, Auger and Hansen
 //! 2005) while [`CmaesConfig::restarts`] and the evaluation budget allow.
+//!
+//! [`Cmaes::run_coarse_to_fine`] takes a second, cheaper fitness (a coarse one, such as a lower
+//! fidelity of the same model): the restarted search above runs on it within
+//! [`CmaesConfig::coarse_evaluations`], and one run on the real fitness refines its best from a
+//! step of [`CmaesConfig::refine_sigma`] until converged.
 
 use std::ops::ControlFlow;
 
@@ -63,22 +68,30 @@ pub struct CmaesConfig {
     pub start_above: Option<f64>,
     /// The budget: no iteration starts that could take the evaluations beyond it.
     pub max_evaluations: usize,
+    /// [`Cmaes::run_coarse_to_fine`]'s budget for the restarted search on the coarse fitness
+    /// (within [`max_evaluations`](Self::max_evaluations), below it); 0 runs on the real fitness
+    /// only, as [`Cmaes::run_with_cutoff`].
+    pub coarse_evaluations: usize,
+    /// [`Cmaes::run_coarse_to_fine`]'s initial step, as a share of the ranges, of the run on the
+    /// real fitness from the coarse search's best (no restarts); in `(0, 1]`.
+    pub refine_sigma: f64,
     /// The seed of the random number generator; equal seeds give bit-identical runs.
     pub seed: u64,
 }
 
 impl CmaesConfig {
-    /// The defaults for `bounds`: 12 samples per iteration, a step size of 0.2 of the ranges, 48
+    /// The defaults for `bounds`: 16 samples per iteration, a step size of 0.2 of the ranges, 100
     /// initial draws, converged at a step of 1e-3 of the ranges or after 20 iterations without
-    /// a rise of 1e-4 of the best value, 2 restarts, a budget of 5000 evaluations, seed 0.
+    /// a rise of 1e-4 of the best value, 2 restarts, a budget of 5000 evaluations, seed 0; no
+    /// coarse search (`coarse_evaluations` 0), a refining step of 0.02 when one is set.
     #[must_use]
     pub fn new(bounds: Vec<(f64, f64)>) -> Self {
         CmaesConfig {
             bounds,
-            population: 12,
+            population: 16,
             parents: None,
             sigma0: 0.2,
-            initial_samples: 48,
+            initial_samples: 100,
             initial: Vec::new(),
             tol_x: 1e-3,
             tol_fun: 1e-4,
@@ -86,6 +99,8 @@ impl CmaesConfig {
             restarts: 2,
             start_above: None,
             max_evaluations: 5000,
+            coarse_evaluations: 0,
+            refine_sigma: 0.02,
             seed: 0,
         }
     }
@@ -130,6 +145,17 @@ impl CmaesConfig {
         )?;
         check(self.stall_iterations >= 1, "stall_iterations must be at least 1")?;
         check(self.max_evaluations >= 1, "max_evaluations must be at least 1")?;
+        check(
+            self.coarse_evaluations < self.max_evaluations,
+            &format!(
+                "coarse_evaluations ({}) must be below max_evaluations ({}), which leaves the refining run its share",
+                self.coarse_evaluations, self.max_evaluations
+            ),
+        )?;
+        check(
+            self.refine_sigma > 0.0 && self.refine_sigma <= 1.0,
+            &format!("refine_sigma must be in (0, 1], not {}", self.refine_sigma),
+        )?;
         check(
             self.initial_samples.saturating_add(self.initial.len()) >= 1,
             "there must be at least one initial point (initial_samples or initial)",
@@ -182,14 +208,118 @@ impl Cmaes {
     /// `callback` is called after the initial points (iteration 0) and after every iteration;
     /// [`ControlFlow::Break`] stops the run. The result's `history` holds the best value of
     /// each iteration, `generations` the iterations, `stop` why it ended.
-    pub fn run_with_cutoff<S, I, F, C>(&self, init: I, fitness: F, mut callback: C) -> GaResult
+    pub fn run_with_cutoff<S, I, F, C>(&self, init: I, fitness: F, callback: C) -> GaResult
     where
         S: Send,
         I: Fn() -> S + Sync,
         F: Fn(&mut S, &[f64], f64) -> f64 + Sync,
         C: FnMut(&GenerationReport<'_>) -> ControlFlow<()>,
     {
+        run_phase(&self.config, &init, &fitness, callback, false)
+    }
+
+    /// Coarse to fine: the restarted search of [`run_with_cutoff`](Self::run_with_cutoff) on
+    /// `coarse`, a cheaper fitness of the same genes (ideally one that ranks them as `fine`
+    /// does), within [`CmaesConfig::coarse_evaluations`]; then one run on `fine` from the
+    /// coarse best (its first point), with a step of [`CmaesConfig::refine_sigma`] and no
+    /// restarts, until it converges or the rest of [`CmaesConfig::max_evaluations`] is spent.
+    /// Both fitnesses take a cutoff as in `run_with_cutoff`. With `coarse_evaluations` 0 it is
+    /// `run_with_cutoff` on `fine`.
+    ///
+    /// The reports of the coarse search say so ([`GenerationReport::coarse`]; their values are
+    /// `coarse`'s), the refining run's continue their iteration and evaluation counts. The
+    /// result's best genes and fitness are always `fine`'s (a run stopped in the coarse search
+    /// evaluates its best on `fine` once); its history holds the coarse search's values first
+    /// ([`GaResult::coarse_generations`] of them). Deterministic as `run_with_cutoff`.
+    pub fn run_coarse_to_fine<S, I, FC, F, C>(&self, init: I, coarse: FC, fine: F, mut callback: C) -> GaResult
+    where
+        S: Send,
+        I: Fn() -> S + Sync,
+        FC: Fn(&mut S, &[f64], f64) -> f64 + Sync,
+        F: Fn(&mut S, &[f64], f64) -> f64 + Sync,
+        C: FnMut(&GenerationReport<'_>) -> ControlFlow<()>,
+    {
         let c = &self.config;
+        if c.coarse_evaluations == 0 {
+            return run_phase(c, &init, &fine, callback, false);
+        }
+        let first = CmaesConfig { max_evaluations: c.coarse_evaluations, ..c.clone() };
+        let mut stopped = false;
+        let rough = run_phase(
+            &first,
+            &init,
+            &coarse,
+            |r| {
+                let flow = callback(r);
+                stopped |= flow.is_break();
+                flow
+            },
+            true,
+        );
+        let offset = rough.history.len();
+        if stopped || rough.evaluations == 0 {
+            let mut s = init();
+            let value = fine(&mut s, &rough.best_genes, f64::NEG_INFINITY);
+            return GaResult {
+                best_fitness: value,
+                evaluations: rough.evaluations + 1,
+                coarse_generations: offset,
+                stop: if stopped { StopReason::Callback } else { rough.stop },
+                ..rough
+            };
+        }
+        let second = CmaesConfig {
+            initial: vec![rough.best_genes.clone()],
+            initial_samples: 0,
+            sigma0: c.refine_sigma,
+            restarts: 0,
+            start_above: None,
+            max_evaluations: c.max_evaluations - rough.evaluations,
+            coarse_evaluations: 0,
+            seed: c.seed ^ REFINE_SEED,
+            ..c.clone()
+        };
+        // The refining run's iterations follow the coarse search's.
+        let (done, generations) = (rough.evaluations, rough.generations + 1);
+        let refined = run_phase(
+            &second,
+            &init,
+            &fine,
+            |r| {
+                callback(&GenerationReport {
+                    generation: r.generation + generations,
+                    best_generation: r.best_generation + generations,
+                    evaluations: r.evaluations + done,
+                    ..*r
+                })
+            },
+            false,
+        );
+        let mut history = rough.history;
+        history.extend_from_slice(&refined.history);
+        GaResult {
+            best_generation: refined.best_generation + generations,
+            history,
+            evaluations: refined.evaluations + done,
+            generations: refined.generations + generations,
+            coarse_generations: offset,
+            ..refined
+        }
+    }
+}
+
+/// Mixed into the seed of [`Cmaes::run_coarse_to_fine`]'s refining run.
+const REFINE_SEED: u64 = 0x5DEE_CE66_D1CE_4E5B;
+
+/// One restarted CMA-ES search with configuration `c` (its reports marked `coarse`).
+fn run_phase<S, I, F, C>(c: &CmaesConfig, init: &I, fitness: &F, mut callback: C, coarse: bool) -> GaResult
+where
+    S: Send,
+    I: Fn() -> S + Sync,
+    F: Fn(&mut S, &[f64], f64) -> f64 + Sync,
+    C: FnMut(&GenerationReport<'_>) -> ControlFlow<()>,
+{
+    {
         let genes = c.bounds.len();
         let free: Vec<usize> = (0..genes).filter(|&g| c.bounds[g].1 > c.bounds[g].0).collect();
         let n = free.len();
@@ -248,7 +378,7 @@ impl Cmaes {
                 let known: &[f64] = if drawn > 0 { std::slice::from_ref(&start_value) } else { &[] };
                 let best_start = Best::new(1);
                 let cutoff = Some((best_start.reset(known), f64::NEG_INFINITY));
-                evaluate(&mut slots, &init, &fitness, genes, &points, &mut values, &mut cut, cutoff);
+                evaluate(&mut slots, init, fitness, genes, &points, &mut values, &mut cut, cutoff);
                 evaluations += count;
                 drawn += count;
                 let mut order: Vec<usize> = (0..count).collect();
@@ -284,6 +414,7 @@ impl Cmaes {
                 best_generation,
                 generation_best_fitness: start_value,
                 evaluations,
+                coarse,
             };
             if callback(&report).is_break() {
                 stop = StopReason::Callback;
@@ -316,7 +447,7 @@ impl Cmaes {
                     to_genes(y, x);
                 }
                 let known = Some((best_half.reset(&[]), guess));
-                evaluate(&mut slots, &init, &fitness, genes, &sample_genes, &mut sample_values, &mut cut, known);
+                evaluate(&mut slots, init, fitness, genes, &sample_genes, &mut sample_values, &mut cut, known);
                 evaluations += lambda;
                 let mut order: Vec<usize> = (0..lambda).collect();
                 sort_best_first(&mut order, &sample_values);
@@ -346,6 +477,7 @@ impl Cmaes {
                     best_generation,
                     generation_best_fitness: top,
                     evaluations,
+                    coarse,
                 };
                 if callback(&report).is_break() {
                     stop = StopReason::Callback;
@@ -361,7 +493,16 @@ impl Cmaes {
             stop = StopReason::Converged;
             lambda *= 2;
         }
-        GaResult { best_genes, best_fitness, best_generation, history, evaluations, generations: iteration, stop }
+        GaResult {
+            best_genes,
+            best_fitness,
+            best_generation,
+            history,
+            evaluations,
+            generations: iteration,
+            stop,
+            coarse_generations: 0,
+        }
     }
 }
 

@@ -42,6 +42,10 @@ pub struct GenerationReport<'a> {
     pub generation_best_fitness: f64,
     /// The number of fitness evaluations so far.
     pub evaluations: usize,
+    /// Whether the values are those of a coarse fitness
+    /// ([`Cmaes::run_coarse_to_fine`](crate::Cmaes::run_coarse_to_fine)'s first search), not of
+    /// the fitness the run returns.
+    pub coarse: bool,
 }
 
 /// Why a run ended.
@@ -78,6 +82,9 @@ pub struct GaResult {
     pub generations: usize,
     /// Why the run ended.
     pub stop: StopReason,
+    /// How many leading entries of `history` are values of a coarse fitness
+    /// ([`Cmaes::run_coarse_to_fine`](crate::Cmaes::run_coarse_to_fine)); 0 otherwise.
+    pub coarse_generations: usize,
 }
 
 impl Ga {
@@ -268,6 +275,7 @@ impl Ga {
             best_generation,
             generation_best_fitness: best_fitness,
             evaluations,
+            coarse: false,
         };
         let mut stop = StopReason::Completed;
         let mut completed = 0;
@@ -336,6 +344,7 @@ impl Ga {
                 best_generation,
                 generation_best_fitness: generation_best,
                 evaluations,
+                coarse: false,
             };
             if callback(&report).is_break() {
                 stop = StopReason::Callback;
@@ -344,7 +353,16 @@ impl Ga {
             }
         }
 
-        GaResult { best_genes, best_fitness, best_generation, history, evaluations, generations: completed, stop }
+        GaResult {
+            best_genes,
+            best_fitness,
+            best_generation,
+            history,
+            evaluations,
+            generations: completed,
+            stop,
+            coarse_generations: 0,
+        }
     }
 }
 

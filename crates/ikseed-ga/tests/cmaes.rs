@@ -1,6 +1,7 @@
 //! CMA-ES: it finds the optima of smooth and of min-of-terms functions in few evaluations, stays
 //! in the bounds, stops when converged, runs the same to the bit on any thread count and with a
-//! fitness cut below its cutoff, starts warm from given points, and refuses bad settings.
+//! fitness cut below its cutoff, starts warm from given points, searches a coarse fitness first
+//! and refines its best on the real one, and refuses bad settings.
 
 use std::ops::ControlFlow;
 use std::sync::Mutex;
@@ -141,7 +142,7 @@ fn restarts_double_the_population_and_the_budget_is_kept() {
     c.stall_iterations = 5;
     let r = Cmaes::new(c.clone()).unwrap().run(bumpy);
     assert!(r.evaluations <= 2000, "{}", r.evaluations);
-    // Five restarts at 12, 24, 48, ... samples cannot all fit: the budget ends the run.
+    // Five restarts at 16, 32, 64, ... samples cannot all fit: the budget ends the run.
     assert_eq!(r.stop, StopReason::Completed);
     c.restarts = 0;
     let one = Cmaes::new(c).unwrap().run(bumpy);
@@ -177,7 +178,7 @@ fn the_callback_stops_the_run() {
         |r| if r.generation == 3 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) },
     );
     assert_eq!((r.generations, r.stop), (3, StopReason::Callback));
-    assert_eq!(r.evaluations, 48 + 3 * 12);
+    assert_eq!(r.evaluations, 100 + 3 * 16);
 }
 
 #[test]
@@ -193,7 +194,10 @@ fn bad_settings_are_refused() {
     for (f, what) in [
         (&(|c: &mut CmaesConfig| c.population = 3) as &dyn Fn(&mut CmaesConfig), "population"),
         (&|c| c.sigma0 = 0.0, "sigma0"),
-        (&|c| c.parents = Some(12), "parents"),
+        (&|c| c.parents = Some(16), "parents"),
+        (&|c| c.refine_sigma = 0.0, "refine_sigma"),
+        (&|c| c.refine_sigma = 2.0, "refine_sigma"),
+        (&|c| c.coarse_evaluations = c.max_evaluations, "coarse_evaluations"),
         (&|c| c.parents = Some(0), "parents"),
         (&|c| c.sigma0 = 1.5, "sigma0"),
         (&|c| c.tol_x = f64::NAN, "tol_x"),
@@ -209,4 +213,107 @@ fn bad_settings_are_refused() {
     }
     assert!(matches!(err(&|c| c.initial = vec![vec![0.0; 2]]), GaError::InitialIndividualLength { .. }));
     assert!(matches!(err(&|c| c.initial = vec![vec![0.0, 9.0, 0.0]]), GaError::InitialGeneOutOfBounds { gene: 1, .. }));
+}
+
+/// A coarse fitness for [`bumpy`]: lower everywhere, its optimum near `bumpy`'s.
+fn rough(x: &[f64]) -> f64 {
+    min_of_terms(x) - 0.1 - 0.02 * (x[0] - 0.5).abs()
+}
+
+type Seen = Mutex<Vec<(bool, Vec<f64>)>>;
+
+/// A coarse-to-fine run of `c` on `threads` threads (with a fitness cut below its cutoff when
+/// `cut`): the result, the reports `(generation, evaluations, coarse, best bits)` and every point
+/// each fitness saw (coarse or not) in evaluation order per batch.
+fn coarse_to_fine(threads: usize, c: &CmaesConfig, cut: bool) -> (GaResult, Vec<(usize, usize, bool, u64)>, Seen) {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let seen = Mutex::new(Vec::new());
+    let value = |f: fn(&[f64]) -> f64, coarse: bool| {
+        let seen = &seen;
+        move |_: &mut (), x: &[f64], cutoff: f64| {
+            seen.lock().unwrap().push((coarse, x.to_vec()));
+            let v = f(x);
+            if cut && v < cutoff { v - 10.0 } else { v }
+        }
+    };
+    let mut reports = Vec::new();
+    let result = pool.install(|| {
+        Cmaes::new(c.clone()).unwrap().run_coarse_to_fine(
+            || (),
+            value(rough, true),
+            value(bumpy, false),
+            |r| {
+                reports.push((r.generation, r.evaluations, r.coarse, r.best_fitness.to_bits()));
+                ControlFlow::Continue(())
+            },
+        )
+    });
+    (result, reports, seen)
+}
+
+#[test]
+fn coarse_to_fine_searches_the_coarse_fitness_then_refines_its_best() {
+    let mut c = config(4);
+    c.coarse_evaluations = 800;
+    c.max_evaluations = 2000;
+    let (r, reports, seen) = coarse_to_fine(1, &c, false);
+    let seen = seen.into_inner().unwrap();
+    // The coarse search is the restarted search on the coarse fitness within its budget.
+    let mut first = c.clone();
+    (first.max_evaluations, first.coarse_evaluations) = (800, 0);
+    let alone = Cmaes::new(first).unwrap().run(rough);
+    let n = seen.iter().take_while(|(coarse, _)| *coarse).count();
+    assert_eq!(n, alone.evaluations);
+    assert!(n <= 800 && seen[n..].iter().all(|(coarse, _)| !coarse));
+    assert_eq!(r.coarse_generations, alone.history.len());
+    assert_eq!(r.history[..r.coarse_generations], alone.history[..]);
+    // The refining run starts at the coarse best, in small steps, and ends on the real fitness.
+    assert_eq!(seen[n].1, alone.best_genes);
+    let step = c.refine_sigma * 6.0 * 4.0;
+    assert!(
+        seen[n + 1..n + 17].iter().all(|(_, x)| x.iter().zip(&alone.best_genes).all(|(a, b)| (a - b).abs() < step))
+    );
+    assert_eq!(r.best_fitness, bumpy(&r.best_genes));
+    assert!(r.best_fitness >= bumpy(&alone.best_genes));
+    assert_eq!(r.evaluations, seen.len());
+    assert!(r.evaluations <= 2000);
+    // The reports: the coarse ones first, then the refining run's, the counts going on.
+    let k = reports.iter().take_while(|x| x.2).count();
+    assert_eq!(k, r.coarse_generations);
+    assert!(reports[k..].iter().all(|x| !x.2));
+    // (A restart's first report shares the iteration number of the run before.)
+    assert!(reports.windows(2).all(|w| w[1].0 >= w[0].0 && w[1].0 <= w[0].0 + 1 && w[1].1 > w[0].1));
+    assert_eq!(reports[k].0, reports[k - 1].0 + 1);
+    assert_eq!(reports[k].1, n + 1);
+    assert_eq!(reports.last().unwrap().3, r.best_fitness.to_bits());
+    // One history entry per report; the iterations count on.
+    assert_eq!((reports.len(), reports.last().unwrap().0), (r.history.len(), r.generations));
+    assert_eq!(r.generations, alone.generations + 1 + reports.len() - k - 1);
+    // Bit-identical on any thread count and with a cut fitness.
+    for (threads, cut) in [(2, false), (3, true)] {
+        let (b, rb, _) = coarse_to_fine(threads, &c, cut);
+        assert_eq!(r, b, "{threads} threads, cut {cut}");
+        assert_eq!(reports, rb);
+    }
+    // Without a coarse budget it is the run on the real fitness.
+    c.coarse_evaluations = 0;
+    let (plain, _, seen) = coarse_to_fine(1, &c, false);
+    assert!(seen.into_inner().unwrap().iter().all(|(coarse, _)| !coarse));
+    assert_eq!(plain, Cmaes::new(c).unwrap().run(bumpy));
+}
+
+#[test]
+fn a_coarse_to_fine_run_stopped_in_its_coarse_search_returns_the_real_fitness() {
+    let mut c = config(4);
+    c.coarse_evaluations = 800;
+    let r = Cmaes::new(c).unwrap().run_coarse_to_fine(
+        || (),
+        |_: &mut (), x, _| rough(x),
+        |_: &mut (), x, _| bumpy(x),
+        |r| if r.generation == 3 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) },
+    );
+    assert_eq!(r.stop, StopReason::Callback);
+    assert_eq!(r.best_fitness, bumpy(&r.best_genes));
+    // Its best was found by the coarse search, then evaluated once more.
+    assert_eq!((r.coarse_generations, r.evaluations), (4, 100 + 3 * 16 + 1));
 }

@@ -116,12 +116,25 @@ pub struct GaEntry {
     pub parents: usize,
     /// Population (CMA-ES: samples per iteration of the first run).
     pub population: usize,
+    /// CMA-ES's coarse search: the share of the map radius it queried within, and how many
+    /// leading entries of `history` are its values (a lower fitness); absent without one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coarse: Option<CoarseEntry>,
     /// The random seed.
     pub seed: u64,
     /// Why a CMA-ES run ended: `"converged"` (every restart converged) or `"budget"`
     /// (`max_evaluations`); absent for the GA.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stop: Option<String>,
+}
+
+/// CMA-ES's coarse search in a run ([`GaEntry::coarse`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CoarseEntry {
+    /// The leading entries of `history` that are the coarse search's.
+    pub generations: usize,
+    /// Its share of the map radius.
+    pub radius_share: f64,
 }
 
 /// The reachability maps' grid and the provider's radius.
@@ -156,6 +169,7 @@ impl SeedsDocument {
                     method: None,
                     parents: sc.parents,
                     population: sc.population,
+                    coarse: None,
                     seed: generator.ga_config().seed,
                     stop: None,
                 },
@@ -163,8 +177,12 @@ impl SeedsDocument {
                     evaluations: run.evaluations,
                     generations: run.ga.generations,
                     method: Some("cmaes".into()),
-                    parents: spec.population / 2,
+                    parents: spec.parents.unwrap_or(spec.population / 2),
                     population: spec.population,
+                    coarse: (run.ga.coarse_generations > 0).then(|| CoarseEntry {
+                        generations: run.ga.coarse_generations,
+                        radius_share: spec.coarse_radius,
+                    }),
                     seed: generator.ga_config().seed,
                     stop: Some(
                         match run.ga.stop {

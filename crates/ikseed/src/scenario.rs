@@ -501,7 +501,25 @@ pub struct CmaesSpec {
     pub tol_fun: f64,
     /// See `tol_fun` (`stall_iterations`).
     pub stall_iterations: usize,
+    /// The coarse search's query radius, as a share of the scenario's (`coarse_radius`, in
+    /// `(0, 1]`; 1 turns the coarse search off): CMA-ES's restarted search runs on the fitness
+    /// with every map queried within this share of its radius (fewer candidates, a cheaper and
+    /// lower fitness), then refines its best at the full radius (`ikseed_ga::Cmaes::run_coarse_to_fine`).
+    pub coarse_radius: f64,
+    /// The coarse search's budget (`coarse_evaluations`; 0 turns it off), at most half of
+    /// `max_evaluations` (a larger one is taken as that half; a scenario that names one at or
+    /// above `max_evaluations` is refused).
+    pub coarse_evaluations: usize,
+    /// The refining run's first step, as a share of each gene's range (`refine_sigma`).
+    pub refine_sigma: f64,
 }
+
+/// The default [`CmaesSpec::coarse_radius`]: front grasp, pouring and the held-out robots' front
+/// grasps reach 99.5% of the paper GA's final fitness for GA seeds 1 to 5 (`docs/results.md`).
+pub const DEFAULT_COARSE_RADIUS: f64 = 0.5;
+
+/// The default [`CmaesSpec::coarse_evaluations`].
+pub const DEFAULT_COARSE_EVALUATIONS: usize = 1200;
 
 impl Default for CmaesSpec {
     fn default() -> Self {
@@ -516,12 +534,21 @@ impl Default for CmaesSpec {
             tol_x: c.tol_x,
             tol_fun: c.tol_fun,
             stall_iterations: c.stall_iterations,
+            coarse_radius: DEFAULT_COARSE_RADIUS,
+            coarse_evaluations: DEFAULT_COARSE_EVALUATIONS,
+            refine_sigma: c.refine_sigma,
         }
     }
 }
 
 impl CmaesSpec {
-    /// The optimiser's configuration over genes bounded by `bounds`, seeded by `seed`.
+    /// Whether the run searches coarse first (`coarse_radius` below 1 and a coarse budget).
+    pub fn coarse(&self) -> bool {
+        self.coarse_radius < 1.0 && self.coarse_evaluations > 0
+    }
+
+    /// The optimiser's configuration over genes bounded by `bounds`, seeded by `seed` (with the
+    /// coarse budget only when [`coarse`](Self::coarse)).
     pub fn config(&self, bounds: Vec<(f64, f64)>, seed: u64) -> ikseed_ga::CmaesConfig {
         let mut c = ikseed_ga::CmaesConfig::new(bounds);
         c.population = self.population;
@@ -533,6 +560,8 @@ impl CmaesSpec {
         c.tol_x = self.tol_x;
         c.tol_fun = self.tol_fun;
         c.stall_iterations = self.stall_iterations;
+        c.coarse_evaluations = if self.coarse() { self.coarse_evaluations.min(self.max_evaluations / 2) } else { 0 };
+        c.refine_sigma = self.refine_sigma;
         c.seed = seed;
         c
     }
@@ -551,6 +580,9 @@ struct RawOptimizer {
     tol_x: Option<f64>,
     tol_fun: Option<f64>,
     stall_iterations: Option<usize>,
+    coarse_radius: Option<f64>,
+    coarse_evaluations: Option<usize>,
+    refine_sigma: Option<f64>,
 }
 
 /// The largest evaluation budget a scenario may give CMA-ES.
@@ -569,6 +601,9 @@ impl RawOptimizer {
             ("tol_x", self.tol_x.is_some()),
             ("tol_fun", self.tol_fun.is_some()),
             ("stall_iterations", self.stall_iterations.is_some()),
+            ("coarse_radius", self.coarse_radius.is_some()),
+            ("coarse_evaluations", self.coarse_evaluations.is_some()),
+            ("refine_sigma", self.refine_sigma.is_some()),
         ]
         .into_iter()
         .filter_map(|(k, g)| g.then_some(k))
@@ -593,7 +628,28 @@ impl RawOptimizer {
                     tol_x: self.tol_x.unwrap_or(d.tol_x),
                     tol_fun: self.tol_fun.unwrap_or(d.tol_fun),
                     stall_iterations: self.stall_iterations.unwrap_or(d.stall_iterations),
+                    coarse_radius: self.coarse_radius.unwrap_or(d.coarse_radius),
+                    coarse_evaluations: self.coarse_evaluations.unwrap_or(d.coarse_evaluations),
+                    refine_sigma: self.refine_sigma.unwrap_or(d.refine_sigma),
                 };
+                if !(spec.coarse_radius > 0.0 && spec.coarse_radius <= 1.0) {
+                    return Err((
+                        "optimizer.coarse_radius".into(),
+                        format!(
+                            "must be a share of the map radius in (0, 1] (1 turns the coarse search off), not {}",
+                            spec.coarse_radius
+                        ),
+                    ));
+                }
+                if self.coarse_evaluations.is_some() && spec.coarse_evaluations >= spec.max_evaluations {
+                    return Err((
+                        "optimizer.coarse_evaluations".into(),
+                        format!(
+                            "{} leaves nothing of max_evaluations ({}) for the refining run",
+                            spec.coarse_evaluations, spec.max_evaluations
+                        ),
+                    ));
+                }
                 if spec.max_evaluations > MAX_EVALUATIONS {
                     return Err((
                         "optimizer.max_evaluations".into(),

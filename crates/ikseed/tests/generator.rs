@@ -247,6 +247,8 @@ fn a_spherical_wrist_arm_as_a_pose_map() {
             .unwrap()
             .run(&mut |_, _| {})
             .unwrap();
+    // Pose maps only: CMA-ES searches no coarser (their samples are too sparse).
+    assert_eq!(g.cmaes_config().coarse_evaluations, 0);
     let ratio = a.best.fitness / spherical.best.fitness;
     assert!(ratio > 0.7, "pose map {} against the spherical wrist's {}", a.best.fitness, spherical.best.fitness);
 }
@@ -582,6 +584,24 @@ fn cmaes_runs_are_deterministic_and_start_warm() {
         b.history.iter().map(|f| f.to_bits()).collect::<Vec<_>>()
     );
     assert!(a.evaluations <= 600, "{}", a.evaluations);
+    // The coarse search comes first (half the budget at most), its values in the history's
+    // first entries; the best is the fitness of the best genes at the full radius.
+    assert!(a.ga.coarse_generations > 1 && a.ga.coarse_generations < a.history.len(), "{:?}", a.ga);
+    assert_eq!(g.cmaes_config().coarse_evaluations, 300);
+    // The coarse search is CMA-ES on the fitness at half the radius: the same values as such a
+    // run on a scenario whose radius is half, to the bit.
+    let mut narrow = scenario.clone();
+    narrow.set_radius(0.5 * scenario.radius).unwrap();
+    let narrow = SeedGenerator::new(narrow, &opts, &|_| {}).unwrap();
+    let mut rough = g.cmaes_config();
+    (rough.max_evaluations, rough.coarse_evaluations) = (rough.coarse_evaluations, 0);
+    let rough = ikseed::ga::Cmaes::new(rough).unwrap().run_with_cutoff(
+        || narrow.scratch(),
+        |s, x, cutoff| narrow.fitness_above(x, s, cutoff),
+        |_| std::ops::ControlFlow::Continue(()),
+    );
+    let bits = |h: &[f64]| h.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&rough.history), bits(&a.history[..a.ga.coarse_generations]));
     assert!(a.best.fitness > 0.0, "feasible seeds within 600 evaluations: {}", a.best.fitness);
     assert_eq!(a.best, g.seeds(&a.best.genes, &mut g.scratch()));
     // The warm start: its first point is the given genes.
@@ -595,6 +615,8 @@ fn cmaes_runs_are_deterministic_and_start_warm() {
         })
         .unwrap();
     assert_eq!(first, Some((0, 1, a.best.fitness)));
+    // Near the earlier best already: no coarse search.
+    assert_eq!((warm.cmaes_config().coarse_evaluations, w.ga.coarse_generations), (0, 0));
     assert!(w.best.fitness >= a.best.fitness);
     assert!(warm.set_warm_start(Some(vec![0.0])).unwrap_err().to_string().contains("warm start has 1 genes"));
 }
@@ -618,16 +640,36 @@ fn optimizer_tables_are_checked() {
         o => panic!("{o:?}"),
     }
     assert_eq!(with("method = \"ga\"").unwrap().optimizer, Optimizer::Ga);
+    match with("method = \"cmaes\"\ncoarse_radius = 0.25\ncoarse_evaluations = 400\nrefine_sigma = 0.05")
+        .unwrap()
+        .optimizer
+    {
+        Optimizer::Cmaes(s) => {
+            assert_eq!((s.coarse_radius, s.coarse_evaluations, s.refine_sigma), (0.25, 400, 0.05));
+            assert_eq!(s.config(vec![(0.0, 1.0)], 0).coarse_evaluations, 400);
+        }
+        o => panic!("{o:?}"),
+    }
+    // A share of 1 is the fitness itself: no coarse search.
+    match with("method = \"cmaes\"\ncoarse_radius = 1.0").unwrap().optimizer {
+        Optimizer::Cmaes(s) => assert_eq!(s.config(vec![(0.0, 1.0)], 0).coarse_evaluations, 0),
+        o => panic!("{o:?}"),
+    }
     for (table, expect) in [
         ("method = \"nelder-mead\"", "optimizer.method"),
         ("population = 16", "optimizer.population: is a CMA-ES setting"),
         ("method = \"cmaes\"\npopulation = 2", "population must be at least 4"),
-        ("method = \"cmaes\"\nparents = 12", "parents must be at least 1 and below the population 12"),
+        ("method = \"cmaes\"\nparents = 16", "parents must be at least 1 and below the population 16"),
         ("method = \"cmaes\"\nsigma = 2.0", "sigma0 must be in (0, 1]"),
         ("method = \"cmaes\"\nmax_evaluations = 100000000000", "optimizer.max_evaluations"),
         ("method = \"cmaes\"\npopsize = 3", "popsize"),
         ("method = \"cmaes\"\ninitial_samples = 2000000", "optimizer.initial_samples"),
         ("method = \"cmaes\"\ntol_x = -1.0", "tol_x"),
+        ("method = \"cmaes\"\ncoarse_radius = 0.0", "optimizer.coarse_radius: must be a share"),
+        ("method = \"cmaes\"\ncoarse_radius = 1.5", "optimizer.coarse_radius"),
+        ("method = \"cmaes\"\ncoarse_evaluations = 5000", "optimizer.coarse_evaluations: 5000 leaves nothing"),
+        ("method = \"cmaes\"\nrefine_sigma = 0.0", "refine_sigma must be in (0, 1]"),
+        ("coarse_radius = 0.5", "optimizer.coarse_radius: is a CMA-ES setting"),
     ] {
         let e = with(table).unwrap_err().to_string();
         assert!(e.contains(expect), "{table}: {e}");

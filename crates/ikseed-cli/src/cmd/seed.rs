@@ -267,7 +267,8 @@ fn run_in_pool(args: &SeedArgs) -> Result<()> {
     let t1 = Instant::now();
     let run = generator.run_with_reports(&mut |r| {
         bar.set_position(if cmaes { r.evaluations } else { r.generation } as u64);
-        bar.set_message(format!("{:.4e}", r.best_fitness));
+        let phase = if r.coarse { " (coarse search)" } else { "" };
+        bar.set_message(format!("{:.4e}{phase}", r.best_fitness));
         std::ops::ControlFlow::Continue(())
     })?;
     bar.finish_and_clear();
@@ -285,20 +286,43 @@ fn run_in_pool(args: &SeedArgs) -> Result<()> {
 fn write_outputs(generator: &SeedGenerator, view: &ikseed::view::SeedView, run: &SeedRun, out: &Path) -> Result<()> {
     let doc = ikseed::output::SeedsDocument::new(generator, run);
     let seeds = serde_json::to_string_pretty(&doc)?;
-    let mut csv = String::from("generation,best_fitness\n");
+    // CMA-ES's coarse search (its leading entries) has a column of its own: its values are a
+    // lower fitness, not the run's.
+    let coarse = run.ga.coarse_generations;
+    let mut csv =
+        String::from(if coarse > 0 { "generation,best_fitness,coarse\n" } else { "generation,best_fitness\n" });
     for (g, f) in run.history.iter().enumerate() {
-        writeln!(csv, "{g},{f:?}").expect("String");
+        if coarse > 0 {
+            writeln!(csv, "{g},{f:?},{}", u8::from(g < coarse)).expect("String");
+        } else {
+            writeln!(csv, "{g},{f:?}").expect("String");
+        }
+    }
+    let points = |range: std::ops::Range<usize>| -> Vec<(f64, f64)> {
+        run.history[range.clone()].iter().zip(range).map(|(f, g)| (g as f64, *f)).collect()
+    };
+    let mut series = vec![Series {
+        label: "best so far".into(),
+        points: points(coarse..run.history.len()),
+        line: true,
+        error_bars: None,
+    }];
+    if coarse > 0 {
+        series.insert(
+            0,
+            Series {
+                label: "coarse search (a lower fitness)".into(),
+                points: points(0..coarse),
+                line: true,
+                error_bars: None,
+            },
+        );
     }
     let plot = Plot {
         title: format!("{}: best fitness per generation", generator.scenario().name),
         x_label: "generation".into(),
         y_label: "fitness (minimum goodness over all targets)".into(),
-        series: vec![Series {
-            label: "best so far".into(),
-            points: run.history.iter().enumerate().map(|(g, f)| (g as f64, *f)).collect(),
-            line: true,
-            error_bars: None,
-        }],
+        series,
         markers: run
             .snapshots
             .iter()

@@ -104,7 +104,7 @@ impl SeedGenerator {
                         let slot = &self.arms[target.arm];
                         let base = slot.base_chain.fk(&s.q);
                         let hand = base.inverse() * target.hand_world;
-                        self.query(slot, &hand, &mut s.listing.queries[g]);
+                        self.query(slot, &hand, 1.0, &mut s.listing.queries[g]);
                         let mut q = s.q.clone();
                         let mut any = false;
                         let mut free = false;

@@ -45,10 +45,12 @@ impl ListingScratch {
 }
 
 impl SeedGenerator {
-    /// The number of map samples near the wrist centre of `hand` (in the arm's base frame). A
-    /// map error counts as none and is kept for [`take_map_error`](Self::take_map_error).
-    pub(super) fn query(&self, slot: &ArmSlot, hand: &DAffine3, ws: &mut ProviderWorkspace) -> usize {
-        slot.provider.query(hand, slot.radius, ws).unwrap_or_else(|e| {
+    /// The number of map samples near the wrist centre of `hand` (in the arm's base frame),
+    /// within `share` of the arm's radius (an arm the coarse search leaves alone, at its
+    /// radius). A map error counts as none and is kept for [`take_map_error`](Self::take_map_error).
+    pub(super) fn query(&self, slot: &ArmSlot, hand: &DAffine3, share: f64, ws: &mut ProviderWorkspace) -> usize {
+        let radius = if slot.coarse { share * slot.radius } else { slot.radius };
+        slot.provider.query(hand, radius, ws).unwrap_or_else(|e| {
             self.map_error.lock().unwrap_or_else(std::sync::PoisonError::into_inner).get_or_insert(e);
             0
         })
@@ -81,10 +83,12 @@ impl SeedGenerator {
                     let hand = base.inverse() * target.hand_world;
                     l.hands[g] = hand;
                     let bits = |a: &DAffine3| a.to_cols_array().map(f64::to_bits);
-                    // The list's key: its class, the trunk state (the arms at rest) and the hand.
+                    // The list's key: its class, the radius share, the trunk state (the arms at
+                    // rest) and the hand.
                     let key = &mut l.keys[g];
                     key.clear();
                     key.push(target.list_class as u64);
+                    key.push(s.radius_share.to_bits());
                     key.extend(s.q.iter().map(|x| x.to_bits()));
                     key.extend(bits(&hand));
                     if use_cache {
@@ -103,7 +107,7 @@ impl SeedGenerator {
                             l.query_of[g] = e;
                             l.hits[e]
                         }
-                        (None, None) => self.query(slot, &hand, &mut l.queries[g]),
+                        (None, None) => self.query(slot, &hand, s.radius_share, &mut l.queries[g]),
                     }
                 } else {
                     0

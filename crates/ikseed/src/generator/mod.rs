@@ -284,6 +284,9 @@ pub struct SeedRun {
 #[derive(Debug)]
 pub struct Scratch {
     q: Vec<f64>,
+    /// The share of every arm's query radius the fitness uses: 1, or CMA-ES's coarse search's
+    /// `coarse_radius` while it evaluates.
+    radius_share: f64,
     /// The order in which steps are scored: `(key, step)`, lowest key first.
     order: Vec<(f64, usize)>,
     /// The chosen candidates of a step's targets, row after row.
@@ -392,7 +395,9 @@ impl SeedGenerator {
     }
 
     /// The CMA-ES configuration of this scenario (`[optimizer] method = "cmaes"`, or the
-    /// defaults), seeded by the GA seed; with a warm start, its search starts there.
+    /// defaults), seeded by the GA seed; with a warm start, its search starts there. The run
+    /// searches coarse first ([`CmaesSpec::coarse_radius`](crate::CmaesSpec::coarse_radius),
+    /// `coarse_evaluations`) unless it starts warm or every arm is a pose map.
     pub fn cmaes_config(&self) -> CmaesConfig {
         let spec = match &self.scenario.optimizer {
             Optimizer::Cmaes(spec) => spec.clone(),
@@ -406,11 +411,17 @@ impl SeedGenerator {
             FitnessKind::Paper => 0.0,
             FitnessKind::Robust => -COPY_FAILURE_SCALE,
         });
+        if !self.arms.iter().any(|a| a.coarse) {
+            // Every arm a pose map: the coarse fitness would be the fitness.
+            c.coarse_evaluations = 0;
+        }
         if let Some(w) = self.warm_start_genes() {
             c.initial = vec![w];
             c.initial_samples = 0;
             c.sigma0 = c.sigma0.min(WARM_SIGMA);
             c.restarts = 0;
+            // Near the earlier best already: no coarse search.
+            c.coarse_evaluations = 0;
         }
         c
     }
@@ -456,6 +467,7 @@ impl SeedGenerator {
         let targets = self.num_targets();
         Scratch {
             q: self.rest.clone(),
+            radius_share: 1.0,
             order: Vec::with_capacity(self.steps.len()),
             chosen: Vec::new(),
             listing: ListingScratch::new(targets),
@@ -742,7 +754,16 @@ impl SeedGenerator {
         let fitness = |s: &mut Scratch, genes: &[f64], cutoff| self.fitness_above(genes, s, cutoff);
         let result = match &self.scenario.optimizer {
             Optimizer::Ga => Ga::new(self.ga_config())?.run_with_cutoff(init, fitness, &mut callback),
-            Optimizer::Cmaes(_) => Cmaes::new(self.cmaes_config())?.run_with_cutoff(init, fitness, &mut callback),
+            Optimizer::Cmaes(spec) => {
+                // The coarse search's fitness: every query within a share of its radius.
+                let coarse = |s: &mut Scratch, genes: &[f64], cutoff| {
+                    s.radius_share = spec.coarse_radius;
+                    let value = self.fitness_above(genes, s, cutoff);
+                    s.radius_share = 1.0;
+                    value
+                };
+                Cmaes::new(self.cmaes_config())?.run_coarse_to_fine(init, coarse, fitness, &mut callback)
+            }
         };
         let mut s = self.scratch();
         let best = self.seeds(&result.best_genes, &mut s);

@@ -73,6 +73,9 @@ pub(super) struct ArmSlot {
     /// The provider's query radius (m): the scenario's `map.radius`, or `map.pose_radius` for a
     /// pose-map arm.
     pub(super) radius: f64,
+    /// Whether CMA-ES's coarse search shrinks its radius (a spherical-wrist arm; a pose map's
+    /// samples are too sparse: within half its radius most targets lose every candidate).
+    pub(super) coarse: bool,
 }
 
 impl SeedGenerator {

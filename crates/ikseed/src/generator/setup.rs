@@ -290,14 +290,14 @@ impl ArmSet<'_> {
         };
         let base_chain = Chain::new(cx.model, cx.model.root(), arm.base_link())?;
         let mut provider = ArmInitialGuessProvider::new(arm, map)?;
-        let radius = match provider.arm().completion().kind() {
+        let (radius, coarse) = match provider.arm().completion().kind() {
             CompletionKind::PoseMap => {
                 provider.set_pose_angle(scenario.pose_angle)?;
-                scenario.pose_radius
+                (scenario.pose_radius, false)
             }
-            _ => scenario.radius,
+            _ => (scenario.radius, true),
         };
-        self.slots.push(ArmSlot { name: name.to_string(), provider, base_chain, radius });
+        self.slots.push(ArmSlot { name: name.to_string(), provider, base_chain, radius, coarse });
         Ok(self.slots.len() - 1)
     }
 }
