@@ -119,15 +119,16 @@ const TTQ_SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
 /// The share of the paper-setting GA's final fitness a method must reach.
 const QUALITY: f64 = 0.995;
 
-/// One run's best fitness against wall time (after setup): `(seconds, best, evaluations)` at
-/// every generation or iteration, and whether a stop at `stop_at` cut it.
+/// One run's best fitness against wall time (after setup): `(seconds, best, evaluations,
+/// coarse)` at every generation or iteration, stopped at the first report of the real fitness
+/// (not CMA-ES's coarse search) at `stop_at` or above.
 fn trace(generator: &SeedGenerator, stop_at: Option<f64>) -> Trace {
     let t0 = Instant::now();
     let mut points = Vec::new();
     generator
         .run_with_reports(&mut |r| {
-            points.push((t0.elapsed().as_secs_f64(), r.best_fitness, r.evaluations));
-            if stop_at.is_some_and(|t| r.best_fitness >= t) {
+            points.push((t0.elapsed().as_secs_f64(), r.best_fitness, r.evaluations, r.coarse));
+            if stop_at.is_some_and(|t| !r.coarse && r.best_fitness >= t) {
                 ControlFlow::Break(())
             } else {
                 ControlFlow::Continue(())
@@ -206,6 +207,8 @@ fn time_to_quality(c: &mut Criterion) {
         None => eprintln!("skipped the held-out robots: example-robot-data not installed (docs/your-robot.md)"),
     }
     let cmaes = || Optimizer::Cmaes(ikseed::CmaesSpec::default());
+    // CMA-ES on the real fitness only (no coarse search): what the coarse search gains.
+    let fine_only = || Optimizer::Cmaes(ikseed::CmaesSpec { coarse_radius: 1.0, ..ikseed::CmaesSpec::default() });
     let mut plots = Vec::new();
     for (id, sc) in &cases {
         // The references: the GA's final fitness per seed, and both methods' traces.
@@ -214,7 +217,7 @@ fn time_to_quality(c: &mut Criterion) {
             let ga = trace(&generator_for(sc, seed, Optimizer::Ga, None), None);
             let cm = trace(&generator_for(sc, seed, cmaes(), None), None);
             let target = QUALITY * ga.last().expect("a report").1;
-            let reached = cm.iter().find(|p| p.1 >= target);
+            let reached = cm.iter().find(|p| !p.3 && p.1 >= target);
             eprintln!(
                 "{id} seed {seed}: GA {:.4e} in {:.2} s; CMA-ES {:.4e} in {:.2} s ({} evaluations), {}",
                 ga.last().unwrap().1,
@@ -240,6 +243,16 @@ fn time_to_quality(c: &mut Criterion) {
             let i = TTQ_SEEDS.iter().position(|&s| s == seed).unwrap();
             timed(generator_for(sc, seed, cmaes(), None), Some(QUALITY * finals[i]))
         });
+        // The whole CMA-ES run, until converged: what an online caller waits for.
+        bench_over_seeds(&mut g, &format!("ttq_{id}_cmaes_whole_run"), &|seed| {
+            timed(generator_for(sc, seed, cmaes(), None), None)
+        });
+        if id == "front_grasp" || id == "pouring" {
+            bench_over_seeds(&mut g, &format!("ttq_{id}_cmaes_fine_only_to_99.5"), &|seed| {
+                let i = TTQ_SEEDS.iter().position(|&s| s == seed).unwrap();
+                timed(generator_for(sc, seed, fine_only(), None), Some(QUALITY * finals[i]))
+            });
+        }
     }
     // The warm start: every front-grasp target 2 cm to the left.
     let original = &cases[0].1;
@@ -254,7 +267,7 @@ fn time_to_quality(c: &mut Criterion) {
         let best = generator_for(original, seed, Optimizer::Ga, None).run(&mut |_, _| {}).expect("run").best.genes;
         let fin = trace(&generator_for(&moved, seed, Optimizer::Ga, None), None).last().unwrap().1;
         let w = trace(&generator_for(&moved, seed, cmaes(), Some(best.clone())), None);
-        let reached = w.iter().find(|p| p.1 >= QUALITY * fin);
+        let reached = w.iter().find(|p| !p.3 && p.1 >= QUALITY * fin);
         eprintln!(
             "front_grasp moved 2 cm, seed {seed}: GA {fin:.4e}; warm CMA-ES {:.4e} ({} evaluations), {}",
             w.last().unwrap().1,
@@ -283,8 +296,9 @@ fn time_to_quality(c: &mut Criterion) {
 }
 
 /// Best fitness against wall time, one panel per scenario, the GA and CMA-ES in each.
-/// `(seconds, best fitness, evaluations)` at every report of a run.
-type Trace = Vec<(f64, f64, usize)>;
+/// `(seconds, best fitness, evaluations, coarse)` at every report of a run (`coarse`: a value of
+/// CMA-ES's coarse search, a lower fitness).
+type Trace = Vec<(f64, f64, usize, bool)>;
 
 fn ttq_svg(plots: &[(String, Trace, Trace)]) -> String {
     use std::fmt::Write;
@@ -332,7 +346,22 @@ fn ttq_svg(plots: &[(String, Trace, Trace)]) -> String {
             x0 + pad + 4.0,
             y995 + 13.0
         );
-        for (trace, color, label, dy) in [(ga, "#d62728", "GA (paper setting)", 0.0), (cm, "#1f77b4", "CMA-ES", 14.0)] {
+        // CMA-ES's coarse search (its values are a lower fitness) dotted, then its refinement.
+        let coarse: Trace = cm.iter().copied().filter(|p| p.3).collect();
+        let fine: Trace = cm.iter().copied().filter(|p| !p.3).collect();
+        if !coarse.is_empty() {
+            let pts: Vec<String> = coarse.iter().map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1))).collect();
+            let _ = writeln!(
+                s,
+                "<polyline fill=\"none\" stroke=\"#1f77b4\" stroke-width=\"1.5\" stroke-dasharray=\"2 2\" points=\"{}\"/><text x=\"{}\" y=\"{}\" fill=\"#1f77b4\">CMA-ES coarse search (half the radius; a lower fitness), dotted</text>",
+                pts.join(" "),
+                x0 + pad + 4.0,
+                py(fmin) - 44.0
+            );
+        }
+        for (trace, color, label, dy) in
+            [(ga, "#d62728", "GA (paper setting)", 0.0), (&fine, "#1f77b4", "CMA-ES", 14.0)]
+        {
             let pts: Vec<String> = trace.iter().map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1))).collect();
             let _ = writeln!(
                 s,

@@ -525,6 +525,26 @@ pub const TABLES: &[Table] = &[
             row("pouring: CMA-ES to 99.5%", median("seed/ttq_pouring_cmaes_to_99.5"))
                 .vs("the GA's whole run", median("seed/ttq_pouring_ga_whole_run"))
                 .goal(ratio_at_most("<= 0.1", 0.1)),
+            row(
+                "front grasp: CMA-ES without the coarse search to 99.5%",
+                median("seed/ttq_front_grasp_cmaes_fine_only_to_99.5"),
+            )
+            .vs("the GA's whole run", median("seed/ttq_front_grasp_ga_whole_run")),
+            row(
+                "pouring: CMA-ES without the coarse search to 99.5%",
+                median("seed/ttq_pouring_cmaes_fine_only_to_99.5"),
+            )
+            .vs("the GA's whole run", median("seed/ttq_pouring_ga_whole_run")),
+            row("front grasp: CMA-ES's whole run, until converged", median("seed/ttq_front_grasp_cmaes_whole_run"))
+                .vs("the GA's whole run", median("seed/ttq_front_grasp_ga_whole_run")),
+            row("pouring: CMA-ES's whole run", median("seed/ttq_pouring_cmaes_whole_run"))
+                .vs("the GA's whole run", median("seed/ttq_pouring_ga_whole_run")),
+            row("PR2 front grasp: CMA-ES's whole run", median("seed/ttq_pr2_front_grasp_cmaes_whole_run"))
+                .vs("the GA's whole run", median("seed/ttq_pr2_front_grasp_ga_whole_run")),
+            row("TALOS front grasp: CMA-ES's whole run", median("seed/ttq_talos_front_grasp_cmaes_whole_run"))
+                .vs("the GA's whole run", median("seed/ttq_talos_front_grasp_ga_whole_run")),
+            row("TIAGo++ front grasp: CMA-ES's whole run", median("seed/ttq_tiago_front_grasp_cmaes_whole_run"))
+                .vs("the GA's whole run", median("seed/ttq_tiago_front_grasp_ga_whole_run")),
             row("PR2 front grasp: CMA-ES to 99.5%", median("seed/ttq_pr2_front_grasp_cmaes_to_99.5"))
                 .vs("the GA's whole run", median("seed/ttq_pr2_front_grasp_ga_whole_run"))
                 .goal(ratio_at_most("<= 0.2", 0.2)),
