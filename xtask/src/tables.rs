@@ -525,6 +525,21 @@ pub const TABLES: &[Table] = &[
             row("pouring: CMA-ES to 99.5%", median("seed/ttq_pouring_cmaes_to_99.5"))
                 .vs("the GA's whole run", median("seed/ttq_pouring_ga_whole_run"))
                 .goal(ratio_at_most("<= 0.1", 0.1)),
+            row("PR2 front grasp: CMA-ES to 99.5%", median("seed/ttq_pr2_front_grasp_cmaes_to_99.5"))
+                .vs("the GA's whole run", median("seed/ttq_pr2_front_grasp_ga_whole_run"))
+                .goal(ratio_at_most("<= 0.2", 0.2)),
+            row("TALOS front grasp: CMA-ES to 99.5%", median("seed/ttq_talos_front_grasp_cmaes_to_99.5"))
+                .vs("the GA's whole run", median("seed/ttq_talos_front_grasp_ga_whole_run"))
+                .goal(ratio_at_most("<= 0.2", 0.2)),
+            row("TIAGo++ front grasp: CMA-ES to 99.5%", median("seed/ttq_tiago_front_grasp_cmaes_to_99.5"))
+                .vs("the GA's whole run", median("seed/ttq_tiago_front_grasp_ga_whole_run"))
+                .goal(ratio_at_most("<= 0.2", 0.2)),
+            row(
+                "front grasp, targets moved 2 cm: warm-started CMA-ES to 99.5% of the GA's final on the moved scenario",
+                median("seed/ttq_front_grasp_moved_2cm_warm_cmaes_to_99.5"),
+            )
+            .vs("the GA's whole run on the moved scenario", median("seed/ttq_front_grasp_moved_2cm_ga_whole_run"))
+            .goal(ratio_at_most("<= 0.02", 0.02)),
             row(
                 "front grasp: CMA-ES without the coarse search to 99.5%",
                 median("seed/ttq_front_grasp_cmaes_fine_only_to_99.5"),
@@ -545,21 +560,6 @@ pub const TABLES: &[Table] = &[
                 .vs("the GA's whole run", median("seed/ttq_talos_front_grasp_ga_whole_run")),
             row("TIAGo++ front grasp: CMA-ES's whole run", median("seed/ttq_tiago_front_grasp_cmaes_whole_run"))
                 .vs("the GA's whole run", median("seed/ttq_tiago_front_grasp_ga_whole_run")),
-            row("PR2 front grasp: CMA-ES to 99.5%", median("seed/ttq_pr2_front_grasp_cmaes_to_99.5"))
-                .vs("the GA's whole run", median("seed/ttq_pr2_front_grasp_ga_whole_run"))
-                .goal(ratio_at_most("<= 0.2", 0.2)),
-            row("TALOS front grasp: CMA-ES to 99.5%", median("seed/ttq_talos_front_grasp_cmaes_to_99.5"))
-                .vs("the GA's whole run", median("seed/ttq_talos_front_grasp_ga_whole_run"))
-                .goal(ratio_at_most("<= 0.2", 0.2)),
-            row("TIAGo++ front grasp: CMA-ES to 99.5%", median("seed/ttq_tiago_front_grasp_cmaes_to_99.5"))
-                .vs("the GA's whole run", median("seed/ttq_tiago_front_grasp_ga_whole_run"))
-                .goal(ratio_at_most("<= 0.2", 0.2)),
-            row(
-                "front grasp, targets moved 2 cm: warm-started CMA-ES to 99.5% of the GA's final on the moved scenario",
-                median("seed/ttq_front_grasp_moved_2cm_warm_cmaes_to_99.5"),
-            )
-            .vs("the GA's whole run on the moved scenario", median("seed/ttq_front_grasp_moved_2cm_ga_whole_run"))
-            .goal(ratio_at_most("<= 0.02", 0.02)),
         ],
     },
     Table {

@@ -615,6 +615,11 @@ fn cmaes_runs_are_deterministic_and_start_warm() {
         })
         .unwrap();
     assert_eq!(first, Some((0, 1, a.best.fitness)));
+    // The robust fitness searches no coarser either (its margin's plateaus).
+    let robust = GeneratorOptions { fitness: Some(ikseed::FitnessKind::Robust), ..opts.clone() };
+    let robust =
+        SeedGenerator::new(Scenario::load(data().join("scenarios/front-grasp.toml")).unwrap(), &robust, &|_| {});
+    assert_eq!(robust.unwrap().cmaes_config().coarse_evaluations, 0);
     // Near the earlier best already: no coarse search.
     assert_eq!((warm.cmaes_config().coarse_evaluations, w.ga.coarse_generations), (0, 0));
     assert!(w.best.fitness >= a.best.fitness);
