@@ -222,10 +222,13 @@ fn rough(x: &[f64]) -> f64 {
 
 type Seen = Mutex<Vec<(bool, Vec<f64>)>>;
 
+/// A report's `(generation, evaluations, coarse, best bits)`.
+type Report = (usize, usize, bool, u64);
+
 /// A coarse-to-fine run of `c` on `threads` threads (with a fitness cut below its cutoff when
 /// `cut`): the result, the reports `(generation, evaluations, coarse, best bits)` and every point
 /// each fitness saw (coarse or not) in evaluation order per batch.
-fn coarse_to_fine(threads: usize, c: &CmaesConfig, cut: bool) -> (GaResult, Vec<(usize, usize, bool, u64)>, Seen) {
+fn coarse_to_fine(threads: usize, c: &CmaesConfig, cut: bool) -> (GaResult, Vec<Report>, Seen) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     let seen = Mutex::new(Vec::new());
     let value = |f: fn(&[f64]) -> f64, coarse: bool| {

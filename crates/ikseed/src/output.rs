@@ -179,7 +179,7 @@ impl SeedsDocument {
                     method: Some("cmaes".into()),
                     parents: spec.parents.unwrap_or(spec.population / 2),
                     population: spec.population,
-                    coarse: (run.ga.coarse_generations > 0).then(|| CoarseEntry {
+                    coarse: (run.ga.coarse_generations > 0).then_some(CoarseEntry {
                         generations: run.ga.coarse_generations,
                         radius_share: spec.coarse_radius,
                     }),
