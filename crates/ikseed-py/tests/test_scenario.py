@@ -166,27 +166,21 @@ def test_progress_exceptions_and_ctrl_c_stop_the_ga(in_repo, cache_dir):
 
     with pytest.raises(Stop, match="at generation 5"):
         ikseed.generate_seeds(sc, progress=progress, cache_dir=cache_dir)
-    # Ctrl-C (SIGINT) in the middle of a long run ends it at the end of a generation. Pressed
-    # again every half second until the run ends, as a user would: on a loaded machine one
-    # SIGINT was once seen to go unanswered in the whole suite (never alone).
+    # Ctrl-C (SIGINT) in the middle of a long run ends it at the end of a generation. Python
+    # turns SIGINT into KeyboardInterrupt only when its parent left SIGINT alone: a suite started
+    # in the background by a shell without job control inherits it ignored, so the test sets
+    # Python's handler for its duration.
     seen = []
-    done = threading.Event()
-
-    def press():
-        time.sleep(1.0)
-        while not done.is_set():
-            os.kill(os.getpid(), signal.SIGINT)
-            done.wait(0.5)
-
-    presser = threading.Thread(target=press, daemon=True)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
     t0 = time.monotonic()
-    presser.start()
+    timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
             ikseed.generate_seeds(sc, generations=100_000, cache_dir=cache_dir, progress=lambda g, f: seen.append(g))
     finally:
-        done.set()
-        presser.join()
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert time.monotonic() - t0 < 10 and 0 < len(seen) < 100_000
 
 
