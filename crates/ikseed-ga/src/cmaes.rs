@@ -215,7 +215,7 @@ impl Cmaes {
         F: Fn(&mut S, &[f64], f64) -> f64 + Sync,
         C: FnMut(&GenerationReport<'_>) -> ControlFlow<()>,
     {
-        run_phase(&self.config, &init, &fitness, callback, false)
+        run_phase(&self.config, &init, &fitness, callback)
     }
 
     /// Coarse to fine: the restarted search of [`run_with_cutoff`](Self::run_with_cutoff) on
@@ -241,30 +241,24 @@ impl Cmaes {
     {
         let c = &self.config;
         if c.coarse_evaluations == 0 {
-            return run_phase(c, &init, &fine, callback, false);
+            return run_phase(c, &init, &fine, callback);
         }
         let first = CmaesConfig { max_evaluations: c.coarse_evaluations, ..c.clone() };
         let mut stopped = false;
-        let rough = run_phase(
-            &first,
-            &init,
-            &coarse,
-            |r| {
-                let flow = callback(r);
-                stopped |= flow.is_break();
-                flow
-            },
-            true,
-        );
+        let rough = run_phase(&first, &init, &coarse, |r| {
+            let flow = callback(&GenerationReport { coarse: true, ..*r });
+            stopped |= flow.is_break();
+            flow
+        });
         let offset = rough.history.len();
-        if stopped || rough.evaluations == 0 {
+        if stopped {
             let mut s = init();
             let value = fine(&mut s, &rough.best_genes, f64::NEG_INFINITY);
             return GaResult {
                 best_fitness: value,
                 evaluations: rough.evaluations + 1,
                 coarse_generations: offset,
-                stop: if stopped { StopReason::Callback } else { rough.stop },
+                stop: StopReason::Callback,
                 ..rough
             };
         }
@@ -281,20 +275,14 @@ impl Cmaes {
         };
         // The refining run's iterations follow the coarse search's.
         let (done, generations) = (rough.evaluations, rough.generations + 1);
-        let refined = run_phase(
-            &second,
-            &init,
-            &fine,
-            |r| {
-                callback(&GenerationReport {
-                    generation: r.generation + generations,
-                    best_generation: r.best_generation + generations,
-                    evaluations: r.evaluations + done,
-                    ..*r
-                })
-            },
-            false,
-        );
+        let refined = run_phase(&second, &init, &fine, |r| {
+            callback(&GenerationReport {
+                generation: r.generation + generations,
+                best_generation: r.best_generation + generations,
+                evaluations: r.evaluations + done,
+                ..*r
+            })
+        });
         let mut history = rough.history;
         history.extend_from_slice(&refined.history);
         GaResult {
@@ -311,198 +299,196 @@ impl Cmaes {
 /// Mixed into the seed of [`Cmaes::run_coarse_to_fine`]'s refining run.
 const REFINE_SEED: u64 = 0x5DEE_CE66_D1CE_4E5B;
 
-/// One restarted CMA-ES search with configuration `c` (its reports marked `coarse`).
-fn run_phase<S, I, F, C>(c: &CmaesConfig, init: &I, fitness: &F, mut callback: C, coarse: bool) -> GaResult
+/// One restarted CMA-ES search with configuration `c`.
+fn run_phase<S, I, F, C>(c: &CmaesConfig, init: &I, fitness: &F, mut callback: C) -> GaResult
 where
     S: Send,
     I: Fn() -> S + Sync,
     F: Fn(&mut S, &[f64], f64) -> f64 + Sync,
     C: FnMut(&GenerationReport<'_>) -> ControlFlow<()>,
 {
-    {
-        let genes = c.bounds.len();
-        let free: Vec<usize> = (0..genes).filter(|&g| c.bounds[g].1 > c.bounds[g].0).collect();
-        let n = free.len();
-        let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
-        let slot_count = (4 * rayon::current_num_threads()).max(1);
-        let mut slots: Vec<Option<S>> = (0..slot_count).map(|_| None).collect();
-        // Scaled coordinates in [0, 1] (free genes only) to genes.
-        let to_genes = |y: &[f64], out: &mut [f64]| {
-            for (g, o) in out.iter_mut().enumerate() {
-                *o = c.bounds[g].0;
-            }
-            for (k, &g) in free.iter().enumerate() {
-                let (lo, hi) = c.bounds[g];
-                out[g] = (lo + y[k] * (hi - lo)).clamp(lo, hi);
-            }
-        };
-        let mut evaluations = 0;
-        let mut best_fitness = f64::NAN;
-        let mut best_genes = vec![0.0; genes];
-        let mut best_generation = 0;
-        let mut history = Vec::new();
-        let mut iteration = 0;
-        let mut stop = StopReason::Completed;
-        let mut lambda = c.population;
-        let mut cut = Vec::new();
+    let genes = c.bounds.len();
+    let free: Vec<usize> = (0..genes).filter(|&g| c.bounds[g].1 > c.bounds[g].0).collect();
+    let n = free.len();
+    let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
+    let slot_count = (4 * rayon::current_num_threads()).max(1);
+    let mut slots: Vec<Option<S>> = (0..slot_count).map(|_| None).collect();
+    // Scaled coordinates in [0, 1] (free genes only) to genes.
+    let to_genes = |y: &[f64], out: &mut [f64]| {
+        for (g, o) in out.iter_mut().enumerate() {
+            *o = c.bounds[g].0;
+        }
+        for (k, &g) in free.iter().enumerate() {
+            let (lo, hi) = c.bounds[g];
+            out[g] = (lo + y[k] * (hi - lo)).clamp(lo, hi);
+        }
+    };
+    let mut evaluations = 0;
+    let mut best_fitness = f64::NAN;
+    let mut best_genes = vec![0.0; genes];
+    let mut best_generation = 0;
+    let mut history = Vec::new();
+    let mut iteration = 0;
+    let mut stop = StopReason::Completed;
+    let mut lambda = c.population;
+    let mut cut = Vec::new();
 
-        for run in 0..=c.restarts {
-            // Until this run converges: a budget that ends it (or the next run) completes the run.
-            stop = StopReason::Completed;
-            // The starting points: the given ones (first run only), then uniform draws; more
-            // draws while none is above `start_above`.
-            let given: &[Vec<f64>] = if run == 0 { &c.initial } else { &[] };
-            let mut start = vec![0.0; genes];
-            let mut start_value = f64::NAN;
-            let mut drawn = 0;
-            for round in 0..START_ROUNDS {
-                let want = if round == 0 { given.len() + c.initial_samples } else { c.initial_samples };
-                let count = want.min(c.max_evaluations.saturating_sub(evaluations));
-                if count == 0 {
-                    break;
-                }
-                let mut points = vec![0.0; count * genes];
-                for (i, p) in points.chunks_exact_mut(genes).enumerate() {
-                    match given.get(i).filter(|_| round == 0) {
-                        Some(g) => p.copy_from_slice(g),
-                        None => {
-                            for (x, &(lo, hi)) in p.iter_mut().zip(&c.bounds) {
-                                *x = uniform(&mut rng, lo, hi);
-                            }
+    for run in 0..=c.restarts {
+        // Until this run converges: a budget that ends it (or the next run) completes the run.
+        stop = StopReason::Completed;
+        // The starting points: the given ones (first run only), then uniform draws; more
+        // draws while none is above `start_above`.
+        let given: &[Vec<f64>] = if run == 0 { &c.initial } else { &[] };
+        let mut start = vec![0.0; genes];
+        let mut start_value = f64::NAN;
+        let mut drawn = 0;
+        for round in 0..START_ROUNDS {
+            let want = if round == 0 { given.len() + c.initial_samples } else { c.initial_samples };
+            let count = want.min(c.max_evaluations.saturating_sub(evaluations));
+            if count == 0 {
+                break;
+            }
+            let mut points = vec![0.0; count * genes];
+            for (i, p) in points.chunks_exact_mut(genes).enumerate() {
+                match given.get(i).filter(|_| round == 0) {
+                    Some(g) => p.copy_from_slice(g),
+                    None => {
+                        for (x, &(lo, hi)) in p.iter_mut().zip(&c.bounds) {
+                            *x = uniform(&mut rng, lo, hi);
                         }
                     }
                 }
-                let mut values = vec![f64::NAN; count];
-                cut.resize(count.max(lambda), false);
-                // Only the best starting point is used: the best so far is the cutoff.
-                let known: &[f64] = if drawn > 0 { std::slice::from_ref(&start_value) } else { &[] };
-                let best_start = Best::new(1);
-                let cutoff = Some((best_start.reset(known), f64::NEG_INFINITY));
-                evaluate(&mut slots, init, fitness, genes, &points, &mut values, &mut cut, cutoff);
-                evaluations += count;
-                drawn += count;
-                let mut order: Vec<usize> = (0..count).collect();
-                sort_best_first(&mut order, &values);
-                if drawn == count || is_better(values[order[0]], start_value) {
-                    start_value = values[order[0]];
-                    start.copy_from_slice(&points[order[0] * genes..(order[0] + 1) * genes]);
-                }
-                if c.start_above.is_none_or(|t| start_value > t) {
-                    break;
-                }
             }
-            if drawn == 0 {
+            let mut values = vec![f64::NAN; count];
+            cut.resize(count.max(lambda), false);
+            // Only the best starting point is used: the best so far is the cutoff.
+            let known: &[f64] = if drawn > 0 { std::slice::from_ref(&start_value) } else { &[] };
+            let best_start = Best::new(1);
+            let cutoff = Some((best_start.reset(known), f64::NEG_INFINITY));
+            evaluate(&mut slots, init, fitness, genes, &points, &mut values, &mut cut, cutoff);
+            evaluations += count;
+            drawn += count;
+            let mut order: Vec<usize> = (0..count).collect();
+            sort_best_first(&mut order, &values);
+            if drawn == count || is_better(values[order[0]], start_value) {
+                start_value = values[order[0]];
+                start.copy_from_slice(&points[order[0] * genes..(order[0] + 1) * genes]);
+            }
+            if c.start_above.is_none_or(|t| start_value > t) {
                 break;
             }
-            if run == 0 || is_better(start_value, best_fitness) {
-                best_fitness = start_value;
-                best_genes.copy_from_slice(&start);
+        }
+        if drawn == 0 {
+            break;
+        }
+        if run == 0 || is_better(start_value, best_fitness) {
+            best_fitness = start_value;
+            best_genes.copy_from_slice(&start);
+            best_generation = iteration;
+        }
+        history.push(start_value);
+        let mean: Vec<f64> = free
+            .iter()
+            .map(|&g| {
+                let (lo, hi) = c.bounds[g];
+                ((start[g] - lo) / (hi - lo)).clamp(0.0, 1.0)
+            })
+            .collect();
+        let report = GenerationReport {
+            generation: iteration,
+            best_fitness,
+            best_genes: &best_genes,
+            best_generation,
+            generation_best_fitness: start_value,
+            evaluations,
+            coarse: false,
+        };
+        if callback(&report).is_break() {
+            stop = StopReason::Callback;
+            break;
+        }
+        if n == 0 {
+            break;
+        }
+        let mu = c.parents.map_or(lambda / 2, |m| m << run);
+        let mut state = State::new(mean, c.sigma0, lambda, mu);
+        let mut run_best = start_value;
+        let mut run_best_at = 0;
+        let mut samples = vec![0.0; lambda * n];
+        let mut sample_genes = vec![0.0; lambda * genes];
+        let mut sample_values = vec![f64::NAN; lambda];
+        let best_half = Best::new(state.mu);
+        // The first cutoff of an iteration: the last one's worst value it learnt from,
+        // lowered by a margin (as the GA's guess; a wrong guess costs evaluations again, never
+        // a value).
+        let mut guess = f64::NEG_INFINITY;
+        let mut k = 0;
+        let converged = loop {
+            if evaluations + lambda > c.max_evaluations {
+                break false;
+            }
+            k += 1;
+            iteration += 1;
+            state.sample(&mut rng, &mut samples);
+            for (y, x) in samples.chunks_exact(n).zip(sample_genes.chunks_exact_mut(genes)) {
+                to_genes(y, x);
+            }
+            let known = Some((best_half.reset(&[]), guess));
+            evaluate(&mut slots, init, fitness, genes, &sample_genes, &mut sample_values, &mut cut, known);
+            evaluations += lambda;
+            let mut order: Vec<usize> = (0..lambda).collect();
+            sort_best_first(&mut order, &sample_values);
+            let top = sample_values[order[0]];
+            history.push(top);
+            if is_better(top, best_fitness) {
+                best_fitness = top;
+                best_genes.copy_from_slice(&sample_genes[order[0] * genes..(order[0] + 1) * genes]);
                 best_generation = iteration;
             }
-            history.push(start_value);
-            let mean: Vec<f64> = free
-                .iter()
-                .map(|&g| {
-                    let (lo, hi) = c.bounds[g];
-                    ((start[g] - lo) / (hi - lo)).clamp(0.0, 1.0)
-                })
-                .collect();
+            if top > run_best + c.tol_fun * run_best.abs() {
+                run_best_at = k;
+            }
+            if is_better(top, run_best) {
+                run_best = top;
+            }
+            // A flat fitness over the best half says nothing of the direction: a larger step
+            // (Hansen's rule) to leave the plateau.
+            let kth = sample_values[order[state.mu - 1]];
+            guess = if kth.is_finite() { kth - GUESS_MARGIN * kth.abs() } else { f64::NEG_INFINITY };
+            let flat = sample_values[order[0]] == kth;
+            state.update(&order, flat);
             let report = GenerationReport {
                 generation: iteration,
                 best_fitness,
                 best_genes: &best_genes,
                 best_generation,
-                generation_best_fitness: start_value,
+                generation_best_fitness: top,
                 evaluations,
-                coarse,
+                coarse: false,
             };
             if callback(&report).is_break() {
                 stop = StopReason::Callback;
-                break;
+                break false;
             }
-            if n == 0 {
-                break;
+            if state.spread() < c.tol_x || k - run_best_at >= c.stall_iterations || !state.is_finite() {
+                break true;
             }
-            let mu = c.parents.map_or(lambda / 2, |m| m << run);
-            let mut state = State::new(mean, c.sigma0, lambda, mu);
-            let mut run_best = start_value;
-            let mut run_best_at = 0;
-            let mut samples = vec![0.0; lambda * n];
-            let mut sample_genes = vec![0.0; lambda * genes];
-            let mut sample_values = vec![f64::NAN; lambda];
-            let best_half = Best::new(state.mu);
-            // The first cutoff of an iteration: the last one's worst value it learnt from,
-            // lowered by a margin (as the GA's guess; a wrong guess costs evaluations again, never
-            // a value).
-            let mut guess = f64::NEG_INFINITY;
-            let mut k = 0;
-            let converged = loop {
-                if evaluations + lambda > c.max_evaluations {
-                    break false;
-                }
-                k += 1;
-                iteration += 1;
-                state.sample(&mut rng, &mut samples);
-                for (y, x) in samples.chunks_exact(n).zip(sample_genes.chunks_exact_mut(genes)) {
-                    to_genes(y, x);
-                }
-                let known = Some((best_half.reset(&[]), guess));
-                evaluate(&mut slots, init, fitness, genes, &sample_genes, &mut sample_values, &mut cut, known);
-                evaluations += lambda;
-                let mut order: Vec<usize> = (0..lambda).collect();
-                sort_best_first(&mut order, &sample_values);
-                let top = sample_values[order[0]];
-                history.push(top);
-                if is_better(top, best_fitness) {
-                    best_fitness = top;
-                    best_genes.copy_from_slice(&sample_genes[order[0] * genes..(order[0] + 1) * genes]);
-                    best_generation = iteration;
-                }
-                if top > run_best + c.tol_fun * run_best.abs() {
-                    run_best_at = k;
-                }
-                if is_better(top, run_best) {
-                    run_best = top;
-                }
-                // A flat fitness over the best half says nothing of the direction: a larger step
-                // (Hansen's rule) to leave the plateau.
-                let kth = sample_values[order[state.mu - 1]];
-                guess = if kth.is_finite() { kth - GUESS_MARGIN * kth.abs() } else { f64::NEG_INFINITY };
-                let flat = sample_values[order[0]] == kth;
-                state.update(&order, flat);
-                let report = GenerationReport {
-                    generation: iteration,
-                    best_fitness,
-                    best_genes: &best_genes,
-                    best_generation,
-                    generation_best_fitness: top,
-                    evaluations,
-                    coarse,
-                };
-                if callback(&report).is_break() {
-                    stop = StopReason::Callback;
-                    break false;
-                }
-                if state.spread() < c.tol_x || k - run_best_at >= c.stall_iterations || !state.is_finite() {
-                    break true;
-                }
-            };
-            if !converged {
-                break;
-            }
-            stop = StopReason::Converged;
-            lambda *= 2;
+        };
+        if !converged {
+            break;
         }
-        GaResult {
-            best_genes,
-            best_fitness,
-            best_generation,
-            history,
-            evaluations,
-            generations: iteration,
-            stop,
-            coarse_generations: 0,
-        }
+        stop = StopReason::Converged;
+        lambda *= 2;
+    }
+    GaResult {
+        best_genes,
+        best_fitness,
+        best_generation,
+        history,
+        evaluations,
+        generations: iteration,
+        stop,
+        coarse_generations: 0,
     }
 }
 
