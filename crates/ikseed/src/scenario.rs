@@ -515,7 +515,8 @@ pub struct CmaesSpec {
 }
 
 /// The default [`CmaesSpec::coarse_radius`]: front grasp, pouring and the held-out robots' front
-/// grasps reach 99.5% of the paper GA's final fitness for GA seeds 1 to 5 (`docs/results.md`).
+/// grasps reach 99.5% of the paper GA's final fitness for GA seeds 1 to 5 (`docs/benchmarks.md`,
+/// time to quality; `docs/ARCHITECTURE.md` compares other settings).
 pub const DEFAULT_COARSE_RADIUS: f64 = 0.5;
 
 /// The default [`CmaesSpec::coarse_evaluations`].

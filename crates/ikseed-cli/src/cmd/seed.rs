@@ -301,23 +301,12 @@ fn write_outputs(generator: &SeedGenerator, view: &ikseed::view::SeedView, run: 
     let points = |range: std::ops::Range<usize>| -> Vec<(f64, f64)> {
         run.history[range.clone()].iter().zip(range).map(|(f, g)| (g as f64, *f)).collect()
     };
-    let mut series = vec![Series {
-        label: "best so far".into(),
-        points: points(coarse..run.history.len()),
-        line: true,
-        error_bars: None,
-    }];
+    let line = |label: &str, points| Series { label: label.into(), points, line: true, error_bars: None };
+    let mut series = Vec::new();
     if coarse > 0 {
-        series.insert(
-            0,
-            Series {
-                label: "coarse search (a lower fitness)".into(),
-                points: points(0..coarse),
-                line: true,
-                error_bars: None,
-            },
-        );
+        series.push(line("coarse search (a lower fitness)", points(0..coarse)));
     }
+    series.push(line("best so far", points(coarse..run.history.len())));
     let plot = Plot {
         title: format!("{}: best fitness per generation", generator.scenario().name),
         x_label: "generation".into(),
