@@ -57,8 +57,9 @@ pub struct SeedArgs {
     #[arg(long, value_name = "MIB")]
     pub candidate_cache_mib: Option<usize>,
     /// The optimiser (overrides the scenario's `[optimizer] method`): `ga`, the paper's GA
-    /// (the `[ga]` table), or `cmaes`, CMA-ES with restarts that stops when converged (the
-    /// `[optimizer]` table's settings, or their defaults; docs/scenarios.md).
+    /// (the `[ga]` table), or `cmaes`, CMA-ES with restarts that stops when converged, searching
+    /// first with the maps queried within half their radius, then refining at the full radius
+    /// (the `[optimizer]` table's settings, or their defaults; docs/scenarios.md).
     #[arg(long, value_enum, value_name = "METHOD")]
     pub optimizer: Option<OptimizerArg>,
     /// Start from the best genes of an earlier run's seeds.json (same robot and genes; the
