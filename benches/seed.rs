@@ -179,7 +179,8 @@ fn timed(generator: SeedGenerator, stop_at: Option<f64>) -> Duration {
 /// front grasps, the wall time (setup excluded) at which CMA-ES first reaches 99.5% of the
 /// paper-setting GA's final fitness of the same seed, beside that GA's whole run, over GA seeds
 /// 1-5; and a warm start after the front grasp's targets moved 2 cm sideways, from the original
-/// scenario's best genes, beside the GA's whole run on the moved scenario. Writes the best
+/// scenario's best genes, beside the GA's whole run on the moved scenario; and CMA-ES's whole run
+/// with the robust fitness on front grasp and pouring, beside the same GA. Writes the best
 /// fitness against wall time of seed 1 to `docs/pictures/time-to-quality.svg`.
 fn time_to_quality(c: &mut Criterion) {
     // Its references take minutes and it rewrites a picture of the docs: a filter that cannot
@@ -251,6 +252,13 @@ fn time_to_quality(c: &mut Criterion) {
             bench_over_seeds(&mut g, &format!("ttq_{id}_cmaes_fine_only_to_99.5"), &|seed| {
                 let i = TTQ_SEEDS.iter().position(|&s| s == seed).unwrap();
                 timed(generator_for(sc, seed, fine_only(), None), Some(QUALITY * finals[i]))
+            });
+            // CMA-ES maximising the robust fitness, its whole run: the seeds that succeed most
+            // often (docs/results.md), beside the paper's GA and fitness.
+            let mut robust = sc.clone();
+            robust.fitness.kind = FitnessKind::Robust;
+            bench_over_seeds(&mut g, &format!("ttq_{id}_cmaes_robust_whole_run"), &|seed| {
+                timed(generator_for(&robust, seed, cmaes(), None), None)
             });
         }
     }

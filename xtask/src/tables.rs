@@ -560,6 +560,16 @@ pub const TABLES: &[Table] = &[
                 .vs("the GA's whole run", median("seed/ttq_talos_front_grasp_ga_whole_run")),
             row("TIAGo++ front grasp: CMA-ES's whole run", median("seed/ttq_tiago_front_grasp_cmaes_whole_run"))
                 .vs("the GA's whole run", median("seed/ttq_tiago_front_grasp_ga_whole_run")),
+            row(
+                "front grasp: CMA-ES's whole run with the robust fitness",
+                median("seed/ttq_front_grasp_cmaes_robust_whole_run"),
+            )
+            .vs("the GA's whole run (the paper's fitness)", median("seed/ttq_front_grasp_ga_whole_run")),
+            row(
+                "pouring: CMA-ES's whole run with the robust fitness",
+                median("seed/ttq_pouring_cmaes_robust_whole_run"),
+            )
+            .vs("the GA's whole run (the paper's fitness)", median("seed/ttq_pouring_ga_whole_run")),
         ],
     },
     Table {

@@ -605,7 +605,7 @@ fn cmaes_runs_are_deterministic_and_start_warm() {
     assert!(a.best.fitness > 0.0, "feasible seeds within 600 evaluations: {}", a.best.fitness);
     assert_eq!(a.best, g.seeds(&a.best.genes, &mut g.scratch()));
     // The warm start: its first point is the given genes.
-    let mut warm = SeedGenerator::new(scenario, &opts, &|_| {}).unwrap();
+    let mut warm = SeedGenerator::new(scenario.clone(), &opts, &|_| {}).unwrap();
     warm.set_warm_start(Some(a.best.genes.clone())).unwrap();
     let mut first = None;
     let w = warm
@@ -615,11 +615,15 @@ fn cmaes_runs_are_deterministic_and_start_warm() {
         })
         .unwrap();
     assert_eq!(first, Some((0, 1, a.best.fitness)));
-    // The robust fitness searches no coarser either (its margin's plateaus).
+    // The robust fitness searches coarse first too (the copies' IK starting from the states the
+    // coarse listing chose), and its best is the robust fitness at the full radius.
     let robust = GeneratorOptions { fitness: Some(ikseed::FitnessKind::Robust), ..opts.clone() };
-    let robust =
-        SeedGenerator::new(Scenario::load(data().join("scenarios/front-grasp.toml")).unwrap(), &robust, &|_| {});
-    assert_eq!(robust.unwrap().cmaes_config().coarse_evaluations, 0);
+    let robust = SeedGenerator::new(scenario.clone(), &robust, &|_| {}).unwrap();
+    assert_eq!(robust.cmaes_config().coarse_evaluations, 300);
+    let r = robust.run(&mut |_, _| {}).unwrap();
+    assert!(r.ga.coarse_generations > 1 && r.ga.coarse_generations < r.history.len(), "{:?}", r.ga);
+    let full = robust.fitness(&r.best.genes, &mut robust.scratch());
+    assert_eq!((r.best.fitness.to_bits(), r.best.fitness < a.best.fitness), (full.to_bits(), true));
     // Near the earlier best already: no coarse search.
     assert_eq!((warm.cmaes_config().coarse_evaluations, w.ga.coarse_generations), (0, 0));
     assert!(w.best.fitness >= a.best.fitness);

@@ -397,8 +397,7 @@ impl SeedGenerator {
     /// The CMA-ES configuration of this scenario (`[optimizer] method = "cmaes"`, or the
     /// defaults), seeded by the GA seed; with a warm start, its search starts there. The run
     /// searches coarse first ([`CmaesSpec::coarse_radius`](crate::CmaesSpec::coarse_radius),
-    /// `coarse_evaluations`) unless it starts warm, maximises the robust fitness, or every arm
-    /// is a pose map.
+    /// `coarse_evaluations`) unless it starts warm or every arm is a pose map.
     pub fn cmaes_config(&self) -> CmaesConfig {
         let spec = match &self.scenario.optimizer {
             Optimizer::Cmaes(spec) => spec.clone(),
@@ -412,12 +411,8 @@ impl SeedGenerator {
             FitnessKind::Paper => 0.0,
             FitnessKind::Robust => -COPY_FAILURE_SCALE,
         });
-        if !self.arms.iter().any(|a| a.coarse) || self.scenario.fitness.kind == FitnessKind::Robust {
-            // Every arm a pose map: the coarse fitness would be the fitness. The robust fitness:
-            // its margin levels are plateaus the coarse search rarely leaves at half the radius
-            // (front grasp, GA seeds 1 to 5: four of five runs then ended short of the full
-            // margin, against none without it), and its copies' IK, not the queries, is most of
-            // its cost.
+        if !self.arms.iter().any(|a| a.coarse) {
+            // Every arm a pose map: the coarse fitness would be the fitness.
             c.coarse_evaluations = 0;
         }
         if let Some(w) = self.warm_start_genes() {
