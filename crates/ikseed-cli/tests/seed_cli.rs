@@ -328,6 +328,7 @@ fn robust_fitness_and_several_ga_runs_from_the_command_line() {
     let (ok, stdout, stderr) = seed("front-grasp.toml", &out, "6", &["--fitness", "robust"]);
     assert!(ok, "{stderr}");
     assert!(stdout.contains("robust fitness: the paper's, and the reach margin and goodness of local IK"), "{stdout}");
+    assert!(!stdout.contains("coarse_radius = 1"), "the GA has no coarse search: {stdout}");
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("seeds.json")).unwrap()).unwrap();
     assert_eq!(doc["fitness"]["kind"], "robust");
@@ -335,6 +336,12 @@ fn robust_fitness_and_several_ga_runs_from_the_command_line() {
     assert_eq!(doc["fitness"]["scale"], 1.5);
     let (f, paper) = (doc["best"]["fitness"].as_f64().unwrap(), doc["best"]["paper_fitness"].as_f64().unwrap());
     assert!(f <= paper && paper > 0.0, "robust {f}, paper {paper}");
+    // CMA-ES's coarse-to-fine run ends short of the full margin on GA seed 1 (docs/results.md):
+    // the warning names the full-radius search as one way out.
+    let cm = dir.path().join("cmaes");
+    let (ok, stdout, stderr) = seed("front-grasp.toml", &cm, "300", &["--fitness", "robust", "--optimizer", "cmaes"]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("a short margin") && stdout.contains("[optimizer] coarse_radius = 1"), "{stdout}");
     // The paper's fitness writes neither key (its seeds.json is as before).
     let (ok, _, stderr) = seed("front-grasp.toml", &dir.path().join("paper"), "2", &[]);
     assert!(ok, "{stderr}");

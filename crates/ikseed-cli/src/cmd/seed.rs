@@ -401,8 +401,15 @@ fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, ou
         if run.best.fitness <= 0.0 && run.best.paper_fitness > 0.0 {
             let _ = writeln!(
                 s,
-                "  warning: the best seeds reach every target, but local IK from them reaches some perturbed copies only part of the way, or with a joint at its limit (robust fitness {:.4e}: a short margin): IK may fail where the perturbation reaches that far; a smaller [fitness] scale, wider gene ranges or more online joints may help",
-                run.best.fitness
+                "  warning: the best seeds reach every target, but local IK from them reaches some perturbed copies only part of the way, or with a joint at its limit (robust fitness {:.4e}: a short margin): IK may fail where the perturbation reaches that far; a smaller [fitness] scale, wider gene ranges or more online joints may help{}",
+                run.best.fitness,
+                if run.ga.coarse_generations > 0 {
+                    // docs/results.md: at the full radius every front-grasp run reached the full
+                    // margin, at about five times the time.
+                    ", and so may CMA-ES without its coarse search ([optimizer] coarse_radius = 1; slower)"
+                } else {
+                    ""
+                }
             );
         }
     }
