@@ -226,10 +226,12 @@ fn with_radius(scenario: &Scenario, radius: Option<f64>) -> PyResult<Scenario> {
     Ok(sc)
 }
 
-/// The text of `seeds.json` for a run of the seed generator on `scenario`.
+/// The text of `seeds.json` for a run of the seed generator on `scenario`, started from the best
+/// genes of the seeds.json text `warm_start` (named by `warm_start_path`) when given.
 #[pyfunction]
 #[pyo3(signature = (scenario, rng_seed=None, threads=None, generations=None, radius=None, cache_dir=None,
-                    candidate_cache_mib=None, progress=None, optimizer=None, fitness=None))]
+                    candidate_cache_mib=None, progress=None, optimizer=None, fitness=None, warm_start=None,
+                    warm_start_path=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_seeds_json(
     py: Python<'_>,
@@ -243,6 +245,8 @@ pub fn generate_seeds_json(
     progress: Option<Py<PyAny>>,
     optimizer: Option<&str>,
     fitness: Option<&str>,
+    warm_start: Option<String>,
+    warm_start_path: Option<PathBuf>,
 ) -> PyResult<String> {
     let fitness = fitness_kind(fitness)?;
     let sc = with_radius(&scenario.scenario, radius)?;
@@ -260,7 +264,13 @@ pub fn generate_seeds_json(
     };
     let warnings = Mutex::new(Vec::new());
     let text = long::run(py, threads, |stop| -> PyResult<String> {
-        let generator = compile(sc, &options, &warnings)?;
+        let mut generator = compile(sc, &options, &warnings)?;
+        if let Some(text) = &warm_start {
+            let path = warm_start_path.clone().unwrap_or_else(|| PathBuf::from("<warm start>"));
+            ikseed::output::warm_start_genes(&generator, text, &path)
+                .and_then(|genes| generator.set_warm_start(Some(genes)))
+                .map_err(|e| errors::seed(e, Invalid::Seeds))?;
+        }
         let run = run_ga(&generator, progress.as_ref(), stop)?;
         let doc = SeedsDocument::new(&generator, &run);
         serde_json::to_string_pretty(&doc).map_err(|e| errors::SeedError::new_err(e.to_string()))

@@ -67,6 +67,39 @@ def test_cmaes_equals_the_cli(in_repo, cli, cache_dir, tmp_path):
         ikseed.generate_seeds(ikseed.Scenario.load(FRONT), cache_dir=cache_dir, optimizer="nelder")
 
 
+def test_warm_start_equals_the_cli_and_follows_a_moved_target(in_repo, cli, cache_dir, tmp_path):
+    first = ikseed.generate_seeds(ikseed.Scenario.load(FRONT), cache_dir=cache_dir, optimizer="cmaes")
+    first.save(tmp_path / "first.json")
+    run_cli(cli, "seed", "--scenario", FRONT, "--out", tmp_path / "cli", "--map-cache", cache_dir, "--quiet",
+            "--optimizer", "cmaes", "--warm-start", tmp_path / "first.json")
+    again = ikseed.generate_seeds(ikseed.Scenario.load(FRONT), cache_dir=cache_dir, optimizer="cmaes",
+                                  warm_start=first)
+    assert again.to_json() == (tmp_path / "cli" / "seeds.json").read_text(), "seeds.json, byte for byte"
+    assert ikseed.generate_seeds(ikseed.Scenario.load(FRONT), cache_dir=cache_dir, optimizer="cmaes",
+                                 warm_start=tmp_path / "first.json") == again
+    assert again.fitness >= first.fitness, "the earlier best is never lost"
+    assert "coarse" not in json.loads(again.to_json())["ga"], "a warm start searches no coarser"
+    # The grasp moved 2 cm: from the earlier best, CMA-ES ends at least as high as a cold run,
+    # in fewer evaluations.
+    text = (REPO / FRONT).read_text()
+    assert text.count("xyz = [0.7, 0.0, 0.85]") == 1
+    moved = ikseed.Scenario.from_toml(text.replace("xyz = [0.7, 0.0, 0.85]", "xyz = [0.72, 0.0, 0.85]"),
+                                      base_dir=SCENARIOS)
+    cold = ikseed.generate_seeds(moved, cache_dir=cache_dir, optimizer="cmaes")
+    warm = ikseed.generate_seeds(moved, cache_dir=cache_dir, optimizer="cmaes", warm_start=first)
+    evaluations = [json.loads(s.to_json())["ga"]["evaluations"] for s in (cold, warm)]
+    assert warm.fitness >= cold.fitness > 0 and evaluations[1] < evaluations[0], (warm, cold, evaluations)
+    # Seeds of another robot, or with a gene missing, name what is wrong (and the file).
+    doc = json.loads(first.to_json())
+    other = dict(doc, robot="pr2")
+    with pytest.raises(ikseed.SeedError, match='made for robot "pr2"'):
+        ikseed.generate_seeds(moved, cache_dir=cache_dir, optimizer="cmaes", warm_start=ikseed.Seeds(json.dumps(other)))
+    doc["best"]["genes"] = doc["best"]["genes"][1:]
+    (tmp_path / "bad.json").write_text(json.dumps(doc))
+    with pytest.raises(ikseed.SeedError, match=r"bad\.json.*gene 'base_y_joint' is missing"):
+        ikseed.generate_seeds(moved, cache_dir=cache_dir, warm_start=tmp_path / "bad.json")
+
+
 def test_robust_fitness_equals_the_cli(in_repo, cli, cache_dir, tmp_path):
     run_cli(cli, "seed", "--scenario", FRONT, "--out", tmp_path, "--map-cache", cache_dir, "--quiet",
             "--fitness", "robust", "--generations", 20)

@@ -219,6 +219,7 @@ def generate_seeds(
     progress: Optional[Callable[[int, float], Any]] = None,
     optimizer: Optional[str] = None,
     fitness: Optional[str] = None,
+    warm_start: Union[Seeds, PathLike, None] = None,
 ) -> Seeds:
     """Runs the seed generator on `scenario`, as `ikseed seed` does, and returns its seeds.
 
@@ -226,6 +227,12 @@ def generate_seeds(
     `"cmaes"` (CMA-ES with restarts, stopping when converged; `progress` then counts
     iterations). `fitness` overrides its `[fitness] kind`: `"paper"` or `"robust"` (the
     minimum over the targets and perturbed copies of them, docs/scenarios.md).
+
+    `warm_start` (an earlier run's `Seeds`, or the path of its seeds.json) starts the run from
+    that run's best genes, matched by name, as `ikseed seed --warm-start`: after a target moved
+    a little, CMA-ES then searches near them with small steps and no coarse search or restarts
+    (the GA puts them in its first population). Seeds of another robot, or without one of the
+    scenario's genes, raise `SeedError`.
 
     `rng_seed`, `generations` and `radius` override the scenario's `ga.seed`, `ga.generations`
     and `map.radius`; `threads` is the number of worker threads (default: all cores; results do
@@ -236,6 +243,14 @@ def generate_seeds(
     generation and is raised. A run with no feasible seed returns its seeds all the same
     (`Seeds.feasible` is False, the fitness negative).
     """
+    warm_text: Optional[str] = None
+    warm_path: Optional[str] = None
+    if isinstance(warm_start, Seeds):
+        warm_text = warm_start.to_json()
+    elif warm_start is not None:
+        warm_path = os.fspath(warm_start)
+        with open(warm_path, encoding="utf-8") as f:
+            warm_text = f.read()
     text = _ikseed.generate_seeds_json(
         scenario,
         rng_seed=rng_seed,
@@ -247,6 +262,8 @@ def generate_seeds(
         progress=progress,
         optimizer=optimizer,
         fitness=fitness,
+        warm_start=warm_text,
+        warm_start_path=warm_path,
     )
     return Seeds(text)
 
