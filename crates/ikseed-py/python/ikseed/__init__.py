@@ -208,6 +208,17 @@ class Seeds:
         return (Seeds, (self._text,))
 
 
+def _seeds_text(seeds: Union[Seeds, PathLike, None]) -> "tuple[Optional[str], Optional[str]]":
+    """The seeds.json text of `seeds` (a `Seeds`, or a path, read here) and the path, if any."""
+    if seeds is None:
+        return None, None
+    if isinstance(seeds, Seeds):
+        return seeds.to_json(), None
+    path = os.fspath(seeds)
+    with open(path, encoding="utf-8") as f:
+        return f.read(), path
+
+
 def generate_seeds(
     scenario: Scenario,
     rng_seed: Optional[int] = None,
@@ -243,14 +254,7 @@ def generate_seeds(
     generation and is raised. A run with no feasible seed returns its seeds all the same
     (`Seeds.feasible` is False, the fitness negative).
     """
-    warm_text: Optional[str] = None
-    warm_path: Optional[str] = None
-    if isinstance(warm_start, Seeds):
-        warm_text = warm_start.to_json()
-    elif warm_start is not None:
-        warm_path = os.fspath(warm_start)
-        with open(warm_path, encoding="utf-8") as f:
-            warm_text = f.read()
+    warm_text, warm_path = _seeds_text(warm_start)
     text = _ikseed.generate_seeds_json(
         scenario,
         rng_seed=rng_seed,
@@ -302,14 +306,7 @@ def evaluate(
     kinds (`fitness_by_kind`). The GIL is released; Ctrl-C stops a GA at the end of a generation
     and the trials at the end of an IK mode.
     """
-    text: Optional[str] = None
-    path: Optional[str] = None
-    if isinstance(seeds, Seeds):
-        text = seeds.to_json()
-    elif seeds is not None:
-        path = os.fspath(seeds)
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
+    text, path = _seeds_text(seeds)
     results = _ikseed.evaluate_json(
         scenario,
         seeds=text,
