@@ -405,7 +405,7 @@ fn summary(generator: &SeedGenerator, run: &SeedRun, setup_s: f64, ga_s: f64, ou
                 run.best.fitness,
                 if run.ga.coarse_generations > 0 {
                     // docs/results.md: at the full radius every front-grasp run reached the full
-                    // margin, at about five times the time.
+                    // margin, at about four and a half times the time (docs/benchmarks.md).
                     ", and so may CMA-ES without its coarse search ([optimizer] coarse_radius = 1; slower)"
                 } else {
                     ""

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Union
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -208,7 +208,7 @@ class Seeds:
         return (Seeds, (self._text,))
 
 
-def _seeds_text(seeds: Union[Seeds, PathLike, None]) -> "tuple[Optional[str], Optional[str]]":
+def _seeds_text(seeds: Union[Seeds, PathLike, None]) -> Tuple[Optional[str], Optional[str]]:
     """The seeds.json text of `seeds` (a `Seeds`, or a path, read here) and the path, if any."""
     if seeds is None:
         return None, None
